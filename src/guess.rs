@@ -1,0 +1,183 @@
+//! Default initial guesses, computed from the request alone (no per-example tuning).
+//!
+//! A cubic Hermite curve joins the start and goal positions with tangents along the start and goal
+//! headings, driven either forwards or in reverse; the heading follows the curve's tangent and is
+//! corrected linearly along the path so that it ends at φ_F literally (no wrapping). Of the two
+//! directions the one needing the least extra rotation wins (shorter path on ties). The robot
+//! follows the curve with a smooth rest-to-rest profile σ(τ) = τ − sin(2πτ)/(2π), timed so that the
+//! peak accelerations use half the torque limit, and the periods are uniform. States, wheel speeds
+//! and accelerations are sampled from that motion, so the guess nearly satisfies the dynamics.
+use crate::problem::Problem;
+use crate::solver::Guess;
+use crate::solver::ocp::{VecU, VecX};
+use std::f64::consts::PI;
+
+/// Samples of a path: positions and headings at equally spaced curve parameters, and arc length.
+struct Path {
+    pts: Vec<[f64; 3]>,
+    arc: Vec<f64>,
+}
+
+impl Path {
+    fn length(&self) -> f64 {
+        *self.arc.last().unwrap_or(&0.0)
+    }
+
+    /// Position and heading at arc fraction σ ∈ [0, 1].
+    fn at(&self, sigma: f64) -> [f64; 3] {
+        let total = self.length();
+        if total <= 0.0 || self.pts.len() < 2 {
+            let n = self.pts.len() - 1;
+            let i = ((sigma * n as f64).floor() as usize).min(n.saturating_sub(1));
+            let f = sigma * n as f64 - i as f64;
+            let (a, b) = (self.pts[i], self.pts[(i + 1).min(n)]);
+            return [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]), a[2] + f * (b[2] - a[2])];
+        }
+        let target = sigma.clamp(0.0, 1.0) * total;
+        let i = match self.arc.binary_search_by(|a| a.partial_cmp(&target).unwrap()) {
+            Ok(i) => i.min(self.pts.len() - 2),
+            Err(i) => i.saturating_sub(1).min(self.pts.len() - 2),
+        };
+        let span = self.arc[i + 1] - self.arc[i];
+        let f = if span > 0.0 { (target - self.arc[i]) / span } else { 0.0 };
+        let (a, b) = (self.pts[i], self.pts[i + 1]);
+        [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]), a[2] + f * (b[2] - a[2])]
+    }
+}
+
+const SAMPLES: usize = 400;
+
+/// The Hermite path driven forwards (`reverse` false) or backwards, heading corrected to end at φ_F.
+fn hermite(problem: &Problem, reverse: bool) -> (Path, f64) {
+    let s = problem.spec();
+    let (p0, p1) = ([s.start.x, s.start.y], [s.goal.x, s.goal.y]);
+    let dist = ((p1[0] - p0[0]).powi(2) + (p1[1] - p0[1]).powi(2)).sqrt();
+    let sign = if reverse { -1.0 } else { 1.0 };
+    let m0 = [sign * dist * s.start.heading.cos(), sign * dist * s.start.heading.sin()];
+    let m1 = [sign * dist * s.goal.heading.cos(), sign * dist * s.goal.heading.sin()];
+    let mut pts = Vec::with_capacity(SAMPLES + 1);
+    let mut arc = Vec::with_capacity(SAMPLES + 1);
+    let mut heading = s.start.heading;
+    let mut prev: Option<[f64; 2]> = None;
+    let mut length = 0.0;
+    for i in 0..=SAMPLES {
+        let t = i as f64 / SAMPLES as f64;
+        let (t2, t3) = (t * t, t * t * t);
+        let (h00, h10, h01, h11) = (2.0 * t3 - 3.0 * t2 + 1.0, t3 - 2.0 * t2 + t, -2.0 * t3 + 3.0 * t2, t3 - t2);
+        let (d00, d10, d01, d11) = (6.0 * t2 - 6.0 * t, 3.0 * t2 - 4.0 * t + 1.0, -6.0 * t2 + 6.0 * t, 3.0 * t2 - 2.0 * t);
+        let p = [
+            h00 * p0[0] + h10 * m0[0] + h01 * p1[0] + h11 * m1[0],
+            h00 * p0[1] + h10 * m0[1] + h01 * p1[1] + h11 * m1[1],
+        ];
+        let dp = [
+            d00 * p0[0] + d10 * m0[0] + d01 * p1[0] + d11 * m1[0],
+            d00 * p0[1] + d10 * m0[1] + d01 * p1[1] + d11 * m1[1],
+        ];
+        if dp[0].hypot(dp[1]) > 1e-12 * dist.max(1e-300) {
+            let dir = (sign * dp[1]).atan2(sign * dp[0]);
+            // Unwrap relative to the previous heading.
+            let mut d = dir - heading;
+            d -= (2.0 * PI) * ((d + PI) / (2.0 * PI)).floor();
+            heading += d;
+        }
+        if let Some(q) = prev {
+            length += (p[0] - q[0]).hypot(p[1] - q[1]);
+        }
+        prev = Some(p);
+        pts.push([p[0], p[1], heading]);
+        arc.push(length);
+    }
+    let extra = s.goal.heading - heading;
+    for (i, pt) in pts.iter_mut().enumerate() {
+        let frac = if length > 0.0 { arc[i] / length } else { i as f64 / SAMPLES as f64 };
+        pt[2] += extra * frac;
+    }
+    (Path { pts, arc }, extra.abs())
+}
+
+/// Turning on the spot from the start heading to the goal heading.
+fn spin(problem: &Problem) -> Path {
+    let s = problem.spec();
+    let pts = (0..=SAMPLES)
+        .map(|i| {
+            let f = i as f64 / SAMPLES as f64;
+            [s.start.x, s.start.y, s.start.heading + f * (s.goal.heading - s.start.heading)]
+        })
+        .collect();
+    Path { pts, arc: vec![0.0; SAMPLES + 1] }
+}
+
+/// Total absolute turning along the path.
+fn turning(path: &Path) -> f64 {
+    path.pts.windows(2).map(|w| (w[1][2] - w[0][2]).abs()).sum()
+}
+
+/// The default initial guess for `problem`.
+pub fn default_guess(problem: &Problem) -> Guess {
+    let s = problem.spec();
+    let dist = (s.goal.x - s.start.x).hypot(s.goal.y - s.start.y);
+    let path = if dist <= 1e-9 * (1.0 + s.start.x.abs().max(s.start.y.abs())) {
+        spin(problem)
+    } else {
+        let (fwd, fwd_extra) = hermite(problem, false);
+        let (rev, rev_extra) = hermite(problem, true);
+        let key = |extra: f64, p: &Path| (extra / PI).round() as i64 * 1_000_000 + (p.length() / dist * 1000.0) as i64;
+        if key(rev_extra, &rev) < key(fwd_extra, &fwd) { rev } else { fwd }
+    };
+    guess_along(problem, &path)
+}
+
+/// Samples the rest-to-rest motion along `path` at uniform periods.
+fn guess_along(problem: &Problem, path: &Path) -> Guess {
+    let s = problem.spec();
+    let robot = problem.robot();
+    let (r, b) = (robot.r(), robot.b());
+    let n = s.steps;
+    let m = robot.M;
+    let tau_lim = s.torque.max.min(-s.torque.min).abs().max(1e-6);
+    let mut a_lin = tau_lim * r / (m[(0, 0)] + m[(0, 1)]).abs().max(1e-12);
+    let mut a_rot = tau_lim * r / (b * (m[(0, 0)] - m[(0, 1)]).abs().max(1e-12));
+    if let Some(acc) = s.wheel_acceleration {
+        let u = acc.max.min(-acc.min);
+        a_lin = a_lin.min(u * r);
+        a_rot = a_rot.min(u * r / b);
+    }
+    let length = path.length();
+    let rot = turning(path);
+    // Peak acceleration of the profile is 2π·distance/T²; use half the limit.
+    let mut t_total = (2.0 * PI * length / (0.5 * a_lin)).sqrt().max((2.0 * PI * rot / (0.5 * a_rot)).sqrt());
+    if let Some(v) = s.wheel_speed {
+        // Peak speed of the profile is 2·distance/T.
+        let vmax = v.max.min(-v.min);
+        if vmax > 0.0 {
+            t_total = t_total.max(2.0 * length / (0.5 * vmax * r)).max(2.0 * rot / (0.5 * vmax * r / b));
+        }
+    }
+    let (tmin, tmax) = (s.sampling_period.min, s.sampling_period.max);
+    let ts = (t_total / n as f64).clamp(tmin + 0.01 * (tmax - tmin), tmax - 0.01 * (tmax - tmin)).max(tmin);
+    let t_total = ts * n as f64;
+
+    let sigma = |tau: f64| tau - (2.0 * PI * tau).sin() / (2.0 * PI);
+    let sigma_dot = |tau: f64| (1.0 - (2.0 * PI * tau).cos()) / t_total;
+    let h = 1e-4;
+    let mut x = Vec::with_capacity(n + 1);
+    for k in 0..=n {
+        let tau = k as f64 / n as f64;
+        let sg = sigma(tau);
+        let p = path.at(sg);
+        let (pa, pb) = (path.at((sg - h).max(0.0)), path.at((sg + h).min(1.0)));
+        let dsg = ((sg + h).min(1.0) - (sg - h).max(0.0)).max(1e-300);
+        let sd = sigma_dot(tau);
+        let dheading = (pb[2] - pa[2]) / dsg * sd;
+        // Signed speed: positive when moving along the heading.
+        let along = ((pb[0] - pa[0]) * p[2].cos() + (pb[1] - pa[1]) * p[2].sin()) / dsg * sd;
+        let (vr, vl) = ((along + b * dheading) / r, (along - b * dheading) / r);
+        x.push(VecX::new(p[0], p[1], p[2], vr, vl));
+    }
+    x[0] = VecX::new(s.start.x, s.start.y, s.start.heading, s.start_wheel_speeds[0], s.start_wheel_speeds[1]);
+    x[n] = VecX::new(s.goal.x, s.goal.y, s.goal.heading, 0.0, 0.0);
+    let u = (0..n)
+        .map(|k| VecU::new((x[k + 1][3] - x[k][3]) / ts, (x[k + 1][4] - x[k][4]) / ts, ts))
+        .collect();
+    Guess { x, u }
+}

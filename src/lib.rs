@@ -1,0 +1,18 @@
+//! wheelopt: time-energy optimal motions of a differential-drive robot by the direct method
+//! (Shahab, Khoukhi & Al-Sunni), served over HTTP/JSON.
+//!
+//! Layers, from the maths outwards:
+//! - [`model`]: the robot (M, V, τ = M u + V ν, body velocities, the discrete model f_D of eq. 7);
+//! - [`problem`]: the NLP of eq. (25) — cost, constraints g1–g8, validation;
+//! - [`solver`]: a structure-exploiting interior-point method with exact derivatives;
+//! - [`guess`]: default initial guesses; [`plan`]: re-simulation and the reported figures;
+//! - [`api`]: the JSON contract, the HTTP service and the command line.
+//!
+//! The numerical core (`model`, `problem`, `solver`, `guess`, `plan`) knows nothing of HTTP.
+#![warn(missing_docs)]
+
+pub mod guess;
+pub mod model;
+pub mod plan;
+pub mod problem;
+pub mod solver;

@@ -1,0 +1,318 @@
+//! The differential-drive robot (paper §II).
+//!
+//! State **x** = (x, y, φ, θ_R, θ_L, v_R, v_L) (eq. 2): position, heading, wheel angles and wheel
+//! angular velocities ν = (v_R, v_L). With the feedback linearisation τ = M u + V(ν) ν (eq. 14) the
+//! wheel accelerations u = (u_R, u_L) are the inputs and the dynamics are ẋ = [S ν; u] (eq. 3).
+//! The discrete model f_D (eq. 7) is the 2nd-order Taylor expansion (eq. 5–6) of that flow over one
+//! sampling period T_s, written by the paper as x(k+1) = A(x, T_s) x + B(x, T_s) u.
+//!
+//! M and V follow SPEC.md: m = m_c + 2 m_w, I = m_c d² + 2 m_w b² + I_c + 2 I_m,
+//! M = [[r²(mb²+I)/(4b²) + I_w, r²(mb²−I)/(4b²)], [r²(mb²−I)/(4b²), r²(mb²+I)/(4b²) + I_w]],
+//! V = [[0, c φ̇], [−c φ̇, 0]] with c = r² m_c d / (2b) and φ̇ = r (v_R − v_L) / (2b).
+#![allow(non_snake_case)]
+
+use nalgebra::{Matrix2, SMatrix, Vector2};
+
+/// Full robot state (x, y, φ, θ_R, θ_L, v_R, v_L) of eq. (2).
+pub type State = [f64; 7];
+
+/// Physical parameters of the robot. The default is SPEC.md's preset (Fukao, Nakagawa and Adachi,
+/// IEEE T-RA 2000), which reproduces the paper's Table I.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RobotParams {
+    /// Wheel radius r (m). Default 0.15.
+    pub wheel_radius: f64,
+    /// Half of the axle width b (m): distance from the robot's centre to each wheel. Default 0.75.
+    pub half_width: f64,
+    /// Offset d of the body's centre of mass ahead of the axle (m). Default 0.3.
+    pub mass_offset: f64,
+    /// Body mass m_c (kg). Default 30.
+    pub body_mass: f64,
+    /// Mass of one wheel m_w (kg). Default 1.
+    pub wheel_mass: f64,
+    /// Body moment of inertia I_c about the vertical axis (kg m²). Default 15.625.
+    pub body_inertia: f64,
+    /// Wheel moment of inertia I_w about its axle (kg m²). Default 0.005.
+    pub wheel_inertia: f64,
+    /// Motor-and-wheel inertia I_m about a diameter (kg m²). Default 0.0025.
+    pub motor_inertia: f64,
+}
+
+impl Default for RobotParams {
+    fn default() -> Self {
+        Self {
+            wheel_radius: 0.15,
+            half_width: 0.75,
+            mass_offset: 0.3,
+            body_mass: 30.0,
+            wheel_mass: 1.0,
+            body_inertia: 15.625,
+            wheel_inertia: 0.005,
+            motor_inertia: 0.0025,
+        }
+    }
+}
+
+/// A robot whose derived quantities (M, the Coriolis gain) have been computed once.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Robot {
+    /// The parameters this robot was built from.
+    pub params: RobotParams,
+    /// Inertia matrix M of eq. (2), symmetric positive definite.
+    pub M: Matrix2<f64>,
+    /// Coriolis coefficient c = r² m_c d / (2b) of V.
+    pub c: f64,
+}
+
+impl Robot {
+    /// Derives M and c from the parameters. The parameters must be physically valid (see
+    /// [`RobotParams::problems`]); the problem layer checks that before building a robot.
+    pub fn new(params: RobotParams) -> Self {
+        let RobotParams {
+            wheel_radius: r,
+            half_width: b,
+            mass_offset: d,
+            body_mass: mc,
+            wheel_mass: mw,
+            body_inertia: ic,
+            wheel_inertia: iw,
+            motor_inertia: im,
+        } = params;
+        let m = mc + 2.0 * mw;
+        let i = mc * d * d + 2.0 * mw * b * b + ic + 2.0 * im;
+        let k = r * r / (4.0 * b * b);
+        let diag = k * (m * b * b + i) + iw;
+        let off = k * (m * b * b - i);
+        Self {
+            params,
+            M: Matrix2::new(diag, off, off, diag),
+            c: r * r * mc * d / (2.0 * b),
+        }
+    }
+
+    /// Wheel radius r.
+    #[inline]
+    pub fn r(&self) -> f64 {
+        self.params.wheel_radius
+    }
+
+    /// Half axle width b.
+    #[inline]
+    pub fn b(&self) -> f64 {
+        self.params.half_width
+    }
+
+    /// Coriolis matrix V(ν) = [[0, c φ̇], [−c φ̇, 0]].
+    pub fn V(&self, v_r: f64, v_l: f64) -> Matrix2<f64> {
+        let w = self.c * self.heading_rate(v_r, v_l);
+        Matrix2::new(0.0, w, -w, 0.0)
+    }
+
+    /// φ̇ = r (v_R − v_L) / (2b).
+    #[inline]
+    pub fn heading_rate(&self, v_r: f64, v_l: f64) -> f64 {
+        self.r() * (v_r - v_l) / (2.0 * self.b())
+    }
+
+    /// Wheel torques τ = M u + V(ν) ν (eq. 14).
+    pub fn torque(&self, v_r: f64, v_l: f64, u_r: f64, u_l: f64) -> [f64; 2] {
+        let t = self.M * Vector2::new(u_r, u_l) + self.V(v_r, v_l) * Vector2::new(v_r, v_l);
+        [t.x, t.y]
+    }
+
+    /// Body velocities (v, ω) = Ω⁻¹ ν (eq. 17–18): v = r (v_R + v_L)/2, ω = r (v_R − v_L)/(2b).
+    #[inline]
+    pub fn body_velocity(&self, v_r: f64, v_l: f64) -> [f64; 2] {
+        [self.r() * (v_r + v_l) / 2.0, self.heading_rate(v_r, v_l)]
+    }
+
+    /// Continuous dynamics ẋ = f(x) + g u of eq. (3).
+    pub fn flow(&self, x: &State, u: [f64; 2]) -> State {
+        let (r, b) = (self.r(), self.b());
+        let (s, c) = x[2].sin_cos();
+        let sum = x[5] + x[6];
+        [
+            r / 2.0 * sum * c,
+            r / 2.0 * sum * s,
+            r / (2.0 * b) * (x[5] - x[6]),
+            x[5],
+            x[6],
+            u[0],
+            u[1],
+        ]
+    }
+
+    /// The discrete model f_D(x, u, T_s) of eq. (7): the 2nd-order Taylor step, written out.
+    pub fn step(&self, x: &State, u: [f64; 2], ts: f64) -> State {
+        let (r, b) = (self.r(), self.b());
+        let (s, c) = x[2].sin_cos();
+        let (vr, vl) = (x[5], x[6]);
+        // Along-heading and lateral displacement in the robot's frame at the start of the step.
+        let along = r / 2.0 * ts * (vr + vl) + r / 4.0 * ts * ts * (u[0] + u[1]);
+        let lateral = r * r / (8.0 * b) * ts * ts * (vr + vl) * (vr - vl);
+        [
+            x[0] + along * c - lateral * s,
+            x[1] + along * s + lateral * c,
+            x[2] + r / (2.0 * b) * ts * (vr - vl) + r / (4.0 * b) * ts * ts * (u[0] - u[1]),
+            x[3] + ts * vr + ts * ts / 2.0 * u[0],
+            x[4] + ts * vl + ts * ts / 2.0 * u[1],
+            vr + ts * u[0],
+            vl + ts * u[1],
+        ]
+    }
+
+    /// The paper's A(x, T_s) of eq. (7), literally.
+    pub fn paper_A(&self, x: &State, ts: f64) -> SMatrix<f64, 7, 7> {
+        let (r, b) = (self.r(), self.b());
+        let (s, c) = x[2].sin_cos();
+        let sum = x[5] + x[6];
+        let q = ts * ts * r * r / (8.0 * b) * sum;
+        let mut a = SMatrix::<f64, 7, 7>::identity();
+        let abar = [
+            [ts * r / 2.0 * c - q * s, ts * r / 2.0 * c + q * s],
+            [ts * r / 2.0 * s + q * c, ts * r / 2.0 * s - q * c],
+            [ts * r / (2.0 * b), -ts * r / (2.0 * b)],
+            [ts, 0.0],
+            [0.0, ts],
+        ];
+        for (i, row) in abar.iter().enumerate() {
+            a[(i, 5)] = row[0];
+            a[(i, 6)] = row[1];
+        }
+        a
+    }
+
+    /// The paper's B(x, T_s) of eq. (7), literally.
+    pub fn paper_B(&self, x: &State, ts: f64) -> SMatrix<f64, 7, 2> {
+        let (r, b) = (self.r(), self.b());
+        let (s, c) = x[2].sin_cos();
+        let t2 = ts * ts;
+        SMatrix::<f64, 7, 2>::from_row_slice(&[
+            t2 * r / 4.0 * c,
+            t2 * r / 4.0 * c,
+            t2 * r / 4.0 * s,
+            t2 * r / 4.0 * s,
+            t2 * r / (4.0 * b),
+            -t2 * r / (4.0 * b),
+            t2 / 2.0,
+            0.0,
+            0.0,
+            t2 / 2.0,
+            ts,
+            0.0,
+            0.0,
+            ts,
+        ])
+    }
+}
+
+impl RobotParams {
+    /// What makes this parameter set physically invalid, as (field, message) pairs; empty when valid.
+    pub fn problems(&self) -> Vec<(&'static str, String)> {
+        let mut out = Vec::new();
+        let fields: [(&'static str, f64, bool); 8] = [
+            ("wheel_radius", self.wheel_radius, true),
+            ("half_width", self.half_width, true),
+            ("mass_offset", self.mass_offset, false),
+            ("body_mass", self.body_mass, true),
+            ("wheel_mass", self.wheel_mass, false),
+            ("body_inertia", self.body_inertia, false),
+            ("wheel_inertia", self.wheel_inertia, false),
+            ("motor_inertia", self.motor_inertia, false),
+        ];
+        for (name, value, strictly_positive) in fields {
+            if !value.is_finite() {
+                out.push((name, "must be a finite number".to_string()));
+            } else if strictly_positive && value <= 0.0 {
+                out.push((name, "must be greater than 0".to_string()));
+            } else if !strictly_positive && name != "mass_offset" && value < 0.0 {
+                out.push((name, "must not be negative".to_string()));
+            } else if value.abs() > 1e6 {
+                out.push((name, "must be at most 1e6 in magnitude".to_string()));
+            }
+        }
+        if out.is_empty() {
+            let robot = Robot::new(*self);
+            let m = robot.M;
+            // M = [[p, q], [q, p]] is positive definite iff p > |q|; well conditioned enough to invert.
+            if !(m[(0, 0)] - m[(0, 1)].abs() > 1e-9 * m[(0, 0)].abs().max(1e-300)) {
+                out.push((
+                    "body_inertia",
+                    "the inertia matrix M is not positive definite (give the body some inertia)"
+                        .to_string(),
+                ));
+            }
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lcg(seed: &mut u64) -> f64 {
+        *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((*seed >> 11) as f64) / ((1u64 << 53) as f64)
+    }
+
+    #[test]
+    fn step_equals_paper_A_x_plus_B_u() {
+        let robot = Robot::new(RobotParams::default());
+        let mut seed = 7;
+        for _ in 0..200 {
+            let mut x = [0.0; 7];
+            for xi in x.iter_mut() {
+                *xi = 20.0 * lcg(&mut seed) - 10.0;
+            }
+            let u = [4.0 * lcg(&mut seed) - 2.0, 4.0 * lcg(&mut seed) - 2.0];
+            let ts = 2.0 * lcg(&mut seed);
+            let xv = SMatrix::<f64, 7, 1>::from_row_slice(&x);
+            let uv = SMatrix::<f64, 2, 1>::from_row_slice(&u);
+            let paper = robot.paper_A(&x, ts) * xv + robot.paper_B(&x, ts) * uv;
+            let ours = robot.step(&x, u, ts);
+            for i in 0..7 {
+                assert!(
+                    (paper[i] - ours[i]).abs() <= 1e-12 * (1.0 + paper[i].abs()),
+                    "entry {i}: paper {} ours {}",
+                    paper[i],
+                    ours[i]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn step_is_second_order_taylor_of_flow() {
+        // f_D = x + T f + T²/2 (∂f/∂x) f: check against a finite-difference D^[2] (eq. 6).
+        let robot = Robot::new(RobotParams::default());
+        let x = [1.0, -2.0, 0.7, 0.3, -0.1, 1.3, 0.4];
+        let u = [0.5, -0.8];
+        let ts = 0.37;
+        let f = robot.flow(&x, u);
+        let h = 1e-6;
+        let mut xp = x;
+        let mut xm = x;
+        for i in 0..7 {
+            xp[i] += h * f[i];
+            xm[i] -= h * f[i];
+        }
+        let (fp, fm) = (robot.flow(&xp, u), robot.flow(&xm, u));
+        let step = robot.step(&x, u, ts);
+        for i in 0..7 {
+            let d2 = (fp[i] - fm[i]) / (2.0 * h);
+            let taylor = x[i] + ts * f[i] + ts * ts / 2.0 * d2;
+            assert!((taylor - step[i]).abs() < 1e-8, "row {i}");
+        }
+    }
+
+    #[test]
+    fn preset_inertia_matrix() {
+        let robot = Robot::new(RobotParams::default());
+        assert!((robot.M[(0, 0)] - 0.379_55).abs() < 1e-5);
+        assert!((robot.M[(0, 1)] + 0.014_55).abs() < 1e-4);
+        assert!(RobotParams::default().problems().is_empty());
+        let bad = RobotParams { wheel_radius: -1.0, ..Default::default() };
+        assert_eq!(bad.problems()[0].0, "wheel_radius");
+    }
+}

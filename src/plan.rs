@@ -1,0 +1,189 @@
+//! From a solver iterate to the paper's plan: re-simulation with the full f_D (eq. 7) from x(0),
+//! torques (eq. 14), E_optimal (eq. 27), t_f (eq. 28), z(N) (eq. 25) and terminal errors.
+//!
+//! Everything reported is computed from `u` and `ts` alone, by running the discrete model, so the
+//! numbers describe the plan a robot would execute, not the solver's multiple-shooting iterate.
+use crate::guess::default_guess;
+use crate::model::State;
+use crate::problem::{KineticEnergy, Problem};
+use crate::solver::ipm::SettingsError;
+use crate::solver::{Guess, Settings, Solver, Status};
+use std::time::Duration;
+
+/// One sample of the trajectory: time stamp and full state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    /// Time since the start (s).
+    pub t: f64,
+    /// (x, y, φ, θ_R, θ_L, v_R, v_L).
+    pub state: State,
+}
+
+/// Final-state errors x(N) − x_F, y(N) − y_F, φ(N) − φ_F and final body velocities v(N), ω(N).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TerminalError {
+    /// x(N) − x_F (m).
+    pub x: f64,
+    /// y(N) − y_F (m).
+    pub y: f64,
+    /// φ(N) − φ_F (rad).
+    pub heading: f64,
+    /// v(N) (m/s).
+    pub v: f64,
+    /// ω(N) (rad/s).
+    pub omega: f64,
+}
+
+/// How the solver got there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolverReport {
+    /// Iterations of the interior-point method.
+    pub iterations: usize,
+    /// Wall time of the solve.
+    pub solve_time: Duration,
+    /// Largest violation of any constraint by the re-simulated plan (absolute).
+    pub constraint_violation: f64,
+    /// KKT residual at the returned point (unscaled ∞-norm).
+    pub kkt_residual: f64,
+}
+
+/// A motion plan with its evaluation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    /// How the solve ended.
+    pub status: Status,
+    /// t_f = Σ T_s(k) (eq. 28).
+    pub t_f: f64,
+    /// E_optimal of eq. (27).
+    pub e_optimal: f64,
+    /// z(N) of eq. (25).
+    pub objective: f64,
+    /// Wheel accelerations (u_R, u_L) per step (rad/s²).
+    pub u: Vec<[f64; 2]>,
+    /// Sampling periods T_s(k) (s).
+    pub ts: Vec<f64>,
+    /// Torques (τ_R, τ_L) per step, at the state at the start of the step (N m).
+    pub torque: Vec<[f64; 2]>,
+    /// N+1 samples: x(0) and the state after each step.
+    pub trajectory: Vec<Sample>,
+    /// Final errors.
+    pub terminal_error: TerminalError,
+    /// Solver report.
+    pub solver: SolverReport,
+}
+
+/// Evaluation of given controls by re-simulation (no solve).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Evaluation {
+    /// t_f (eq. 28).
+    pub t_f: f64,
+    /// E_optimal (eq. 27).
+    pub e_optimal: f64,
+    /// z(N) (eq. 25).
+    pub objective: f64,
+    /// Torques per step.
+    pub torque: Vec<[f64; 2]>,
+    /// Trajectory samples.
+    pub trajectory: Vec<Sample>,
+    /// Final errors.
+    pub terminal_error: TerminalError,
+    /// Largest constraint violation (torque, period bounds, optional bounds, terminal tolerances).
+    pub constraint_violation: f64,
+}
+
+/// Runs f_D from x(0) under `u`, `ts` and evaluates cost, energy and constraints.
+pub fn evaluate(problem: &Problem, u: &[[f64; 2]], ts: &[f64]) -> Evaluation {
+    let spec = problem.spec();
+    let robot = problem.robot();
+    let mut x: State =
+        [spec.start.x, spec.start.y, spec.start.heading, 0.0, 0.0, spec.start_wheel_speeds[0], spec.start_wheel_speeds[1]];
+    let mut t = 0.0;
+    let mut trajectory = vec![Sample { t, state: x }];
+    let mut torque = Vec::with_capacity(u.len());
+    let (alpha, beta) = (spec.energy_weight, spec.time_weight);
+    let (mut objective, mut energy) = (0.0, 0.0);
+    let mut viol = 0.0_f64;
+    let over = |v: f64, lo: f64, hi: f64| (lo - v).max(v - hi).max(0.0);
+    for (uk, &tk) in u.iter().zip(ts) {
+        let tau = robot.torque(x[5], x[6], uk[0], uk[1]);
+        let [v, w] = robot.body_velocity(x[5], x[6]);
+        let ke = match spec.kinetic_energy {
+            KineticEnergy::Body => v * v + w * w,
+            KineticEnergy::Wheels => x[5] * x[5] + x[6] * x[6],
+        };
+        let tt = tau[0] * tau[0] + tau[1] * tau[1];
+        objective += tk * (alpha * (tt + ke) + beta);
+        energy += tk * (spec.gain_torque * tt + spec.gain_kinetic * (v * v + w * w));
+        for ti in tau {
+            viol = viol.max(over(ti, spec.torque.min, spec.torque.max));
+        }
+        viol = viol.max(over(tk, spec.sampling_period.min, spec.sampling_period.max));
+        if let Some(a) = spec.wheel_acceleration {
+            viol = viol.max(over(uk[0], a.min, a.max)).max(over(uk[1], a.min, a.max));
+        }
+        torque.push(tau);
+        x = robot.step(&x, *uk, tk);
+        t += tk;
+        if let Some(s) = spec.wheel_speed {
+            viol = viol.max(over(x[5], s.min, s.max)).max(over(x[6], s.min, s.max));
+        }
+        trajectory.push(Sample { t, state: x });
+    }
+    let [v, w] = robot.body_velocity(x[5], x[6]);
+    let terminal_error =
+        TerminalError { x: x[0] - spec.goal.x, y: x[1] - spec.goal.y, heading: x[2] - spec.goal.heading, v, omega: w };
+    viol = viol
+        .max(terminal_error.x.abs() - spec.tol_position)
+        .max(terminal_error.y.abs() - spec.tol_position)
+        .max(terminal_error.heading.abs() - spec.tol_heading)
+        .max(v.abs() - spec.tol_velocity)
+        .max(w.abs() - spec.tol_velocity)
+        .max(0.0);
+    if !viol.is_finite() || !objective.is_finite() {
+        viol = f64::INFINITY;
+    }
+    Evaluation { t_f: t, e_optimal: energy, objective, torque, trajectory, terminal_error, constraint_violation: viol }
+}
+
+/// Solves `problem` from `guess` (the default guess when `None`).
+pub fn solve(problem: &Problem, settings: Settings, guess: Option<&Guess>) -> Result<Plan, SettingsError> {
+    let mut solver = Solver::new(problem, settings)?;
+    let default;
+    let guess = match guess {
+        Some(g) => g,
+        None => {
+            default = default_guess(problem);
+            &default
+        }
+    };
+    let sol = solver.solve(guess);
+    Ok(finish(problem, sol))
+}
+
+/// Turns a solver result into a plan, re-simulating its controls.
+pub fn finish(problem: &Problem, sol: crate::solver::Solution) -> Plan {
+    let u: Vec<[f64; 2]> = sol.u.iter().map(|c| [c[0], c[1]]).collect();
+    let ts: Vec<f64> = sol.u.iter().map(|c| c[2]).collect();
+    let ev = evaluate(problem, &u, &ts);
+    let mut status = sol.status;
+    if status == Status::Optimal && !problem.has_objective() {
+        status = Status::Feasible;
+    }
+    Plan {
+        status,
+        t_f: ev.t_f,
+        e_optimal: ev.e_optimal,
+        objective: ev.objective,
+        u,
+        ts,
+        torque: ev.torque,
+        trajectory: ev.trajectory,
+        terminal_error: ev.terminal_error,
+        solver: SolverReport {
+            iterations: sol.iterations,
+            solve_time: sol.solve_time,
+            constraint_violation: ev.constraint_violation,
+            kkt_residual: sol.kkt_residual,
+        },
+    }
+}

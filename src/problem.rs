@@ -1,0 +1,730 @@
+//! The time-energy optimal control problem of the paper (eq. 11–25), validated.
+//!
+//! Decision variables per step k = 0..N−1 are u(k) = (u_R, u_L) and T_s(k). The objective is
+//! z(N) = Σ_k T_s(k) · 𝓛(k) with the Lagrangian of eq. (12) and R = P = α I (eq. 26):
+//!
+//! ```text
+//! 𝓛 = α (τᵀτ + E_KE) + β,    τ = M u + V(ν) ν  (eq. 14),
+//! E_KE = vᵀv with v = (v, ω) = Ω⁻¹ν  (body, eq. 16–18)   or   E_KE = νᵀν  (wheels, eq. 15).
+//! ```
+//!
+//! Constraints (eq. 20–24): g1/g2 T_min ≤ T_s(k) ≤ T_max; g3/g4 τ_min ≤ τ(k) ≤ τ_max (with SPEC's
+//! sign fix of g4), evaluated at the state at the start of step k; g5–g7 |x(N) − x_F| ≤ ε,
+//! |y(N) − y_F| ≤ ε, |φ(N) − φ_F| ≤ ε_φ; g8 |v(N)| ≤ ε_v and |ω(N)| ≤ ε_v. Optional bounds on the
+//! wheel accelerations u and wheel speeds ν are the paper's "further constraints".
+//!
+//! The wheel angles θ_R, θ_L enter neither cost nor constraints, so the optimisation model carries
+//! the reduced state (x, y, φ, v_R, v_L) and the controls (u_R, u_L, T_s); the wheel angles are
+//! recovered when the plan is re-simulated with the full f_D (see [`crate::plan`]).
+#![allow(non_snake_case)]
+
+use crate::model::{Robot, RobotParams};
+use crate::solver::ocp::{HessZ, NX, Ocp, StageEval, TerminalEval, VecU, VecX, VecZ};
+use nalgebra::SMatrix;
+
+/// Largest horizon N accepted.
+pub const MAX_STEPS: usize = 2000;
+/// Largest magnitude accepted for coordinates (m) and wheel speeds, accelerations and torques.
+pub const MAX_MAGNITUDE: f64 = 1e6;
+/// Largest magnitude accepted for headings (rad).
+pub const MAX_HEADING: f64 = 1e9;
+
+/// A planar pose.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Pose {
+    /// x (m).
+    pub x: f64,
+    /// y (m).
+    pub y: f64,
+    /// Heading φ (rad), measured from the x axis.
+    pub heading: f64,
+}
+
+/// Which velocities the kinetic-energy term of the Lagrangian uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum KineticEnergy {
+    /// Body velocities v = (v, ω) (eq. 16), the default.
+    #[default]
+    Body,
+    /// Wheel velocities ν = (v_R, v_L) (eq. 15).
+    Wheels,
+}
+
+/// A closed interval [min, max].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Interval {
+    /// Lower end.
+    pub min: f64,
+    /// Upper end.
+    pub max: f64,
+}
+
+/// Everything that defines one problem, before validation. Defaults are SPEC.md's.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProblemSpec {
+    /// Initial pose x(0).
+    pub start: Pose,
+    /// Initial wheel speeds (v_R, v_L) in rad/s. Default at rest.
+    pub start_wheel_speeds: [f64; 2],
+    /// Desired final pose (x_F, y_F, φ_F).
+    pub goal: Pose,
+    /// α: weight on energy (eq. 26). Default 20.
+    pub energy_weight: f64,
+    /// β: weight on time. Default 20.
+    pub time_weight: f64,
+    /// N: number of steps. Default 40.
+    pub steps: usize,
+    /// [T_min, T_max] (s). Default [0.01, 2].
+    pub sampling_period: Interval,
+    /// [τ_min, τ_max] (N m). Default [−1, 1].
+    pub torque: Interval,
+    /// ε: terminal position tolerance (m). Default 1e-3.
+    pub tol_position: f64,
+    /// ε_φ: terminal heading tolerance (rad). Default 1e-7.
+    pub tol_heading: f64,
+    /// ε_v: terminal body-velocity tolerance (m/s and rad/s). Default 1e-9.
+    pub tol_velocity: f64,
+    /// Kinetic-energy term of the Lagrangian. Default body velocities.
+    pub kinetic_energy: KineticEnergy,
+    /// k_τ of eq. (27). Default 1.
+    pub gain_torque: f64,
+    /// k_m of eq. (27). Default 1.
+    pub gain_kinetic: f64,
+    /// Robot parameters. Default SPEC.md's preset.
+    pub robot: RobotParams,
+    /// Optional bounds on each wheel acceleration u (rad/s²). Default none.
+    pub wheel_acceleration: Option<Interval>,
+    /// Optional bounds on each wheel speed ν (rad/s). Default none.
+    pub wheel_speed: Option<Interval>,
+}
+
+impl Default for ProblemSpec {
+    fn default() -> Self {
+        Self {
+            start: Pose::default(),
+            start_wheel_speeds: [0.0, 0.0],
+            goal: Pose::default(),
+            energy_weight: 20.0,
+            time_weight: 20.0,
+            steps: 40,
+            sampling_period: Interval { min: 0.01, max: 2.0 },
+            torque: Interval { min: -1.0, max: 1.0 },
+            tol_position: 1e-3,
+            tol_heading: 1e-7,
+            tol_velocity: 1e-9,
+            kinetic_energy: KineticEnergy::Body,
+            gain_torque: 1.0,
+            gain_kinetic: 1.0,
+            robot: RobotParams::default(),
+            wheel_acceleration: None,
+            wheel_speed: None,
+        }
+    }
+}
+
+/// One invalid field: its path in the JSON contract (e.g. `sampling_period.min`) and why.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FieldError {
+    /// Dotted path of the field, as named in the request JSON.
+    pub field: String,
+    /// What is wrong with it.
+    pub message: String,
+}
+
+/// A specification that cannot be solved as given.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("invalid problem: {}", .errors.iter().map(|e| format!("{}: {}", e.field, e.message)).collect::<Vec<_>>().join("; "))]
+pub struct ProblemError {
+    /// Every invalid field found.
+    pub errors: Vec<FieldError>,
+}
+
+/// Collects field errors during validation.
+#[derive(Default)]
+pub(crate) struct Checker {
+    errors: Vec<FieldError>,
+}
+
+impl Checker {
+    pub(crate) fn fail(&mut self, field: impl Into<String>, message: impl Into<String>) {
+        self.errors.push(FieldError { field: field.into(), message: message.into() });
+    }
+
+    /// Finite and within [lo, hi].
+    pub(crate) fn range(&mut self, field: &str, v: f64, lo: f64, hi: f64) -> bool {
+        if !v.is_finite() {
+            self.fail(field, "must be a finite number");
+            false
+        } else if v < lo || v > hi {
+            self.fail(field, format!("must be between {lo:e} and {hi:e}, got {v}"));
+            false
+        } else {
+            true
+        }
+    }
+
+    /// Finite and > 0, at most `hi`.
+    pub(crate) fn positive(&mut self, field: &str, v: f64, hi: f64) -> bool {
+        if !v.is_finite() {
+            self.fail(field, "must be a finite number");
+            false
+        } else if v <= 0.0 {
+            self.fail(field, format!("must be greater than 0, got {v}"));
+            false
+        } else if v > hi {
+            self.fail(field, format!("must be at most {hi:e}, got {v}"));
+            false
+        } else {
+            true
+        }
+    }
+
+    pub(crate) fn finish(self) -> Result<(), ProblemError> {
+        if self.errors.is_empty() { Ok(()) } else { Err(ProblemError { errors: self.errors }) }
+    }
+}
+
+/// A validated problem, ready for the solver. Built only through [`Problem::new`].
+#[derive(Debug, Clone)]
+pub struct Problem {
+    spec: ProblemSpec,
+    robot: Robot,
+    /// Internal objective scale 1/max(α, β): pure-time and pure-energy problems become
+    /// independent of the weight's size.
+    scale: f64,
+}
+
+impl Problem {
+    /// Validates a specification (every field, all errors at once) and builds the problem.
+    pub fn new(spec: ProblemSpec) -> Result<Self, ProblemError> {
+        let mut c = Checker::default();
+        let m = MAX_MAGNITUDE;
+        for (name, pose) in [("start", &spec.start), ("goal", &spec.goal)] {
+            c.range(&format!("{name}.x"), pose.x, -m, m);
+            c.range(&format!("{name}.y"), pose.y, -m, m);
+            c.range(&format!("{name}.heading"), pose.heading, -MAX_HEADING, MAX_HEADING);
+        }
+        c.range("start.v_r", spec.start_wheel_speeds[0], -m, m);
+        c.range("start.v_l", spec.start_wheel_speeds[1], -m, m);
+        c.range("weights.energy", spec.energy_weight, 0.0, m);
+        c.range("weights.time", spec.time_weight, 0.0, m);
+        if spec.steps == 0 || spec.steps > MAX_STEPS {
+            c.fail("steps", format!("must be between 1 and {MAX_STEPS}, got {}", spec.steps));
+        }
+        let ts = spec.sampling_period;
+        let ok_min = c.positive("sampling_period.min", ts.min, 1e4);
+        let ok_max = c.positive("sampling_period.max", ts.max, 1e4);
+        if ok_min && ok_max && ts.min > ts.max {
+            c.fail("sampling_period.min", format!("must not exceed sampling_period.max ({})", ts.max));
+        }
+        interval(&mut c, "torque", spec.torque, false);
+        c.positive("tolerances.position", spec.tol_position, m);
+        c.positive("tolerances.heading", spec.tol_heading, m);
+        c.positive("tolerances.velocity", spec.tol_velocity, m);
+        c.range("energy_gains.torque", spec.gain_torque, 0.0, m);
+        c.range("energy_gains.kinetic", spec.gain_kinetic, 0.0, m);
+        for (field, message) in spec.robot.problems() {
+            c.fail(format!("robot.{field}"), message);
+        }
+        if let Some(a) = spec.wheel_acceleration {
+            interval(&mut c, "wheel_acceleration", a, true);
+        }
+        if let Some(v) = spec.wheel_speed
+            && interval(&mut c, "wheel_speed", v, true)
+        {
+            for (i, name) in ["start.v_r", "start.v_l"].into_iter().enumerate() {
+                let s = spec.start_wheel_speeds[i];
+                if s < v.min || s > v.max {
+                    c.fail(name, format!("must lie within wheel_speed [{}, {}]", v.min, v.max));
+                }
+            }
+        }
+        c.finish()?;
+        let robot = Robot::new(spec.robot);
+        let peak = spec.energy_weight.max(spec.time_weight);
+        let scale = if peak > 0.0 { 1.0 / peak } else { 1.0 };
+        Ok(Self { spec, robot, scale })
+    }
+
+    /// The specification this problem was built from.
+    pub fn spec(&self) -> &ProblemSpec {
+        &self.spec
+    }
+
+    /// The robot.
+    pub fn robot(&self) -> &Robot {
+        &self.robot
+    }
+
+    /// Whether the objective is identically zero (α = β = 0): any feasible plan is optimal.
+    pub fn has_objective(&self) -> bool {
+        self.spec.energy_weight > 0.0 || self.spec.time_weight > 0.0
+    }
+
+    /// Factor by which the solver's objective differs from z(N).
+    pub fn objective_scale(&self) -> f64 {
+        self.scale
+    }
+
+    /// The kinetic-energy term of the Lagrangian, E_KE(ν), with its gradient and (constant) Hessian
+    /// over (v_R, v_L).
+    fn kinetic(&self, vr: f64, vl: f64) -> (f64, [f64; 2], [[f64; 2]; 2]) {
+        match self.spec.kinetic_energy {
+            KineticEnergy::Wheels => {
+                (vr * vr + vl * vl, [2.0 * vr, 2.0 * vl], [[2.0, 0.0], [0.0, 2.0]])
+            }
+            KineticEnergy::Body => {
+                let (r, b) = (self.robot.r(), self.robot.b());
+                let [v, w] = self.robot.body_velocity(vr, vl);
+                let (a, d) = (r * r / 2.0, r * r / (2.0 * b * b));
+                (
+                    v * v + w * w,
+                    [r * v + r * w / b, r * v - r * w / b],
+                    [[a + d, a - d], [a - d, a + d]],
+                )
+            }
+        }
+    }
+
+    /// Torque τ(x, u) with its gradient rows over z (indices 3..7 nonzero).
+    fn torque_with_grad(&self, x: &VecX, u: &VecU) -> ([f64; 2], [VecZ; 2]) {
+        let (vr, vl) = (x[3], x[4]);
+        let t = self.robot.torque(vr, vl, u[0], u[1]);
+        let cp = self.coriolis_gain();
+        let M = self.robot.M;
+        let mut g0 = VecZ::zeros();
+        let mut g1 = VecZ::zeros();
+        g0[3] = cp * vl;
+        g0[4] = cp * (vr - 2.0 * vl);
+        g0[5] = M[(0, 0)];
+        g0[6] = M[(0, 1)];
+        g1[3] = -cp * (2.0 * vr - vl);
+        g1[4] = cp * vr;
+        g1[5] = M[(1, 0)];
+        g1[6] = M[(1, 1)];
+        (t, [g0, g1])
+    }
+
+    /// c' = c r / (2b): τ_R = … + c' (v_R − v_L) v_L, τ_L = … − c' (v_R − v_L) v_R.
+    fn coriolis_gain(&self) -> f64 {
+        self.robot.c * self.robot.r() / (2.0 * self.robot.b())
+    }
+}
+
+fn interval(c: &mut Checker, name: &str, iv: Interval, must_hold_zero: bool) -> bool {
+    let m = MAX_MAGNITUDE;
+    let a = c.range(&format!("{name}.min"), iv.min, -m, m);
+    let b = c.range(&format!("{name}.max"), iv.max, -m, m);
+    if !(a && b) {
+        return false;
+    }
+    if iv.min >= iv.max {
+        c.fail(format!("{name}.min"), format!("must be less than {name}.max ({})", iv.max));
+        return false;
+    }
+    if must_hold_zero && (iv.min > 0.0 || iv.max < 0.0) {
+        c.fail(format!("{name}.min"), "the interval must contain 0 (the robot starts and ends at rest)");
+        return false;
+    }
+    true
+}
+
+impl Ocp for Problem {
+    fn horizon(&self) -> usize {
+        self.spec.steps
+    }
+
+    fn initial_state(&self) -> VecX {
+        let s = &self.spec;
+        VecX::new(s.start.x, s.start.y, s.start.heading, s.start_wheel_speeds[0], s.start_wheel_speeds[1])
+    }
+
+    fn control_bounds(&self, _k: usize) -> (VecU, VecU) {
+        let s = &self.spec;
+        let (amin, amax) = s.wheel_acceleration.map_or((f64::NEG_INFINITY, f64::INFINITY), |a| (a.min, a.max));
+        (
+            VecU::new(amin, amin, s.sampling_period.min),
+            VecU::new(amax, amax, s.sampling_period.max),
+        )
+    }
+
+    fn state_bounds(&self, k: usize) -> (VecX, VecX) {
+        let s = &self.spec;
+        let inf = f64::INFINITY;
+        let (vmin, vmax) = s.wheel_speed.map_or((-inf, inf), |v| (v.min, v.max));
+        let mut lo = VecX::new(-inf, -inf, -inf, vmin, vmin);
+        let mut hi = VecX::new(inf, inf, inf, vmax, vmax);
+        if k == s.steps {
+            let g = &s.goal;
+            let (e, ep) = (s.tol_position, s.tol_heading);
+            lo[0] = g.x - e;
+            hi[0] = g.x + e;
+            lo[1] = g.y - e;
+            hi[1] = g.y + e;
+            lo[2] = g.heading - ep;
+            hi[2] = g.heading + ep;
+        }
+        (lo, hi)
+    }
+
+    fn stage_constraint_count(&self, _k: usize) -> usize {
+        2
+    }
+
+    fn terminal_constraint_count(&self) -> usize {
+        2
+    }
+
+    fn constraint_bounds(&self, k: usize, lo: &mut [f64], hi: &mut [f64]) {
+        let s = &self.spec;
+        if k == s.steps {
+            lo.fill(-s.tol_velocity);
+            hi.fill(s.tol_velocity);
+        } else {
+            lo.fill(s.torque.min);
+            hi.fill(s.torque.max);
+        }
+    }
+
+    fn eval_stage(&self, _k: usize, x: &VecX, u: &VecU, out: &mut StageEval) {
+        let (r, b) = (self.robot.r(), self.robot.b());
+        let (phi, vr, vl) = (x[2], x[3], x[4]);
+        let (ur, ul, ts) = (u[0], u[1], u[2]);
+        let (sn, cs) = phi.sin_cos();
+        let (sum, diff) = (vr + vl, vr - vl);
+        let (usum, udiff) = (ur + ul, ur - ul);
+        let k2 = r * r / (8.0 * b);
+        let t2 = ts * ts;
+
+        // Displacement along the heading (a1) and across it (a2) over the step, and gradients over
+        // z = (x, y, φ, v_R, v_L, u_R, u_L, T_s).
+        let a1 = r / 2.0 * ts * sum + r / 4.0 * t2 * usum;
+        let a2 = k2 * t2 * (vr * vr - vl * vl);
+        let mut da1 = VecZ::zeros();
+        da1[3] = r / 2.0 * ts;
+        da1[4] = r / 2.0 * ts;
+        da1[5] = r / 4.0 * t2;
+        da1[6] = r / 4.0 * t2;
+        da1[7] = r / 2.0 * sum + r / 2.0 * ts * usum;
+        let mut da2 = VecZ::zeros();
+        da2[3] = 2.0 * k2 * t2 * vr;
+        da2[4] = -2.0 * k2 * t2 * vl;
+        da2[7] = 2.0 * k2 * ts * (vr * vr - vl * vl);
+
+        let f = &mut out.f;
+        f[0] = x[0] + a1 * cs - a2 * sn;
+        f[1] = x[1] + a1 * sn + a2 * cs;
+        f[2] = phi + r / (2.0 * b) * ts * diff + r / (4.0 * b) * t2 * udiff;
+        f[3] = vr + ts * ur;
+        f[4] = vl + ts * ul;
+
+        let jf = &mut out.jf;
+        jf.fill(0.0);
+        for j in 3..8 {
+            jf[(0, j)] = da1[j] * cs - da2[j] * sn;
+            jf[(1, j)] = da1[j] * sn + da2[j] * cs;
+        }
+        jf[(0, 0)] = 1.0;
+        jf[(1, 1)] = 1.0;
+        jf[(0, 2)] = -a1 * sn - a2 * cs;
+        jf[(1, 2)] = a1 * cs - a2 * sn;
+        let rb = r / (2.0 * b);
+        jf[(2, 2)] = 1.0;
+        jf[(2, 3)] = rb * ts;
+        jf[(2, 4)] = -rb * ts;
+        jf[(2, 5)] = rb / 2.0 * t2;
+        jf[(2, 6)] = -rb / 2.0 * t2;
+        jf[(2, 7)] = rb * diff + rb * ts * udiff;
+        jf[(3, 3)] = 1.0;
+        jf[(3, 5)] = ts;
+        jf[(3, 7)] = ur;
+        jf[(4, 4)] = 1.0;
+        jf[(4, 6)] = ts;
+        jf[(4, 7)] = ul;
+
+        // Cost ℓ = σ T_s (α (τᵀτ + E_KE) + β).
+        let (alpha, beta) = (self.spec.energy_weight, self.spec.time_weight);
+        let (tau, dtau) = self.torque_with_grad(x, u);
+        let (ke, dke, _) = self.kinetic(vr, vl);
+        let g = alpha * (tau[0] * tau[0] + tau[1] * tau[1] + ke) + beta;
+        let mut dg = (dtau[0] * (2.0 * alpha * tau[0])) + (dtau[1] * (2.0 * alpha * tau[1]));
+        dg[3] += alpha * dke[0];
+        dg[4] += alpha * dke[1];
+        out.cost = self.scale * ts * g;
+        out.grad = dg * (self.scale * ts);
+        out.grad[7] = self.scale * g;
+
+        out.g[0] = tau[0];
+        out.g[1] = tau[1];
+        out.jg[0] = dtau[0];
+        out.jg[1] = dtau[1];
+    }
+
+    fn eval_terminal(&self, x: &VecX, out: &mut TerminalEval) {
+        let (r, b) = (self.robot.r(), self.robot.b());
+        let [v, w] = self.robot.body_velocity(x[3], x[4]);
+        out.g[0] = v;
+        out.g[1] = w;
+        out.jg[0] = VecX::new(0.0, 0.0, 0.0, r / 2.0, r / 2.0);
+        out.jg[1] = VecX::new(0.0, 0.0, 0.0, r / (2.0 * b), -r / (2.0 * b));
+    }
+
+    fn stage_hessian(
+        &self,
+        _k: usize,
+        x: &VecX,
+        u: &VecU,
+        sigma: f64,
+        lambda: &VecX,
+        y: &[f64],
+        h: &mut HessZ,
+    ) {
+        let (r, b) = (self.robot.r(), self.robot.b());
+        let (phi, vr, vl) = (x[2], x[3], x[4]);
+        let (ur, ul, ts) = (u[0], u[1], u[2]);
+        let (sn, cs) = phi.sin_cos();
+        let (sum, diff) = (vr + vl, vr - vl);
+        let (usum, udiff) = (ur + ul, ur - ul);
+        let k2 = r * r / (8.0 * b);
+        let t2 = ts * ts;
+        h.fill(0.0);
+
+        // λ_x f_x + λ_y f_y = λ·p + a1 P + a2 Q with P = λ_x cos φ + λ_y sin φ, Q = −λ_x sin φ + λ_y cos φ.
+        let p = lambda[0] * cs + lambda[1] * sn;
+        let q = -lambda[0] * sn + lambda[1] * cs;
+        let a1 = r / 2.0 * ts * sum + r / 4.0 * t2 * usum;
+        let a2 = k2 * t2 * (vr * vr - vl * vl);
+        let mut da1 = VecZ::zeros();
+        da1[3] = r / 2.0 * ts;
+        da1[4] = r / 2.0 * ts;
+        da1[5] = r / 4.0 * t2;
+        da1[6] = r / 4.0 * t2;
+        da1[7] = r / 2.0 * sum + r / 2.0 * ts * usum;
+        let mut da2 = VecZ::zeros();
+        da2[3] = 2.0 * k2 * t2 * vr;
+        da2[4] = -2.0 * k2 * t2 * vl;
+        da2[7] = 2.0 * k2 * ts * (vr * vr - vl * vl);
+        h[(2, 2)] = -(a1 * p + a2 * q);
+        for j in 3..8 {
+            let v = da1[j] * q - da2[j] * p;
+            h[(2, j)] = v;
+            h[(j, 2)] = v;
+        }
+        // Second derivatives of a1 (times P) and a2 (times Q) over (v_R, v_L, u_R, u_L, T_s).
+        fn sym_add(h: &mut HessZ, i: usize, j: usize, v: f64) {
+            h[(i, j)] += v;
+            if i != j {
+                h[(j, i)] += v;
+            }
+        }
+        macro_rules! add {
+            ($i:expr, $j:expr, $v:expr) => {
+                sym_add(h, $i, $j, $v)
+            };
+        }
+        add!(7, 7, p * r / 2.0 * usum + q * 2.0 * k2 * (vr * vr - vl * vl));
+        add!(7, 3, p * r / 2.0 + q * 4.0 * k2 * ts * vr);
+        add!(7, 4, p * r / 2.0 - q * 4.0 * k2 * ts * vl);
+        add!(7, 5, p * r / 2.0 * ts);
+        add!(7, 6, p * r / 2.0 * ts);
+        add!(3, 3, q * 2.0 * k2 * t2);
+        add!(4, 4, -q * 2.0 * k2 * t2);
+        // Heading row: φ + rb T_s (v_R − v_L) + rb/2 T_s² (u_R − u_L).
+        let rb = r / (2.0 * b);
+        let lp = lambda[2];
+        add!(7, 7, lp * rb * udiff);
+        add!(7, 3, lp * rb);
+        add!(7, 4, -lp * rb);
+        add!(7, 5, lp * rb * ts);
+        add!(7, 6, -lp * rb * ts);
+        // Wheel speed rows: v + T_s u.
+        add!(7, 5, lambda[3]);
+        add!(7, 6, lambda[4]);
+
+        // Torque terms: ∇²τ_R has (v_R,v_L) = c', (v_L,v_L) = −2c'; ∇²τ_L has (v_R,v_R) = −2c', (v_R,v_L) = c'.
+        let (alpha, beta) = (self.spec.energy_weight, self.spec.time_weight);
+        let cp = self.coriolis_gain();
+        let (tau, dtau) = self.torque_with_grad(x, u);
+        let (ke, dke, hke) = self.kinetic(vr, vl);
+        let s = sigma * self.scale;
+        // Weight on ∇²τ_i: constraint multiplier plus the cost's 2 α τ_i σ T_s.
+        let wr = y[0] + s * ts * 2.0 * alpha * tau[0];
+        let wl = y[1] + s * ts * 2.0 * alpha * tau[1];
+        add!(3, 4, wr * cp + wl * cp);
+        add!(4, 4, -2.0 * cp * wr);
+        add!(3, 3, -2.0 * cp * wl);
+        // Cost: σ T_s (α(τᵀτ + E_KE) + β): Gauss-Newton part 2ασT_s ∇τ∇τᵀ, E_KE's Hessian, and the
+        // cross terms with T_s, ∂²/∂T_s∂w = σ ∂g/∂w.
+        let c2 = 2.0 * alpha * s * ts;
+        for i in 3..7 {
+            for j in 3..7 {
+                h[(i, j)] += c2 * (dtau[0][i] * dtau[0][j] + dtau[1][i] * dtau[1][j]);
+            }
+        }
+        for i in 0..2 {
+            for j in 0..2 {
+                h[(3 + i, 3 + j)] += s * ts * alpha * hke[i][j];
+            }
+        }
+        let mut dg = (dtau[0] * (2.0 * alpha * tau[0])) + (dtau[1] * (2.0 * alpha * tau[1]));
+        dg[3] += alpha * dke[0];
+        dg[4] += alpha * dke[1];
+        for j in 3..7 {
+            add!(7, j, s * dg[j]);
+        }
+        let _ = (ke, beta, diff);
+    }
+
+    fn terminal_hessian(&self, _x: &VecX, _y: &[f64], out: &mut SMatrix<f64, NX, NX>) {
+        out.fill(0.0);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lcg(seed: &mut u64) -> f64 {
+        *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((*seed >> 11) as f64) / ((1u64 << 53) as f64)
+    }
+
+    fn problems() -> Vec<Problem> {
+        let mut out = Vec::new();
+        for ke in [KineticEnergy::Body, KineticEnergy::Wheels] {
+            for (a, b) in [(20.0, 20.0), (3.0, 0.0), (0.0, 7.0)] {
+                let spec = ProblemSpec {
+                    energy_weight: a,
+                    time_weight: b,
+                    kinetic_energy: ke,
+                    robot: RobotParams { mass_offset: 0.4, body_inertia: 9.0, ..Default::default() },
+                    ..Default::default()
+                };
+                out.push(Problem::new(spec).unwrap());
+            }
+        }
+        out
+    }
+
+    fn random_point(seed: &mut u64) -> (VecX, VecU) {
+        let x = VecX::from_fn(|_, _| 6.0 * lcg(seed) - 3.0);
+        let mut u = VecU::from_fn(|_, _| 4.0 * lcg(seed) - 2.0);
+        u[2] = 0.05 + 1.9 * lcg(seed);
+        (x, u)
+    }
+
+    fn split(z: &VecZ) -> (VecX, VecU) {
+        (z.fixed_rows::<5>(0).into_owned(), z.fixed_rows::<3>(5).into_owned())
+    }
+
+    fn join(x: &VecX, u: &VecU) -> VecZ {
+        let mut z = VecZ::zeros();
+        z.fixed_rows_mut::<5>(0).copy_from(x);
+        z.fixed_rows_mut::<3>(5).copy_from(u);
+        z
+    }
+
+    fn close(a: f64, b: f64, what: &str) {
+        let err = (a - b).abs() / (1.0 + a.abs().max(b.abs()));
+        assert!(err <= 1e-6, "{what}: analytic {a}, finite difference {b} (rel err {err:e})");
+    }
+
+    #[test]
+    fn first_derivatives_match_central_differences() {
+        let mut seed = 11;
+        for p in problems() {
+            for _ in 0..50 {
+                let (x, u) = random_point(&mut seed);
+                let z = join(&x, &u);
+                let mut e = StageEval::new(2);
+                p.eval_stage(0, &x, &u, &mut e);
+                let h = 1e-6;
+                for j in 0..8 {
+                    let mut zp = z;
+                    let mut zm = z;
+                    zp[j] += h;
+                    zm[j] -= h;
+                    let (xp, up) = split(&zp);
+                    let (xm, um) = split(&zm);
+                    let mut ep = StageEval::new(2);
+                    let mut em = StageEval::new(2);
+                    p.eval_stage(0, &xp, &up, &mut ep);
+                    p.eval_stage(0, &xm, &um, &mut em);
+                    for i in 0..5 {
+                        close(e.jf[(i, j)], (ep.f[i] - em.f[i]) / (2.0 * h), &format!("df{i}/dz{j}"));
+                    }
+                    close(e.grad[j], (ep.cost - em.cost) / (2.0 * h), &format!("dl/dz{j}"));
+                    for i in 0..2 {
+                        close(e.jg[i][j], (ep.g[i] - em.g[i]) / (2.0 * h), &format!("dg{i}/dz{j}"));
+                    }
+                }
+                // The dynamics agree with the model's full f_D.
+                let full = p.robot().step(&[x[0], x[1], x[2], 0.0, 0.0, x[3], x[4]], [u[0], u[1]], u[2]);
+                for (i, fi) in [0, 1, 2, 5, 6].into_iter().enumerate() {
+                    close(e.f[i], full[fi], "f vs model");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn hessian_matches_central_differences_of_gradient() {
+        let mut seed = 5;
+        for p in problems() {
+            for _ in 0..50 {
+                let (x, u) = random_point(&mut seed);
+                let lambda = VecX::from_fn(|_, _| 2.0 * lcg(&mut seed) - 1.0);
+                let y = [2.0 * lcg(&mut seed) - 1.0, 2.0 * lcg(&mut seed) - 1.0];
+                let sigma = 0.5 + lcg(&mut seed);
+                let mut hess = HessZ::zeros();
+                p.stage_hessian(0, &x, &u, sigma, &lambda, &y, &mut hess);
+                let grad = |z: &VecZ| {
+                    let (x, u) = split(z);
+                    let mut e = StageEval::new(2);
+                    p.eval_stage(0, &x, &u, &mut e);
+                    e.grad * sigma + e.jf.transpose() * lambda + e.jg[0] * y[0] + e.jg[1] * y[1]
+                };
+                let z = join(&x, &u);
+                let h = 1e-5;
+                for j in 0..8 {
+                    let mut zp = z;
+                    let mut zm = z;
+                    zp[j] += h;
+                    zm[j] -= h;
+                    let col = (grad(&zp) - grad(&zm)) / (2.0 * h);
+                    for i in 0..8 {
+                        close(hess[(i, j)], col[i], &format!("H[{i},{j}]"));
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn terminal_jacobian_matches_values() {
+        let p = &problems()[0];
+        let mut e = TerminalEval { g: vec![0.0; 2], jg: vec![VecX::zeros(); 2] };
+        let x = VecX::new(1.0, 2.0, 3.0, 0.4, -0.2);
+        p.eval_terminal(&x, &mut e);
+        let [v, w] = p.robot().body_velocity(0.4, -0.2);
+        assert_eq!(e.g, vec![v, w]);
+        assert!((e.jg[0].dot(&x) - v).abs() < 1e-15 && (e.jg[1].dot(&x) - w).abs() < 1e-15);
+    }
+
+    #[test]
+    fn validation_names_every_bad_field() {
+        let spec = ProblemSpec {
+            steps: 0,
+            sampling_period: Interval { min: 3.0, max: 2.0 },
+            tol_position: 0.0,
+            energy_weight: f64::NAN,
+            robot: RobotParams { body_mass: -1.0, ..Default::default() },
+            ..Default::default()
+        };
+        let err = Problem::new(spec).unwrap_err();
+        let fields: Vec<_> = err.errors.iter().map(|e| e.field.as_str()).collect();
+        for f in ["steps", "sampling_period.min", "tolerances.position", "weights.energy", "robot.body_mass"] {
+            assert!(fields.contains(&f), "{f} missing from {fields:?}");
+        }
+    }
+}

@@ -1,0 +1,963 @@
+//! The interior-point iteration (see the module header of [`crate::solver`]).
+//!
+//! Barrier problem for a fixed μ, with slacks s for the general constraints g(w) − s = 0:
+//!
+//! ```text
+//! min φ_μ(w, s) = f(w) − μ Σ ln(w − w_L) − μ Σ ln(w_U − w) − μ Σ ln(s − g_L) − μ Σ ln(g_U − s)
+//! s.t. c(w) = 0 (dynamics),  g(w) − s = 0
+//! ```
+//!
+//! Newton's method on its primal-dual optimality conditions, with bound multipliers z and slack
+//! multipliers v eliminated (Σ_w = Z_L/(W−W_L) + Z_U/(W_U−W), Σ_s likewise) and the slacks condensed
+//! into the Hessian as JgᵀΣ_sJg, leaves one equality-constrained QP per iteration whose stages are
+//! those of the OCP; [`Riccati`] solves it. The step Δs = JgΔw + (g − s) and the multiplier steps
+//! follow by back-substitution.
+#![allow(non_snake_case)]
+
+use super::ocp::{HessZ, NU, NX, NZ, Ocp, StageEval, TerminalEval, VecU, VecX, VecZ};
+use super::riccati::{KktStage, Riccati};
+use super::{Settings, Status};
+use nalgebra::SMatrix;
+use std::sync::atomic::Ordering;
+use std::time::{Duration, Instant};
+
+type MatX = SMatrix<f64, NX, NX>;
+
+/// Stage variables per step in the flat layout [u_0, x_1, u_1, x_2, …, u_{N−1}, x_N].
+const NS: usize = NX + NU;
+
+/// Fraction of the distance to a bound that initial points keep (IPOPT's bound_push/bound_frac).
+const BOUND_PUSH: f64 = 1e-2;
+/// Barrier parameter at the start.
+const MU_INIT: f64 = 0.1;
+/// Barrier update: μ ← max(tol/10, min(κ_μ μ, μ^θ_μ)) once the barrier problem is solved to κ_ε μ.
+const KAPPA_MU: f64 = 0.2;
+const THETA_MU: f64 = 1.5;
+const KAPPA_EPS: f64 = 10.0;
+/// Scaling threshold of the optimality error (IPOPT's s_max).
+const S_MAX: f64 = 100.0;
+/// Multipliers are kept within a factor κ_Σ of μ/slack.
+const KAPPA_SIGMA: f64 = 1e10;
+/// Armijo constant and merit-penalty margin.
+const ETA: f64 = 1e-4;
+const RHO: f64 = 0.1;
+/// Smallest step tried by the line search.
+const ALPHA_MIN: f64 = 1e-12;
+
+/// A starting point: states x_0..x_N (x_0 is replaced by the problem's) and controls u_0..u_{N−1}.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Guess {
+    /// States, N+1 of them.
+    pub x: Vec<VecX>,
+    /// Controls, N of them.
+    pub u: Vec<VecU>,
+}
+
+/// The result of a solve: the best iterate and how the solve went.
+#[derive(Debug, Clone)]
+pub struct Solution {
+    /// How the solve ended.
+    pub status: Status,
+    /// Iterations taken.
+    pub iterations: usize,
+    /// States x_0..x_N of the multiple-shooting iterate.
+    pub x: Vec<VecX>,
+    /// Controls u_0..u_{N−1}.
+    pub u: Vec<VecU>,
+    /// Multipliers of the dynamics.
+    pub lambda: Vec<VecX>,
+    /// Objective as the solver sees it (the problem's, possibly scaled).
+    pub objective: f64,
+    /// Largest violation of dynamics and constraints (∞-norm).
+    pub constraint_violation: f64,
+    /// Unscaled KKT error max(dual infeasibility, complementarity) at μ = 0.
+    pub kkt_residual: f64,
+    /// Wall time of the solve.
+    pub solve_time: Duration,
+}
+
+/// Interior-point solver bound to one problem, with its workspace allocated once.
+pub struct Solver<'a, P: Ocp> {
+    problem: &'a P,
+    settings: Settings,
+    ws: Workspace,
+}
+
+/// Bad solver settings.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("invalid solver settings: {}", .0.iter().map(|(f, m)| format!("{f}: {m}")).collect::<Vec<_>>().join("; "))]
+pub struct SettingsError(pub Vec<(&'static str, String)>);
+
+struct Workspace {
+    n: usize,
+    x0: VecX,
+    w: Vec<f64>,
+    wl: Vec<f64>,
+    wu: Vec<f64>,
+    zl: Vec<f64>,
+    zu: Vec<f64>,
+    dw: Vec<f64>,
+    dzl: Vec<f64>,
+    dzu: Vec<f64>,
+    w_trial: Vec<f64>,
+    sigma_w: Vec<f64>,
+    rw: Vec<f64>,
+    // General constraints, flat over stages 0..=N.
+    goff: Vec<usize>,
+    s: Vec<f64>,
+    gl: Vec<f64>,
+    gu: Vec<f64>,
+    y: Vec<f64>,
+    vl: Vec<f64>,
+    vu: Vec<f64>,
+    ds: Vec<f64>,
+    dy: Vec<f64>,
+    dvl: Vec<f64>,
+    dvu: Vec<f64>,
+    s_trial: Vec<f64>,
+    sigma_s: Vec<f64>,
+    t: Vec<f64>,
+    // Dynamics multipliers and their new values from the QP.
+    lam: Vec<VecX>,
+    lam_qp: Vec<VecX>,
+    evals: Vec<StageEval>,
+    term: TerminalEval,
+    evals_trial: Vec<StageEval>,
+    term_trial: TerminalEval,
+    hess: Vec<HessZ>,
+    hess_N: MatX,
+    kkt: Vec<KktStage>,
+    H_N: MatX,
+    q_N: VecX,
+    riccati: Riccati,
+    dx: Vec<VecX>,
+    du: Vec<VecU>,
+    best_w: Vec<f64>,
+    best_lam: Vec<VecX>,
+}
+
+#[inline]
+fn ui(k: usize) -> usize {
+    k * NS
+}
+
+#[inline]
+fn xi(k: usize) -> usize {
+    (k - 1) * NS + NU
+}
+
+fn state(w: &[f64], x0: &VecX, k: usize) -> VecX {
+    if k == 0 { *x0 } else { VecX::from_column_slice(&w[xi(k)..xi(k) + NX]) }
+}
+
+fn control(w: &[f64], k: usize) -> VecU {
+    VecU::from_column_slice(&w[ui(k)..ui(k) + NU])
+}
+
+/// Moves `v` inside [lo, hi] by IPOPT's push rule.
+fn push_inside(v: f64, lo: f64, hi: f64) -> f64 {
+    let width = hi - lo;
+    let mut v = v;
+    if lo.is_finite() {
+        let p = (BOUND_PUSH * lo.abs().max(1.0)).min(if hi.is_finite() { BOUND_PUSH * width } else { f64::INFINITY });
+        v = v.max(lo + p);
+    }
+    if hi.is_finite() {
+        let p = (BOUND_PUSH * hi.abs().max(1.0)).min(if lo.is_finite() { BOUND_PUSH * width } else { f64::INFINITY });
+        v = v.min(hi - p);
+    }
+    if lo.is_finite() && hi.is_finite() && !(v > lo && v < hi) {
+        v = 0.5 * (lo + hi);
+    }
+    v
+}
+
+impl<'a, P: Ocp> Solver<'a, P> {
+    /// Checks the settings and allocates the workspace for `problem`.
+    pub fn new(problem: &'a P, settings: Settings) -> Result<Self, SettingsError> {
+        let issues = settings.problems();
+        if !issues.is_empty() {
+            return Err(SettingsError(issues));
+        }
+        let n = problem.horizon();
+        let nw = n * NS;
+        let mut goff = Vec::with_capacity(n + 2);
+        let mut m = 0;
+        for k in 0..n {
+            goff.push(m);
+            m += problem.stage_constraint_count(k);
+        }
+        goff.push(m);
+        m += problem.terminal_constraint_count();
+        goff.push(m);
+        let mut gl = vec![0.0; m];
+        let mut gu = vec![0.0; m];
+        for k in 0..=n {
+            let (a, b) = (goff[k], goff[k + 1]);
+            problem.constraint_bounds(k, &mut gl[a..b], &mut gu[a..b]);
+        }
+        let mut wl = vec![f64::NEG_INFINITY; nw];
+        let mut wu = vec![f64::INFINITY; nw];
+        for k in 0..n {
+            let (lo, hi) = problem.control_bounds(k);
+            wl[ui(k)..ui(k) + NU].copy_from_slice(lo.as_slice());
+            wu[ui(k)..ui(k) + NU].copy_from_slice(hi.as_slice());
+            let (lo, hi) = problem.state_bounds(k + 1);
+            wl[xi(k + 1)..xi(k + 1) + NX].copy_from_slice(lo.as_slice());
+            wu[xi(k + 1)..xi(k + 1) + NX].copy_from_slice(hi.as_slice());
+        }
+        let evals: Vec<_> = (0..n).map(|k| StageEval::new(problem.stage_constraint_count(k))).collect();
+        let mt = problem.terminal_constraint_count();
+        let term = TerminalEval { g: vec![0.0; mt], jg: vec![VecX::zeros(); mt] };
+        let ws = Workspace {
+            n,
+            x0: problem.initial_state(),
+            w: vec![0.0; nw],
+            wl,
+            wu,
+            zl: vec![0.0; nw],
+            zu: vec![0.0; nw],
+            dw: vec![0.0; nw],
+            dzl: vec![0.0; nw],
+            dzu: vec![0.0; nw],
+            w_trial: vec![0.0; nw],
+            sigma_w: vec![0.0; nw],
+            rw: vec![0.0; nw],
+            goff,
+            s: vec![0.0; m],
+            gl,
+            gu,
+            y: vec![0.0; m],
+            vl: vec![0.0; m],
+            vu: vec![0.0; m],
+            ds: vec![0.0; m],
+            dy: vec![0.0; m],
+            dvl: vec![0.0; m],
+            dvu: vec![0.0; m],
+            s_trial: vec![0.0; m],
+            sigma_s: vec![0.0; m],
+            t: vec![0.0; m],
+            lam: vec![VecX::zeros(); n],
+            lam_qp: vec![VecX::zeros(); n],
+            evals_trial: evals.clone(),
+            evals,
+            term_trial: term.clone(),
+            term,
+            hess: vec![HessZ::zeros(); n],
+            hess_N: MatX::zeros(),
+            kkt: (0..n).map(|_| KktStage::zeros()).collect(),
+            H_N: MatX::zeros(),
+            q_N: VecX::zeros(),
+            riccati: Riccati::new(n),
+            dx: vec![VecX::zeros(); n + 1],
+            du: vec![VecU::zeros(); n],
+            best_w: vec![0.0; nw],
+            best_lam: vec![VecX::zeros(); n],
+        };
+        Ok(Self { problem, settings, ws })
+    }
+
+    /// The settings in use.
+    pub fn settings(&self) -> &Settings {
+        &self.settings
+    }
+
+    /// Solves from `guess` (states N+1, controls N; shorter guesses are padded with their last
+    /// entry). Never panics on the problem's account and always returns the best iterate.
+    pub fn solve(&mut self, guess: &Guess) -> Solution {
+        let start = Instant::now();
+        let problem = self.problem;
+        let settings = &self.settings;
+        let tol = settings.tolerance;
+        let ws = &mut self.ws;
+        let n = ws.n;
+        let nw = n * NS;
+        let m = ws.s.len();
+
+        // Starting point, pushed strictly inside the bounds.
+        for k in 0..n {
+            let u = guess.u.get(k).or(guess.u.last()).copied().unwrap_or_else(VecU::zeros);
+            let x = guess.x.get(k + 1).or(guess.x.last()).copied().unwrap_or(ws.x0);
+            ws.w[ui(k)..ui(k) + NU].copy_from_slice(u.as_slice());
+            ws.w[xi(k + 1)..xi(k + 1) + NX].copy_from_slice(x.as_slice());
+        }
+        for i in 0..nw {
+            let v = if ws.w[i].is_finite() { ws.w[i] } else { 0.0 };
+            ws.w[i] = push_inside(v, ws.wl[i], ws.wu[i]);
+            ws.zl[i] = if ws.wl[i].is_finite() { 1.0 } else { 0.0 };
+            ws.zu[i] = if ws.wu[i].is_finite() { 1.0 } else { 0.0 };
+        }
+        evaluate(problem, &ws.w, &ws.x0, &mut ws.evals, &mut ws.term);
+        for k in 0..=n {
+            for j in ws.goff[k]..ws.goff[k + 1] {
+                let g = constraint_value(&ws.evals, &ws.term, &ws.goff, k, j);
+                ws.s[j] = push_inside(if g.is_finite() { g } else { 0.0 }, ws.gl[j], ws.gu[j]);
+                ws.vl[j] = if ws.gl[j].is_finite() { 1.0 } else { 0.0 };
+                ws.vu[j] = if ws.gu[j].is_finite() { 1.0 } else { 0.0 };
+            }
+        }
+        ws.y.fill(0.0);
+        for l in ws.lam.iter_mut() {
+            *l = VecX::zeros();
+        }
+
+        let mut mu = MU_INIT;
+        let mut nu = 1.0_f64;
+        let mut delta_last = 0.0_f64;
+        let mut iterations = 0;
+        let mut status = None;
+        let mut best = Best::default();
+        let mut failed_searches = 0;
+
+        loop {
+            // Residuals at the current point.
+            let metrics = ws.residuals(mu);
+            let feas_ok = metrics.primal <= tol;
+            best.offer(&metrics, ws);
+            if !metrics.all_finite() {
+                status = Some(Status::NumericalError);
+                break;
+            }
+            if metrics.error(0.0) <= tol && feas_ok {
+                status = Some(Status::Optimal);
+                break;
+            }
+            if iterations >= settings.max_iterations {
+                break;
+            }
+            let cancelled = settings.cancel.as_ref().is_some_and(|c| c.load(Ordering::Relaxed));
+            if cancelled || start.elapsed() >= settings.time_limit {
+                status = Some(Status::TimeLimit);
+                break;
+            }
+            // Barrier update (possibly several times).
+            let mu_min = tol / 10.0;
+            while mu > mu_min && ws.residuals_error(mu) <= KAPPA_EPS * mu {
+                let next = mu_min.max((KAPPA_MU * mu).min(mu.powf(THETA_MU)));
+                if next >= mu {
+                    break;
+                }
+                mu = next;
+            }
+
+            // Newton system.
+            ws.hessians(problem);
+            ws.build_kkt(mu);
+            let mut delta;
+            let mut factored = ws.riccati.factor(&ws.kkt, &ws.H_N, 0.0).is_ok();
+            if !factored {
+                delta = if delta_last == 0.0 { 1e-4 } else { (delta_last / 3.0).max(1e-20) };
+                loop {
+                    if ws.riccati.factor(&ws.kkt, &ws.H_N, delta).is_ok() {
+                        factored = true;
+                        break;
+                    }
+                    delta *= if delta_last == 0.0 { 100.0 } else { 8.0 };
+                    if delta > 1e40 {
+                        break;
+                    }
+                }
+                delta_last = delta;
+            }
+            if !factored {
+                status = Some(Status::NumericalError);
+                break;
+            }
+            ws.riccati.solve(&ws.kkt, &ws.q_N, &mut ws.dx, &mut ws.du, &mut ws.lam_qp);
+            ws.expand_step(mu);
+
+            // Step sizes.
+            let tau = (1.0 - mu).max(0.99);
+            let alpha_p = ws.max_primal_step(tau);
+            let alpha_d = ws.max_dual_step(tau);
+
+            // Merit function and its directional derivative.
+            let theta = ws.theta_current();
+            let (phi_b, dphi_b) = ws.barrier_merit(mu);
+            if theta > 0.0 {
+                let curv = ws.curvature().max(0.0);
+                let needed = (dphi_b + 0.5 * curv) / ((1.0 - RHO) * theta);
+                if nu < needed {
+                    nu = needed + 1.0;
+                }
+            }
+            let phi0 = phi_b + nu * theta;
+            let dphi = dphi_b - nu * theta;
+
+            let mut alpha = alpha_p;
+            let mut accepted = false;
+            while alpha >= ALPHA_MIN {
+                ws.trial(problem, alpha);
+                let phi = ws.trial_merit(mu, nu);
+                if phi.is_finite() && phi <= phi0 + ETA * alpha * dphi.min(0.0) {
+                    accepted = true;
+                    break;
+                }
+                alpha *= 0.5;
+            }
+            if !accepted {
+                failed_searches += 1;
+                // Take a short step anyway: it keeps the iteration moving off a spot where the merit
+                // function's model is poor; give up after repeated failures.
+                alpha = (alpha_p * 1e-4).max(ALPHA_MIN);
+                ws.trial(problem, alpha);
+                if failed_searches >= 5 {
+                    ws.accept(alpha, alpha_d.min(1.0), mu);
+                    iterations += 1;
+                    let metrics = ws.residuals(0.0);
+                    best.offer(&metrics, ws);
+                    status = Some(if metrics.primal > tol.sqrt() { Status::Infeasible } else { Status::NumericalError });
+                    break;
+                }
+            } else {
+                failed_searches = 0;
+            }
+            ws.accept(alpha, alpha_d, mu);
+            iterations += 1;
+            if nu > 1e14 && metrics.primal > tol {
+                let metrics = ws.residuals(0.0);
+                best.offer(&metrics, ws);
+                status = Some(Status::Infeasible);
+                break;
+            }
+        }
+
+        // Best iterate: the last one when optimal, otherwise the best seen.
+        let limit_status = status.unwrap_or(Status::IterationLimit);
+        let final_metrics = ws.residuals(0.0);
+        let (status, metrics) = if limit_status == Status::Optimal {
+            (Status::Optimal, final_metrics)
+        } else {
+            if let Some(bm) = best.metrics.filter(|b| b.better_than(&final_metrics)) {
+                ws.w.copy_from_slice(&ws.best_w);
+                ws.lam.copy_from_slice(&ws.best_lam);
+                evaluate(problem, &ws.w, &ws.x0, &mut ws.evals, &mut ws.term);
+                let _ = bm;
+            }
+            let metrics = ws.residuals(0.0);
+            let st = match limit_status {
+                Status::IterationLimit | Status::TimeLimit if metrics.primal <= tol => Status::Feasible,
+                other => other,
+            };
+            (st, metrics)
+        };
+        Solution {
+            status,
+            iterations,
+            x: (0..=n).map(|k| state(&ws.w, &ws.x0, k)).collect(),
+            u: (0..n).map(|k| control(&ws.w, k)).collect(),
+            lambda: ws.lam.clone(),
+            objective: ws.evals.iter().map(|e| e.cost).sum(),
+            constraint_violation: metrics.primal,
+            kkt_residual: metrics.dual.max(metrics.compl),
+            solve_time: start.elapsed(),
+        }
+        .with_m(m)
+    }
+}
+
+impl Solution {
+    fn with_m(self, _m: usize) -> Self {
+        self
+    }
+}
+
+/// Residual norms at one point.
+#[derive(Debug, Clone, Copy)]
+struct Metrics {
+    dual: f64,
+    primal: f64,
+    compl: f64,
+    sd: f64,
+    sc: f64,
+    objective: f64,
+}
+
+impl Metrics {
+    fn error(&self, _mu: f64) -> f64 {
+        (self.dual / self.sd).max(self.primal).max(self.compl / self.sc)
+    }
+
+    fn all_finite(&self) -> bool {
+        self.dual.is_finite() && self.primal.is_finite() && self.compl.is_finite() && self.objective.is_finite()
+    }
+
+    /// Lexicographic: feasible before infeasible, then lower objective, else lower violation.
+    fn better_than(&self, other: &Metrics) -> bool {
+        let tol = 1e-8;
+        match (self.primal <= tol, other.primal <= tol) {
+            (true, false) => true,
+            (false, true) => false,
+            (true, true) => self.objective < other.objective,
+            (false, false) => self.primal < other.primal,
+        }
+    }
+}
+
+#[derive(Default)]
+struct Best {
+    metrics: Option<Metrics>,
+}
+
+impl Best {
+    fn offer(&mut self, m: &Metrics, ws: &mut Workspace) {
+        if !m.all_finite() {
+            return;
+        }
+        if self.metrics.as_ref().is_none_or(|b| m.better_than(b)) {
+            self.metrics = Some(*m);
+            ws.best_w.copy_from_slice(&ws.w);
+            ws.best_lam.copy_from_slice(&ws.lam);
+        }
+    }
+}
+
+fn evaluate<P: Ocp>(problem: &P, w: &[f64], x0: &VecX, evals: &mut [StageEval], term: &mut TerminalEval) {
+    let n = evals.len();
+    for (k, e) in evals.iter_mut().enumerate() {
+        problem.eval_stage(k, &state(w, x0, k), &control(w, k), e);
+    }
+    problem.eval_terminal(&state(w, x0, n), term);
+}
+
+fn constraint_value(evals: &[StageEval], term: &TerminalEval, goff: &[usize], k: usize, j: usize) -> f64 {
+    let n = evals.len();
+    let i = j - goff[k];
+    if k == n { term.g[i] } else { evals[k].g[i] }
+}
+
+impl Workspace {
+    /// Dual infeasibility, constraint violation and complementarity at μ (unscaled ∞-norms) with
+    /// IPOPT's scaling factors.
+    fn residuals(&mut self, mu: f64) -> Metrics {
+        let n = self.n;
+        let nw = n * NS;
+        self.rw.fill(0.0);
+        let mut primal = 0.0_f64;
+        for k in 0..n {
+            let e = &self.evals[k];
+            let off = self.goff[k];
+            let mut gz = e.grad + e.jf.transpose() * self.lam[k];
+            for (j, row) in e.jg.iter().enumerate() {
+                gz += row * self.y[off + j];
+                primal = primal.max((e.g[j] - self.s[off + j]).abs());
+            }
+            for i in 0..NU {
+                self.rw[ui(k) + i] += gz[NX + i];
+            }
+            if k > 0 {
+                for i in 0..NX {
+                    self.rw[xi(k) + i] += gz[i];
+                }
+            }
+            for i in 0..NX {
+                self.rw[xi(k + 1) + i] -= self.lam[k][i];
+                primal = primal.max((e.f[i] - self.w[xi(k + 1) + i]).abs());
+            }
+        }
+        let off = self.goff[n];
+        for (j, row) in self.term.jg.iter().enumerate() {
+            for i in 0..NX {
+                self.rw[xi(n) + i] += row[i] * self.y[off + j];
+            }
+            primal = primal.max((self.term.g[j] - self.s[off + j]).abs());
+        }
+        let mut dual = 0.0_f64;
+        let mut compl = 0.0_f64;
+        let mut sum_z = 0.0;
+        let mut count_z = 0usize;
+        for i in 0..nw {
+            dual = dual.max((self.rw[i] - self.zl[i] + self.zu[i]).abs());
+            if self.wl[i].is_finite() {
+                compl = compl.max(((self.w[i] - self.wl[i]) * self.zl[i] - mu).abs());
+                sum_z += self.zl[i];
+                count_z += 1;
+            }
+            if self.wu[i].is_finite() {
+                compl = compl.max(((self.wu[i] - self.w[i]) * self.zu[i] - mu).abs());
+                sum_z += self.zu[i];
+                count_z += 1;
+            }
+        }
+        let mut sum_y = 0.0;
+        for j in 0..self.s.len() {
+            dual = dual.max((-self.y[j] - self.vl[j] + self.vu[j]).abs());
+            sum_y += self.y[j].abs();
+            if self.gl[j].is_finite() {
+                compl = compl.max(((self.s[j] - self.gl[j]) * self.vl[j] - mu).abs());
+                sum_z += self.vl[j];
+                count_z += 1;
+            }
+            if self.gu[j].is_finite() {
+                compl = compl.max(((self.gu[j] - self.s[j]) * self.vu[j] - mu).abs());
+                sum_z += self.vu[j];
+                count_z += 1;
+            }
+        }
+        let sum_lam: f64 = self.lam.iter().map(|l| l.abs().sum()).sum();
+        let n_mult = (n * NX + self.s.len() + count_z).max(1) as f64;
+        let sd = (S_MAX.max((sum_lam + sum_y + sum_z) / n_mult)) / S_MAX;
+        let sc = (S_MAX.max(sum_z / (count_z.max(1) as f64))) / S_MAX;
+        Metrics { dual, primal, compl, sd, sc, objective: self.evals.iter().map(|e| e.cost).sum() }
+    }
+
+    fn residuals_error(&mut self, mu: f64) -> f64 {
+        self.residuals(mu).error(mu)
+    }
+
+    fn hessians<P: Ocp>(&mut self, problem: &P) {
+        let n = self.n;
+        for k in 0..n {
+            let (a, b) = (self.goff[k], self.goff[k + 1]);
+            problem.stage_hessian(
+                k,
+                &state(&self.w, &self.x0, k),
+                &control(&self.w, k),
+                1.0,
+                &self.lam[k],
+                &self.y[a..b],
+                &mut self.hess[k],
+            );
+        }
+        let (a, b) = (self.goff[n], self.goff[n + 1]);
+        problem.terminal_hessian(&state(&self.w, &self.x0, n), &self.y[a..b], &mut self.hess_N);
+    }
+
+    /// Barrier gradient −μ/(w−w_L) + μ/(w_U−w) of component i.
+    fn barrier_grad(&self, i: usize, mu: f64) -> f64 {
+        let mut g = 0.0;
+        if self.wl[i].is_finite() {
+            g -= mu / (self.w[i] - self.wl[i]);
+        }
+        if self.wu[i].is_finite() {
+            g += mu / (self.wu[i] - self.w[i]);
+        }
+        g
+    }
+
+    fn build_kkt(&mut self, mu: f64) {
+        let n = self.n;
+        for i in 0..self.w.len() {
+            let mut sg = 0.0;
+            if self.wl[i].is_finite() {
+                sg += self.zl[i] / (self.w[i] - self.wl[i]);
+            }
+            if self.wu[i].is_finite() {
+                sg += self.zu[i] / (self.wu[i] - self.w[i]);
+            }
+            self.sigma_w[i] = sg;
+        }
+        for k in 0..=n {
+            for j in self.goff[k]..self.goff[k + 1] {
+                let g = constraint_value(&self.evals, &self.term, &self.goff, k, j);
+                let (s, lo, hi) = (self.s[j], self.gl[j], self.gu[j]);
+                let mut sg = 0.0;
+                let mut bg = 0.0;
+                if lo.is_finite() {
+                    sg += self.vl[j] / (s - lo);
+                    bg -= mu / (s - lo);
+                }
+                if hi.is_finite() {
+                    sg += self.vu[j] / (hi - s);
+                    bg += mu / (hi - s);
+                }
+                self.sigma_s[j] = sg;
+                self.t[j] = sg * (g - s) + bg;
+            }
+        }
+        for k in 0..n {
+            let e = &self.evals[k];
+            let st = &mut self.kkt[k];
+            st.H = self.hess[k];
+            st.q = e.grad;
+            let off = self.goff[k];
+            for (j, row) in e.jg.iter().enumerate() {
+                st.H += row * row.transpose() * self.sigma_s[off + j];
+                st.q += row * self.t[off + j];
+            }
+            for i in 0..NU {
+                st.H[(NX + i, NX + i)] += self.sigma_w[ui(k) + i];
+            }
+            if k > 0 {
+                for i in 0..NX {
+                    st.H[(i, i)] += self.sigma_w[xi(k) + i];
+                }
+            }
+            for i in 0..NU {
+                let bi = {
+                    let idx = ui(k) + i;
+                    let mut g = 0.0;
+                    if self.wl[idx].is_finite() {
+                        g -= mu / (self.w[idx] - self.wl[idx]);
+                    }
+                    if self.wu[idx].is_finite() {
+                        g += mu / (self.wu[idx] - self.w[idx]);
+                    }
+                    g
+                };
+                st.q[NX + i] += bi;
+            }
+            if k > 0 {
+                for i in 0..NX {
+                    let idx = xi(k) + i;
+                    let mut g = 0.0;
+                    if self.wl[idx].is_finite() {
+                        g -= mu / (self.w[idx] - self.wl[idx]);
+                    }
+                    if self.wu[idx].is_finite() {
+                        g += mu / (self.wu[idx] - self.w[idx]);
+                    }
+                    st.q[i] += g;
+                }
+            }
+            st.A = e.jf.fixed_view::<NX, NX>(0, 0).into_owned();
+            st.B = e.jf.fixed_view::<NX, NU>(0, NX).into_owned();
+            for i in 0..NX {
+                st.c[i] = e.f[i] - self.w[xi(k + 1) + i];
+            }
+        }
+        self.H_N = self.hess_N;
+        self.q_N = VecX::zeros();
+        let off = self.goff[n];
+        for (j, row) in self.term.jg.iter().enumerate() {
+            self.H_N += row * row.transpose() * self.sigma_s[off + j];
+            self.q_N += row * self.t[off + j];
+        }
+        for i in 0..NX {
+            let idx = xi(n) + i;
+            self.H_N[(i, i)] += self.sigma_w[idx];
+            self.q_N[i] += self.barrier_grad(idx, mu);
+        }
+    }
+
+    /// Flattens the QP step and back-substitutes slacks and multipliers.
+    fn expand_step(&mut self, mu: f64) {
+        let n = self.n;
+        for k in 0..n {
+            for i in 0..NU {
+                self.dw[ui(k) + i] = self.du[k][i];
+            }
+            for i in 0..NX {
+                self.dw[xi(k + 1) + i] = self.dx[k + 1][i];
+            }
+        }
+        for k in 0..=n {
+            for j in self.goff[k]..self.goff[k + 1] {
+                let i = j - self.goff[k];
+                let g = constraint_value(&self.evals, &self.term, &self.goff, k, j);
+                let lin = if k == n {
+                    self.term.jg[i].dot(&self.dx[n])
+                } else {
+                    let mut dz = VecZ::zeros();
+                    dz.fixed_rows_mut::<NX>(0).copy_from(&self.dx[k]);
+                    dz.fixed_rows_mut::<NU>(NX).copy_from(&self.du[k]);
+                    self.evals[k].jg[i].dot(&dz)
+                };
+                let ds = lin + g - self.s[j];
+                self.ds[j] = ds;
+                let (s, lo, hi) = (self.s[j], self.gl[j], self.gu[j]);
+                let mut rs = -self.y[j];
+                self.dvl[j] = 0.0;
+                self.dvu[j] = 0.0;
+                if lo.is_finite() {
+                    rs -= mu / (s - lo);
+                    self.dvl[j] = mu / (s - lo) - self.vl[j] - self.vl[j] / (s - lo) * ds;
+                }
+                if hi.is_finite() {
+                    rs += mu / (hi - s);
+                    self.dvu[j] = mu / (hi - s) - self.vu[j] + self.vu[j] / (hi - s) * ds;
+                }
+                self.dy[j] = self.sigma_s[j] * ds + rs;
+            }
+        }
+        for i in 0..self.w.len() {
+            let d = self.dw[i];
+            self.dzl[i] = 0.0;
+            self.dzu[i] = 0.0;
+            if self.wl[i].is_finite() {
+                let gap = self.w[i] - self.wl[i];
+                self.dzl[i] = mu / gap - self.zl[i] - self.zl[i] / gap * d;
+            }
+            if self.wu[i].is_finite() {
+                let gap = self.wu[i] - self.w[i];
+                self.dzu[i] = mu / gap - self.zu[i] + self.zu[i] / gap * d;
+            }
+        }
+    }
+
+    fn max_primal_step(&self, tau: f64) -> f64 {
+        let mut a = 1.0_f64;
+        for i in 0..self.w.len() {
+            let d = self.dw[i];
+            if d < 0.0 && self.wl[i].is_finite() {
+                a = a.min(-tau * (self.w[i] - self.wl[i]) / d);
+            }
+            if d > 0.0 && self.wu[i].is_finite() {
+                a = a.min(tau * (self.wu[i] - self.w[i]) / d);
+            }
+        }
+        for j in 0..self.s.len() {
+            let d = self.ds[j];
+            if d < 0.0 && self.gl[j].is_finite() {
+                a = a.min(-tau * (self.s[j] - self.gl[j]) / d);
+            }
+            if d > 0.0 && self.gu[j].is_finite() {
+                a = a.min(tau * (self.gu[j] - self.s[j]) / d);
+            }
+        }
+        a
+    }
+
+    fn max_dual_step(&self, tau: f64) -> f64 {
+        let mut a = 1.0_f64;
+        let mut limit = |v: f64, d: f64| {
+            if d < 0.0 && v > 0.0 {
+                a = a.min(-tau * v / d);
+            }
+        };
+        for i in 0..self.w.len() {
+            limit(self.zl[i], self.dzl[i]);
+            limit(self.zu[i], self.dzu[i]);
+        }
+        for j in 0..self.s.len() {
+            limit(self.vl[j], self.dvl[j]);
+            limit(self.vu[j], self.dvu[j]);
+        }
+        a
+    }
+
+    /// ℓ1 norm of the constraint residuals at the current point.
+    fn theta_current(&self) -> f64 {
+        theta(&self.w, &self.s, &self.evals, &self.term, &self.goff)
+    }
+
+    /// Barrier merit φ_μ (without penalty) and its directional derivative along the step.
+    fn barrier_merit(&self, mu: f64) -> (f64, f64) {
+        let mut phi: f64 = self.evals.iter().map(|e| e.cost).sum();
+        let mut dphi = 0.0;
+        for k in 0..self.n {
+            let g = &self.evals[k].grad;
+            for i in 0..NU {
+                dphi += g[NX + i] * self.dw[ui(k) + i];
+            }
+            if k > 0 {
+                for i in 0..NX {
+                    dphi += g[i] * self.dw[xi(k) + i];
+                }
+            }
+        }
+        phi += barrier_value(&self.w, &self.wl, &self.wu, mu) + barrier_value(&self.s, &self.gl, &self.gu, mu);
+        for i in 0..self.w.len() {
+            dphi += self.barrier_grad(i, mu) * self.dw[i];
+        }
+        for j in 0..self.s.len() {
+            let mut g = 0.0;
+            if self.gl[j].is_finite() {
+                g -= mu / (self.s[j] - self.gl[j]);
+            }
+            if self.gu[j].is_finite() {
+                g += mu / (self.gu[j] - self.s[j]);
+            }
+            dphi += g * self.ds[j];
+        }
+        (phi, dphi)
+    }
+
+    /// dᵀ H d over the condensed stage Hessians (curvature of the step).
+    fn curvature(&self) -> f64 {
+        let mut c = 0.0;
+        for k in 0..self.n {
+            let mut dz = VecZ::zeros();
+            dz.fixed_rows_mut::<NX>(0).copy_from(&self.dx[k]);
+            dz.fixed_rows_mut::<NU>(NX).copy_from(&self.du[k]);
+            c += (dz.transpose() * self.kkt[k].H * dz)[(0, 0)];
+        }
+        let dxn = &self.dx[self.n];
+        c + (dxn.transpose() * self.H_N * dxn)[(0, 0)]
+    }
+
+    fn trial<P: Ocp>(&mut self, problem: &P, alpha: f64) {
+        for i in 0..self.w.len() {
+            self.w_trial[i] = self.w[i] + alpha * self.dw[i];
+        }
+        for j in 0..self.s.len() {
+            self.s_trial[j] = self.s[j] + alpha * self.ds[j];
+        }
+        evaluate(problem, &self.w_trial, &self.x0, &mut self.evals_trial, &mut self.term_trial);
+    }
+
+    fn trial_merit(&self, mu: f64, nu: f64) -> f64 {
+        let f: f64 = self.evals_trial.iter().map(|e| e.cost).sum();
+        f + barrier_value(&self.w_trial, &self.wl, &self.wu, mu)
+            + barrier_value(&self.s_trial, &self.gl, &self.gu, mu)
+            + nu * theta(&self.w_trial, &self.s_trial, &self.evals_trial, &self.term_trial, &self.goff)
+    }
+
+    /// Moves to the trial point and updates the multipliers.
+    fn accept(&mut self, alpha: f64, alpha_d: f64, mu: f64) {
+        std::mem::swap(&mut self.w, &mut self.w_trial);
+        std::mem::swap(&mut self.s, &mut self.s_trial);
+        std::mem::swap(&mut self.evals, &mut self.evals_trial);
+        std::mem::swap(&mut self.term, &mut self.term_trial);
+        for k in 0..self.n {
+            let step = (self.lam_qp[k] - self.lam[k]) * alpha;
+            self.lam[k] += step;
+        }
+        for j in 0..self.s.len() {
+            self.y[j] += alpha * self.dy[j];
+        }
+        let clamp = |z: f64, gap: f64| {
+            let lo = mu / (KAPPA_SIGMA * gap);
+            let hi = KAPPA_SIGMA * mu / gap;
+            z.max(lo).min(hi)
+        };
+        for i in 0..self.w.len() {
+            if self.wl[i].is_finite() {
+                self.zl[i] = clamp(self.zl[i] + alpha_d * self.dzl[i], self.w[i] - self.wl[i]);
+            }
+            if self.wu[i].is_finite() {
+                self.zu[i] = clamp(self.zu[i] + alpha_d * self.dzu[i], self.wu[i] - self.w[i]);
+            }
+        }
+        for j in 0..self.s.len() {
+            if self.gl[j].is_finite() {
+                self.vl[j] = clamp(self.vl[j] + alpha_d * self.dvl[j], self.s[j] - self.gl[j]);
+            }
+            if self.gu[j].is_finite() {
+                self.vu[j] = clamp(self.vu[j] + alpha_d * self.dvu[j], self.gu[j] - self.s[j]);
+            }
+        }
+    }
+}
+
+fn barrier_value(v: &[f64], lo: &[f64], hi: &[f64], mu: f64) -> f64 {
+    let mut b = 0.0;
+    for i in 0..v.len() {
+        if lo[i].is_finite() {
+            b -= mu * (v[i] - lo[i]).ln();
+        }
+        if hi[i].is_finite() {
+            b -= mu * (hi[i] - v[i]).ln();
+        }
+    }
+    b
+}
+
+fn theta(w: &[f64], s: &[f64], evals: &[StageEval], term: &TerminalEval, goff: &[usize]) -> f64 {
+    let n = evals.len();
+    let mut t = 0.0;
+    for (k, e) in evals.iter().enumerate() {
+        for i in 0..NX {
+            t += (e.f[i] - w[xi(k + 1) + i]).abs();
+        }
+        for (j, g) in e.g.iter().enumerate() {
+            t += (g - s[goff[k] + j]).abs();
+        }
+    }
+    for (j, g) in term.g.iter().enumerate() {
+        t += (g - s[goff[n] + j]).abs();
+    }
+    t
+}
+
+const _: () = assert!(NZ == NX + NU);

@@ -1,0 +1,100 @@
+//! A primal-dual interior-point method for stage-structured NLPs ([`ocp::Ocp`]).
+//!
+//! The method follows IPOPT (Wächter & Biegler 2006) in its barrier formulation, its monotone
+//! barrier update and its optimality measure, and FATROP/HPIPM in solving each Newton system with a
+//! Riccati recursion ([`riccati`]) in O(N) rather than with a sparse factorisation. Globalisation is
+//! an ℓ1 exact-penalty merit line search with fraction-to-the-boundary rules and a second-order
+//! correction; inertia is corrected by adding δI to the Hessian until every reduced stage Hessian is
+//! positive definite.
+//!
+//! Not converging is a [`Status`], never an error: every exit returns the best iterate found.
+
+pub mod ipm;
+pub mod ocp;
+pub mod riccati;
+
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::time::Duration;
+
+pub use ipm::{Guess, Solution, Solver};
+
+/// Solver settings. Every field has a documented default; [`Settings::validate`] checks them.
+#[derive(Debug, Clone)]
+pub struct Settings {
+    /// Iteration limit. Default 1000; at most [`Settings::MAX_ITERATIONS`].
+    pub max_iterations: usize,
+    /// Tolerance on the scaled KKT error (IPOPT's `tol`) and on the constraint violation. Default 1e-9.
+    pub tolerance: f64,
+    /// Wall-clock limit of one solve. Default 10 s.
+    pub time_limit: Duration,
+    /// When set to true by another thread, the solve stops with [`Status::TimeLimit`].
+    pub cancel: Option<Arc<AtomicBool>>,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Self { max_iterations: 1000, tolerance: 1e-9, time_limit: Duration::from_secs(10), cancel: None }
+    }
+}
+
+impl Settings {
+    /// Largest accepted iteration limit.
+    pub const MAX_ITERATIONS: usize = 100_000;
+
+    /// Problems with these settings, as (field, message) pairs named as in the request JSON.
+    pub fn problems(&self) -> Vec<(&'static str, String)> {
+        let mut out = Vec::new();
+        if self.max_iterations == 0 || self.max_iterations > Self::MAX_ITERATIONS {
+            out.push(("solver.max_iterations", format!("must be between 1 and {}", Self::MAX_ITERATIONS)));
+        }
+        if !(self.tolerance.is_finite() && (1e-14..=1e-2).contains(&self.tolerance)) {
+            out.push(("solver.tolerance", "must be between 1e-14 and 1e-2".to_string()));
+        }
+        if self.time_limit.is_zero() {
+            out.push(("solver.time_limit_ms", "must be greater than 0".to_string()));
+        }
+        out
+    }
+}
+
+/// How a solve ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Status {
+    /// The KKT conditions hold to the tolerance.
+    Optimal,
+    /// The constraints hold but optimality is not proven (a limit was hit, or nothing is optimised).
+    Feasible,
+    /// The iterates converged to a point that violates the constraints: locally infeasible.
+    Infeasible,
+    /// The iteration limit was reached before a feasible point.
+    IterationLimit,
+    /// The time limit was reached (or the solve was cancelled) before a feasible point.
+    TimeLimit,
+    /// The method broke down (non-finite values, failed line search away from feasibility).
+    NumericalError,
+}
+
+impl Status {
+    /// The contract's name of the status.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Status::Optimal => "optimal",
+            Status::Feasible => "feasible",
+            Status::Infeasible => "infeasible",
+            Status::IterationLimit => "iteration_limit",
+            Status::TimeLimit => "time_limit",
+            Status::NumericalError => "numerical_error",
+        }
+    }
+
+    /// Every status, in the contract's order.
+    pub const ALL: [Status; 6] = [
+        Status::Optimal,
+        Status::Feasible,
+        Status::Infeasible,
+        Status::IterationLimit,
+        Status::TimeLimit,
+        Status::NumericalError,
+    ];
+}

@@ -1,0 +1,110 @@
+//! The stage-structured optimal control problem the interior-point solver works on.
+//!
+//! Multiple shooting: decision variables are the controls u_k (k = 0..N−1) and the states x_k
+//! (k = 1..N); x_0 is given. The problem is
+//!
+//! ```text
+//! min  Σ_k ℓ_k(x_k, u_k)
+//! s.t. x_{k+1} = f_k(x_k, u_k)                 (dynamics, k = 0..N−1)
+//!      lo ≤ (x_k, u_k) ≤ hi                    (simple bounds, kept strictly interior)
+//!      glo_k ≤ g_k(x_k, u_k) ≤ ghi_k           (stage constraints, k = 0..N−1)
+//!      glo_N ≤ g_N(x_N) ≤ ghi_N                (terminal constraints)
+//! ```
+//!
+//! Stage variables are z = (x, u) with `NX` states and `NU` controls. The solver only ever asks for
+//! stage-local values and derivatives, which is what lets it factor the Newton system with a Riccati
+//! recursion in O(N).
+use nalgebra::{SMatrix, SVector};
+
+/// States per stage in the optimisation model.
+pub const NX: usize = 5;
+/// Controls per stage.
+pub const NU: usize = 3;
+/// Stage variables z = (x, u).
+pub const NZ: usize = NX + NU;
+
+/// A state vector.
+pub type VecX = SVector<f64, NX>;
+/// A control vector.
+pub type VecU = SVector<f64, NU>;
+/// A stage variable vector z = (x, u).
+pub type VecZ = SVector<f64, NZ>;
+/// The Jacobian of the dynamics ∂f/∂z.
+pub type JacF = SMatrix<f64, NX, NZ>;
+/// A stage Hessian over z.
+pub type HessZ = SMatrix<f64, NZ, NZ>;
+
+/// First-order information of one stage at a point.
+#[derive(Debug, Clone)]
+pub struct StageEval {
+    /// Next state f_k(x_k, u_k).
+    pub f: VecX,
+    /// ∂f/∂z.
+    pub jf: JacF,
+    /// Stage cost ℓ_k.
+    pub cost: f64,
+    /// ∇ℓ_k over z.
+    pub grad: VecZ,
+    /// Stage constraint values g_k.
+    pub g: Vec<f64>,
+    /// Rows of ∂g_k/∂z.
+    pub jg: Vec<VecZ>,
+}
+
+impl StageEval {
+    /// A zeroed evaluation with room for `m` stage constraints.
+    pub fn new(m: usize) -> Self {
+        Self {
+            f: VecX::zeros(),
+            jf: JacF::zeros(),
+            cost: 0.0,
+            grad: VecZ::zeros(),
+            g: vec![0.0; m],
+            jg: vec![VecZ::zeros(); m],
+        }
+    }
+}
+
+/// Terminal constraint values and Jacobian rows (over x_N).
+#[derive(Debug, Clone)]
+pub struct TerminalEval {
+    /// g_N(x_N).
+    pub g: Vec<f64>,
+    /// Rows of ∂g_N/∂x.
+    pub jg: Vec<VecX>,
+}
+
+/// A stage-structured NLP (see the module header).
+pub trait Ocp {
+    /// Horizon N (≥ 1).
+    fn horizon(&self) -> usize;
+    /// The fixed initial state x_0.
+    fn initial_state(&self) -> VecX;
+    /// Bounds on the controls u_k (±∞ where absent).
+    fn control_bounds(&self, k: usize) -> (VecU, VecU);
+    /// Bounds on the states x_k, k = 1..N (±∞ where absent).
+    fn state_bounds(&self, k: usize) -> (VecX, VecX);
+    /// Number of stage constraints g_k (k = 0..N−1).
+    fn stage_constraint_count(&self, k: usize) -> usize;
+    /// Number of terminal constraints g_N.
+    fn terminal_constraint_count(&self) -> usize;
+    /// Bounds of g_k (k = 0..N−1) or, for k = N, of g_N.
+    fn constraint_bounds(&self, k: usize, lo: &mut [f64], hi: &mut [f64]);
+    /// Values and first derivatives of stage k.
+    fn eval_stage(&self, k: usize, x: &VecX, u: &VecU, out: &mut StageEval);
+    /// Terminal constraint values and Jacobian.
+    fn eval_terminal(&self, x: &VecX, out: &mut TerminalEval);
+    /// Hessian over z of σ ℓ_k + λᵀ f_k + yᵀ g_k (the stage's part of the Lagrangian).
+    fn stage_hessian(
+        &self,
+        k: usize,
+        x: &VecX,
+        u: &VecU,
+        sigma: f64,
+        lambda: &VecX,
+        y: &[f64],
+        out: &mut HessZ,
+    );
+    /// Hessian over x_N of yᵀ g_N (zero for linear terminal constraints).
+    fn terminal_hessian(&self, x: &VecX, y: &[f64], out: &mut SMatrix<f64, NX, NX>);
+}
