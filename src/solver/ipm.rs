@@ -38,9 +38,13 @@ const KAPPA_EPS: f64 = 10.0;
 const S_MAX: f64 = 100.0;
 /// Multipliers are kept within a factor κ_Σ of μ/slack.
 const KAPPA_SIGMA: f64 = 1e10;
-/// Armijo constant and merit-penalty margin.
+/// Filter line search constants (IPOPT's defaults).
 const ETA: f64 = 1e-4;
-const RHO: f64 = 0.1;
+const GAMMA_THETA: f64 = 1e-5;
+const GAMMA_PHI: f64 = 1e-8;
+const DELTA_SW: f64 = 1.0;
+const S_THETA: f64 = 1.1;
+const S_PHI: f64 = 2.3;
 /// Smallest step tried by the line search.
 const ALPHA_MIN: f64 = 1e-12;
 
@@ -117,6 +121,9 @@ struct Workspace {
     s_trial: Vec<f64>,
     sigma_s: Vec<f64>,
     t: Vec<f64>,
+    rg: Vec<f64>,
+    defect: Vec<VecX>,
+    best_s: Vec<f64>,
     // Dynamics multipliers and their new values from the QP.
     lam: Vec<VecX>,
     lam_qp: Vec<VecX>,
@@ -237,6 +244,9 @@ impl<'a, P: Ocp> Solver<'a, P> {
             s_trial: vec![0.0; m],
             sigma_s: vec![0.0; m],
             t: vec![0.0; m],
+            rg: vec![0.0; m],
+            defect: vec![VecX::zeros(); n],
+            best_s: vec![0.0; m],
             lam: vec![VecX::zeros(); n],
             lam_qp: vec![VecX::zeros(); n],
             evals_trial: evals.clone(),
@@ -272,7 +282,6 @@ impl<'a, P: Ocp> Solver<'a, P> {
         let ws = &mut self.ws;
         let n = ws.n;
         let nw = n * NS;
-        let m = ws.s.len();
 
         // Starting point, pushed strictly inside the bounds.
         for k in 0..n {
@@ -302,12 +311,15 @@ impl<'a, P: Ocp> Solver<'a, P> {
         }
 
         let mut mu = MU_INIT;
-        let mut nu = 1.0_f64;
+        let mut filter: Vec<(f64, f64)> = Vec::with_capacity(64);
+        let mut filter_mu = mu;
+        let theta_init = ws.theta_current();
         let mut delta_last = 0.0_f64;
         let mut iterations = 0;
         let mut status = None;
         let mut best = Best::default();
         let mut failed_searches = 0;
+        let trace = std::env::var_os("WHEELOPT_TRACE").is_some();
 
         loop {
             // Residuals at the current point.
@@ -342,8 +354,9 @@ impl<'a, P: Ocp> Solver<'a, P> {
 
             // Newton system.
             ws.hessians(problem);
+            ws.fill_rhs();
             ws.build_kkt(mu);
-            let mut delta;
+            let mut delta = 0.0;
             let mut factored = ws.riccati.factor(&ws.kkt, &ws.H_N, 0.0).is_ok();
             if !factored {
                 delta = if delta_last == 0.0 { 1e-4 } else { (delta_last / 3.0).max(1e-20) };
@@ -369,56 +382,99 @@ impl<'a, P: Ocp> Solver<'a, P> {
             // Step sizes.
             let tau = (1.0 - mu).max(0.99);
             let alpha_p = ws.max_primal_step(tau);
-            let alpha_d = ws.max_dual_step(tau);
 
-            // Merit function and its directional derivative.
+            // Filter line search (IPOPT's, without its restoration phase).
             let theta = ws.theta_current();
-            let (phi_b, dphi_b) = ws.barrier_merit(mu);
-            if theta > 0.0 {
-                let curv = ws.curvature().max(0.0);
-                let needed = (dphi_b + 0.5 * curv) / ((1.0 - RHO) * theta);
-                if nu < needed {
-                    nu = needed + 1.0;
-                }
+            let (phi, dphi) = ws.barrier_merit(mu);
+            if mu != filter_mu {
+                filter.clear();
+                filter_mu = mu;
             }
-            let phi0 = phi_b + nu * theta;
-            let dphi = dphi_b - nu * theta;
-
+            let theta_max = 1e4 * theta_init.max(1.0);
+            let theta_min = 1e-4 * theta_init.max(1.0);
+            let switching = |alpha: f64| dphi < 0.0 && alpha * (-dphi).powf(S_PHI) > DELTA_SW * theta.powf(S_THETA);
+            let acceptable = |filter: &[(f64, f64)], alpha: f64, th: f64, ph: f64| -> Option<bool> {
+                if !(th.is_finite() && ph.is_finite()) || th > theta_max {
+                    return None;
+                }
+                if filter.iter().any(|&(ft, fp)| th >= ft && ph >= fp) {
+                    return None;
+                }
+                if switching(alpha) && theta <= theta_min {
+                    (ph <= phi + ETA * alpha * dphi).then_some(true)
+                } else {
+                    (th <= (1.0 - GAMMA_THETA) * theta || ph <= phi - GAMMA_PHI * theta).then_some(false)
+                }
+            };
             let mut alpha = alpha_p;
-            let mut accepted = false;
+            let mut accepted = None;
+            let mut first = true;
+            let mut best_theta = (f64::INFINITY, alpha_p);
             while alpha >= ALPHA_MIN {
                 ws.trial(problem, alpha);
-                let phi = ws.trial_merit(mu, nu);
-                if phi.is_finite() && phi <= phi0 + ETA * alpha * dphi.min(0.0) {
-                    accepted = true;
+                let (th, ph) = ws.trial_measures(mu);
+                if th < best_theta.0 {
+                    best_theta = (th, alpha);
+                }
+                if let Some(f_type) = acceptable(&filter, alpha, th, ph) {
+                    accepted = Some(f_type);
                     break;
                 }
+                if first && th >= theta && th.is_finite() {
+                    // Second-order correction of the constraint residuals, same factorisation.
+                    ws.soc_rhs(alpha);
+                    ws.build_kkt(mu);
+                    ws.riccati.solve(&ws.kkt, &ws.q_N, &mut ws.dx, &mut ws.du, &mut ws.lam_qp);
+                    ws.expand_step(mu);
+                    let a_soc = ws.max_primal_step(tau);
+                    ws.trial(problem, a_soc);
+                    let (th_s, ph_s) = ws.trial_measures(mu);
+                    if let Some(f_type) = acceptable(&filter, alpha, th_s, ph_s) {
+                        accepted = Some(f_type);
+                        alpha = a_soc;
+                        break;
+                    }
+                    // Back to the plain Newton step.
+                    ws.fill_rhs();
+                    ws.build_kkt(mu);
+                    ws.riccati.solve(&ws.kkt, &ws.q_N, &mut ws.dx, &mut ws.du, &mut ws.lam_qp);
+                    ws.expand_step(mu);
+                }
+                first = false;
                 alpha *= 0.5;
             }
-            if !accepted {
-                failed_searches += 1;
-                // Take a short step anyway: it keeps the iteration moving off a spot where the merit
-                // function's model is poor; give up after repeated failures.
-                alpha = (alpha_p * 1e-4).max(ALPHA_MIN);
-                ws.trial(problem, alpha);
-                if failed_searches >= 5 {
-                    ws.accept(alpha, alpha_d.min(1.0), mu);
-                    iterations += 1;
-                    let metrics = ws.residuals(0.0);
-                    best.offer(&metrics, ws);
-                    status = Some(if metrics.primal > tol.sqrt() { Status::Infeasible } else { Status::NumericalError });
-                    break;
+            let alpha_d = ws.max_dual_step(tau);
+            match accepted {
+                Some(f_type) => {
+                    failed_searches = 0;
+                    if !f_type {
+                        filter.push(((1.0 - GAMMA_THETA) * theta, phi - GAMMA_PHI * theta));
+                    }
                 }
-            } else {
-                failed_searches = 0;
+                None => {
+                    // No acceptable step: forget the filter and take the step that reduced the
+                    // infeasibility most; repeated failure ends the solve.
+                    failed_searches += 1;
+                    filter.clear();
+                    alpha = best_theta.1;
+                    ws.trial(problem, alpha);
+                    if failed_searches >= 10 {
+                        ws.accept(alpha, alpha_d, mu);
+                        iterations += 1;
+                        let metrics = ws.residuals(0.0);
+                        best.offer(&metrics, ws);
+                        status = Some(if metrics.primal > tol.sqrt() { Status::Infeasible } else { Status::NumericalError });
+                        break;
+                    }
+                }
             }
             ws.accept(alpha, alpha_d, mu);
             iterations += 1;
-            if nu > 1e14 && metrics.primal > tol {
-                let metrics = ws.residuals(0.0);
-                best.offer(&metrics, ws);
-                status = Some(Status::Infeasible);
-                break;
+            if trace {
+                eprintln!(
+                    "{iterations:4} mu={mu:.2e} err={:.2e} dual={:.2e} prim={:.2e} compl={:.2e} theta={theta:.2e} a={alpha:.2e} ap={alpha_p:.2e} ad={alpha_d:.2e} delta={delta:.1e} filt={} f={:.6}",
+                    metrics.error(0.0), metrics.dual, metrics.primal, metrics.compl, filter.len(), metrics.objective
+                );
             }
         }
 
@@ -428,11 +484,11 @@ impl<'a, P: Ocp> Solver<'a, P> {
         let (status, metrics) = if limit_status == Status::Optimal {
             (Status::Optimal, final_metrics)
         } else {
-            if let Some(bm) = best.metrics.filter(|b| b.better_than(&final_metrics)) {
+            if best.metrics.is_some_and(|b| b.better_than(&final_metrics)) {
                 ws.w.copy_from_slice(&ws.best_w);
+                ws.s.copy_from_slice(&ws.best_s);
                 ws.lam.copy_from_slice(&ws.best_lam);
                 evaluate(problem, &ws.w, &ws.x0, &mut ws.evals, &mut ws.term);
-                let _ = bm;
             }
             let metrics = ws.residuals(0.0);
             let st = match limit_status {
@@ -452,13 +508,6 @@ impl<'a, P: Ocp> Solver<'a, P> {
             kkt_residual: metrics.dual.max(metrics.compl),
             solve_time: start.elapsed(),
         }
-        .with_m(m)
-    }
-}
-
-impl Solution {
-    fn with_m(self, _m: usize) -> Self {
-        self
     }
 }
 
@@ -507,6 +556,7 @@ impl Best {
         if self.metrics.as_ref().is_none_or(|b| m.better_than(b)) {
             self.metrics = Some(*m);
             ws.best_w.copy_from_slice(&ws.w);
+            ws.best_s.copy_from_slice(&ws.s);
             ws.best_lam.copy_from_slice(&ws.lam);
         }
     }
@@ -649,7 +699,6 @@ impl Workspace {
         }
         for k in 0..=n {
             for j in self.goff[k]..self.goff[k + 1] {
-                let g = constraint_value(&self.evals, &self.term, &self.goff, k, j);
                 let (s, lo, hi) = (self.s[j], self.gl[j], self.gu[j]);
                 let mut sg = 0.0;
                 let mut bg = 0.0;
@@ -662,7 +711,7 @@ impl Workspace {
                     bg += mu / (hi - s);
                 }
                 self.sigma_s[j] = sg;
-                self.t[j] = sg * (g - s) + bg;
+                self.t[j] = sg * self.rg[j] + bg;
             }
         }
         for k in 0..n {
@@ -712,9 +761,7 @@ impl Workspace {
             }
             st.A = e.jf.fixed_view::<NX, NX>(0, 0).into_owned();
             st.B = e.jf.fixed_view::<NX, NU>(0, NX).into_owned();
-            for i in 0..NX {
-                st.c[i] = e.f[i] - self.w[xi(k + 1) + i];
-            }
+            st.c = self.defect[k];
         }
         self.H_N = self.hess_N;
         self.q_N = VecX::zeros();
@@ -744,7 +791,6 @@ impl Workspace {
         for k in 0..=n {
             for j in self.goff[k]..self.goff[k + 1] {
                 let i = j - self.goff[k];
-                let g = constraint_value(&self.evals, &self.term, &self.goff, k, j);
                 let lin = if k == n {
                     self.term.jg[i].dot(&self.dx[n])
                 } else {
@@ -753,7 +799,7 @@ impl Workspace {
                     dz.fixed_rows_mut::<NU>(NX).copy_from(&self.du[k]);
                     self.evals[k].jg[i].dot(&dz)
                 };
-                let ds = lin + g - self.s[j];
+                let ds = lin + self.rg[j];
                 self.ds[j] = ds;
                 let (s, lo, hi) = (self.s[j], self.gl[j], self.gu[j]);
                 let mut rs = -self.y[j];
@@ -863,19 +909,6 @@ impl Workspace {
         (phi, dphi)
     }
 
-    /// dᵀ H d over the condensed stage Hessians (curvature of the step).
-    fn curvature(&self) -> f64 {
-        let mut c = 0.0;
-        for k in 0..self.n {
-            let mut dz = VecZ::zeros();
-            dz.fixed_rows_mut::<NX>(0).copy_from(&self.dx[k]);
-            dz.fixed_rows_mut::<NU>(NX).copy_from(&self.du[k]);
-            c += (dz.transpose() * self.kkt[k].H * dz)[(0, 0)];
-        }
-        let dxn = &self.dx[self.n];
-        c + (dxn.transpose() * self.H_N * dxn)[(0, 0)]
-    }
-
     fn trial<P: Ocp>(&mut self, problem: &P, alpha: f64) {
         for i in 0..self.w.len() {
             self.w_trial[i] = self.w[i] + alpha * self.dw[i];
@@ -886,11 +919,45 @@ impl Workspace {
         evaluate(problem, &self.w_trial, &self.x0, &mut self.evals_trial, &mut self.term_trial);
     }
 
-    fn trial_merit(&self, mu: f64, nu: f64) -> f64 {
+    /// (θ, φ_μ) at the trial point.
+    fn trial_measures(&self, mu: f64) -> (f64, f64) {
         let f: f64 = self.evals_trial.iter().map(|e| e.cost).sum();
-        f + barrier_value(&self.w_trial, &self.wl, &self.wu, mu)
-            + barrier_value(&self.s_trial, &self.gl, &self.gu, mu)
-            + nu * theta(&self.w_trial, &self.s_trial, &self.evals_trial, &self.term_trial, &self.goff)
+        let phi = f + barrier_value(&self.w_trial, &self.wl, &self.wu, mu)
+            + barrier_value(&self.s_trial, &self.gl, &self.gu, mu);
+        (theta(&self.w_trial, &self.s_trial, &self.evals_trial, &self.term_trial, &self.goff), phi)
+    }
+
+    /// Residual right-hand sides of the Newton system at the current point: dynamics defects and
+    /// g − s.
+    fn fill_rhs(&mut self) {
+        let n = self.n;
+        for k in 0..n {
+            for i in 0..NX {
+                self.defect[k][i] = self.evals[k].f[i] - self.w[xi(k + 1) + i];
+            }
+        }
+        for k in 0..=n {
+            for j in self.goff[k]..self.goff[k + 1] {
+                self.rg[j] = constraint_value(&self.evals, &self.term, &self.goff, k, j) - self.s[j];
+            }
+        }
+    }
+
+    /// Second-order correction right-hand sides α·r(current) + r(trial).
+    fn soc_rhs(&mut self, alpha: f64) {
+        let n = self.n;
+        for k in 0..n {
+            for i in 0..NX {
+                let t = self.evals_trial[k].f[i] - self.w_trial[xi(k + 1) + i];
+                self.defect[k][i] = alpha * self.defect[k][i] + t;
+            }
+        }
+        for k in 0..=n {
+            for j in self.goff[k]..self.goff[k + 1] {
+                let t = constraint_value(&self.evals_trial, &self.term_trial, &self.goff, k, j) - self.s_trial[j];
+                self.rg[j] = alpha * self.rg[j] + t;
+            }
+        }
     }
 
     /// Moves to the trial point and updates the multipliers.
