@@ -11,8 +11,11 @@
 //! The numerical core (`model`, `problem`, `solver`, `guess`, `plan`) knows nothing of HTTP.
 #![warn(missing_docs)]
 
+pub mod api;
+pub mod config;
 pub mod guess;
 pub mod model;
 pub mod plan;
 pub mod problem;
 pub mod solver;
+pub mod sweep;

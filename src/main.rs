@@ -1,15 +1,39 @@
-use wheelopt::problem::*;
-use wheelopt::solver::Settings;
-fn main() {
-    let a: Vec<f64> = std::env::args().skip(1).map(|s| s.parse().unwrap()).collect();
-    let spec = ProblemSpec {
-        start: Pose { x: a[0], y: a[1], heading: a[2] },
-        goal: Pose { x: a[3], y: a[4], heading: a[5] },
-        energy_weight: a[6],
-        time_weight: a[7],
-        ..Default::default()
+use clap::Parser;
+use std::process::ExitCode;
+use wheelopt::api::cli::{self, Cli, Command};
+
+fn main() -> ExitCode {
+    let args = Cli::parse();
+    let result = match args.command.unwrap_or(Command::Serve) {
+        Command::Openapi => {
+            print!("{}", wheelopt::api::openapi::document());
+            Ok(())
+        }
+        Command::Solve { file } => cli::solve_file(&file).map(|out| println!("{out}")),
+        Command::Sweep { file } => cli::sweep_file(&file).map(|out| println!("{out}")),
+        command @ (Command::Serve | Command::Healthcheck) => {
+            let runtime = match tokio::runtime::Builder::new_multi_thread().enable_all().build() {
+                Ok(rt) => rt,
+                Err(e) => {
+                    eprintln!("wheelopt: cannot start the runtime: {e}");
+                    return ExitCode::FAILURE;
+                }
+            };
+            if matches!(command, Command::Healthcheck) {
+                let mut addr = args.config.addr;
+                if addr.ip().is_unspecified() {
+                    addr.set_ip(std::net::Ipv4Addr::LOCALHOST.into());
+                }
+                return if runtime.block_on(cli::probe(addr)) { ExitCode::SUCCESS } else { ExitCode::FAILURE };
+            }
+            runtime.block_on(cli::serve(args.config))
+        }
     };
-    let p = Problem::new(spec).unwrap();
-    let plan = wheelopt::plan::solve(&p, Settings::default(), None).unwrap();
-    println!("{:?} tf={:.4} E={:.4} z={:.4} it={} t={:?} viol={:e} kkt={:e}", plan.status, plan.t_f, plan.e_optimal, plan.objective, plan.solver.iterations, plan.solver.solve_time, plan.solver.constraint_violation, plan.solver.kkt_residual);
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("wheelopt: {e}");
+            ExitCode::from(2)
+        }
+    }
 }

@@ -18,7 +18,6 @@ use super::ocp::{HessZ, NU, NX, NZ, Ocp, StageEval, TerminalEval, VecU, VecX, Ve
 use super::riccati::{KktStage, Riccati};
 use super::{Settings, Status};
 use nalgebra::SMatrix;
-use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 type MatX = SMatrix<f64, NX, NX>;
@@ -337,7 +336,7 @@ impl<'a, P: Ocp> Solver<'a, P> {
             if iterations >= settings.max_iterations {
                 break;
             }
-            let cancelled = settings.cancel.as_ref().is_some_and(|c| c.load(Ordering::Relaxed));
+            let cancelled = settings.cancelled();
             if cancelled || start.elapsed() >= settings.time_limit {
                 status = Some(Status::TimeLimit);
                 break;

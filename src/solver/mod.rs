@@ -28,19 +28,25 @@ pub struct Settings {
     pub tolerance: f64,
     /// Wall-clock limit of one solve. Default 10 s.
     pub time_limit: Duration,
-    /// When set to true by another thread, the solve stops with [`Status::TimeLimit`].
-    pub cancel: Option<Arc<AtomicBool>>,
+    /// Cancellation flags: when any is set by another thread, the solve stops at its next
+    /// iteration with [`Status::TimeLimit`] (or `feasible` if its best iterate is). Default none.
+    pub cancel: Vec<Arc<AtomicBool>>,
 }
 
 impl Default for Settings {
     fn default() -> Self {
-        Self { max_iterations: 1000, tolerance: 1e-9, time_limit: Duration::from_secs(10), cancel: None }
+        Self { max_iterations: 1000, tolerance: 1e-9, time_limit: Duration::from_secs(10), cancel: Vec::new() }
     }
 }
 
 impl Settings {
     /// Largest accepted iteration limit.
     pub const MAX_ITERATIONS: usize = 100_000;
+
+    /// Whether any cancellation flag is set.
+    pub fn cancelled(&self) -> bool {
+        self.cancel.iter().any(|c| c.load(std::sync::atomic::Ordering::Relaxed))
+    }
 
     /// Problems with these settings, as (field, message) pairs named as in the request JSON.
     pub fn problems(&self) -> Vec<(&'static str, String)> {

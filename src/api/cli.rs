@@ -1,0 +1,214 @@
+//! The command line: `serve` (default), `solve FILE|-`, `sweep FILE|-`, `openapi`.
+use super::dto::{SolveRequest, SolveResponse, SweepRequest, SweepResponse, ValidationError};
+use super::http::{AppState, app};
+use super::sweep::{point_of, summarize, validate_sweep};
+use crate::config::{Config, LogFormat};
+use crate::plan;
+use clap::{Parser, Subcommand};
+use std::io::{IsTerminal, Read};
+use std::sync::atomic::Ordering;
+use std::time::{Duration, Instant};
+
+/// Time-energy optimal motions for differential-drive robots.
+#[derive(Debug, Parser)]
+#[command(name = "wheelopt", version, about)]
+pub struct Cli {
+    /// What to do (default: serve).
+    #[command(subcommand)]
+    pub command: Option<Command>,
+    /// Server configuration (for `serve` and the default).
+    #[command(flatten)]
+    pub config: Config,
+}
+
+/// Subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Serve the HTTP API (the default).
+    Serve,
+    /// Solve a SolveRequest (a file, or - for stdin) and print the SolveResponse.
+    Solve {
+        /// Request file, or - for standard input.
+        file: String,
+    },
+    /// Run a SweepRequest (a file, or - for stdin) and print the SweepResponse.
+    Sweep {
+        /// Request file, or - for standard input.
+        file: String,
+    },
+    /// Print the OpenAPI document.
+    Openapi,
+    /// Exit 0 when the server at --addr answers GET /healthz (for container health checks).
+    Healthcheck,
+}
+
+/// A command-line failure: message for stderr and exit code.
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    /// Could not read the input.
+    #[error("cannot read {0}: {1}")]
+    Read(String, std::io::Error),
+    /// Not JSON, or JSON of the wrong shape.
+    #[error("invalid request in {file}: {message}")]
+    Parse {
+        /// Input name.
+        file: String,
+        /// What is wrong, with the field path.
+        message: String,
+    },
+    /// Out-of-range values.
+    #[error("invalid request in {0}: {1}")]
+    Invalid(String, ValidationError),
+    /// Server failure.
+    #[error("{0}")]
+    Serve(String),
+}
+
+fn read_input(file: &str) -> Result<String, CliError> {
+    let mut text = String::new();
+    if file == "-" {
+        std::io::stdin().read_to_string(&mut text).map_err(|e| CliError::Read("stdin".into(), e))?;
+    } else {
+        text = std::fs::read_to_string(file).map_err(|e| CliError::Read(file.into(), e))?;
+    }
+    Ok(text)
+}
+
+/// Parses JSON, naming the path of a field of the wrong shape.
+fn parse<T: serde::de::DeserializeOwned>(file: &str, text: &str) -> Result<T, CliError> {
+    let de = &mut serde_json::Deserializer::from_str(text);
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner();
+        let message = if path == "." || path.is_empty() { inner.to_string() } else { format!("{path}: {inner}") };
+        CliError::Parse { file: file.into(), message }
+    })
+}
+
+fn input_name(file: &str) -> String {
+    if file == "-" { "stdin".into() } else { file.into() }
+}
+
+/// `wheelopt solve`.
+pub fn solve_file(file: &str) -> Result<String, CliError> {
+    let text = read_input(file)?;
+    let req: SolveRequest = parse(&input_name(file), &text)?;
+    let (problem, settings) =
+        req.to_problem(Config::default().time_limit_ceiling()).map_err(|e| CliError::Invalid(input_name(file), e))?;
+    let plan = plan::solve(&problem, settings, None).map_err(|e| CliError::Serve(e.to_string()))?;
+    Ok(serde_json::to_string_pretty(&SolveResponse::from(&plan)).unwrap_or_default())
+}
+
+/// `wheelopt sweep`.
+pub fn sweep_file(file: &str) -> Result<String, CliError> {
+    let text = read_input(file)?;
+    let req: SweepRequest = parse(&input_name(file), &text)?;
+    let (tasks, settings) = validate_sweep(&req, &Config::default()).map_err(|e| CliError::Invalid(input_name(file), e))?;
+    let started = Instant::now();
+    let bar = std::io::stderr().is_terminal().then(|| {
+        let b = indicatif::ProgressBar::new(tasks.len() as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} points {elapsed}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        b
+    });
+    let plans = crate::sweep::run(&tasks, &settings, |_, _, _| {
+        if let Some(b) = &bar {
+            b.inc(1);
+        }
+        true
+    });
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let points = tasks
+        .iter()
+        .zip(&plans)
+        .filter_map(|(t, p)| p.as_ref().map(|p| point_of(t, p, req.include_solutions)))
+        .collect();
+    let summary = summarize(&tasks, &plans, started);
+    Ok(serde_json::to_string_pretty(&SweepResponse { points, summary }).unwrap_or_default())
+}
+
+fn init_tracing(format: LogFormat) {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,tower_http=info"));
+    let builder = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr);
+    let _ = match format {
+        LogFormat::Json => builder.json().try_init(),
+        LogFormat::Text => builder.try_init(),
+    };
+}
+
+/// Serves until SIGTERM or Ctrl-C, then drains: readiness goes 503, new connections stop, in-flight
+/// work gets the grace period and is then cancelled; the process exits within about twice the grace.
+pub async fn serve(config: Config) -> Result<(), CliError> {
+    init_tracing(config.log_format);
+    let listener = tokio::net::TcpListener::bind(config.addr)
+        .await
+        .map_err(|e| CliError::Serve(format!("cannot listen on {}: {e}", config.addr)))?;
+    let grace = Duration::from_secs(config.shutdown_grace_s);
+    let state = AppState::new(config);
+    tracing::info!(addr = %listener.local_addr().map(|a| a.to_string()).unwrap_or_default(), slots = state.config.slots(), "wheelopt listening");
+    let router = app(state.clone());
+    let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
+    let shutdown_state = state.clone();
+    tokio::spawn(async move {
+        shutdown_signal().await;
+        tracing::info!("shutdown requested; draining");
+        shutdown_state.shutting_down.store(true, Ordering::Relaxed);
+        let _ = stop_tx.send(true);
+        tokio::time::sleep(grace).await;
+        tracing::warn!("grace period over; cancelling in-flight solves");
+        shutdown_state.abort.store(true, Ordering::Relaxed);
+        tokio::time::sleep(grace).await;
+        tracing::error!("in-flight work did not finish; exiting");
+        std::process::exit(1);
+    });
+    let mut rx = stop_rx;
+    axum::serve(listener, router)
+        .with_graceful_shutdown(async move {
+            let _ = rx.wait_for(|v| *v).await;
+        })
+        .await
+        .map_err(|e| CliError::Serve(e.to_string()))?;
+    tracing::info!("stopped");
+    Ok(())
+}
+
+async fn shutdown_signal() {
+    let ctrl_c = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    #[cfg(unix)]
+    let term = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let term = std::future::pending::<()>();
+    tokio::select! {
+        _ = ctrl_c => {},
+        _ = term => {},
+    }
+}
+
+/// `wheelopt healthcheck`-style probe used by the container's HEALTHCHECK: GET /healthz on `addr`.
+pub async fn probe(addr: std::net::SocketAddr) -> bool {
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let Ok(Ok(mut s)) = tokio::time::timeout(Duration::from_secs(2), tokio::net::TcpStream::connect(addr)).await else {
+        return false;
+    };
+    let req = format!("GET /healthz HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n");
+    if s.write_all(req.as_bytes()).await.is_err() {
+        return false;
+    }
+    let mut buf = Vec::new();
+    let _ = tokio::time::timeout(Duration::from_secs(2), s.read_to_end(&mut buf)).await;
+    buf.starts_with(b"HTTP/1.1 200")
+}

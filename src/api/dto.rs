@@ -1,0 +1,588 @@
+//! The JSON contract (SPEC.md "HTTP/JSON contract (v1)"): request and response types, their
+//! defaults, and the conversion to and from the numerical core. One validation serves the command
+//! line and the HTTP service.
+use crate::model::RobotParams;
+use crate::plan::Plan;
+use crate::problem::{self, FieldError, Interval, KineticEnergy, Pose, ProblemSpec};
+use crate::solver::{Settings, Status};
+use serde::{Deserialize, Serialize};
+use std::time::Duration;
+use utoipa::ToSchema;
+
+/// A planar pose (m, m, rad).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PoseDto {
+    /// x (m).
+    pub x: f64,
+    /// y (m).
+    pub y: f64,
+    /// Heading φ (rad) from the x axis. The goal heading is matched literally (no wrapping).
+    pub heading: f64,
+}
+
+/// The start pose, optionally with wheel speeds (rad/s); at rest by default.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct StartDto {
+    /// x (m).
+    pub x: f64,
+    /// y (m).
+    pub y: f64,
+    /// Heading φ (rad).
+    pub heading: f64,
+    /// Right wheel speed v_R (rad/s). Default 0.
+    #[serde(default)]
+    pub v_r: f64,
+    /// Left wheel speed v_L (rad/s). Default 0.
+    #[serde(default)]
+    pub v_l: f64,
+}
+
+/// Weights of the cost: `energy` is the paper's α, `time` its β.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields, default)]
+pub struct WeightsDto {
+    /// α, weight on input and kinetic energy (R = P = α I). Default 20.
+    pub energy: f64,
+    /// β, weight on time. Default 20.
+    pub time: f64,
+}
+
+impl Default for WeightsDto {
+    fn default() -> Self {
+        Self { energy: 20.0, time: 20.0 }
+    }
+}
+
+macro_rules! interval_dto {
+    ($name:ident, $doc:literal, $min:expr, $max:expr, $unit:literal) => {
+        #[doc = $doc]
+        #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+        #[serde(deny_unknown_fields, default)]
+        pub struct $name {
+            #[doc = concat!("Lower bound (", $unit, "). Default ", stringify!($min), ".")]
+            pub min: f64,
+            #[doc = concat!("Upper bound (", $unit, "). Default ", stringify!($max), ".")]
+            pub max: f64,
+        }
+
+        impl Default for $name {
+            fn default() -> Self {
+                Self { min: $min, max: $max }
+            }
+        }
+
+        impl From<$name> for Interval {
+            fn from(v: $name) -> Interval {
+                Interval { min: v.min, max: v.max }
+            }
+        }
+    };
+}
+
+interval_dto!(SamplingPeriodDto, "Bounds T_min ≤ T_s(k) ≤ T_max (g1, g2).", 0.01, 2.0, "s");
+interval_dto!(TorqueDto, "Bounds τ_min ≤ τ(k) ≤ τ_max on both wheels (g3, g4).", -1.0, 1.0, "N m");
+
+/// Optional bounds on a wheel quantity; both ends are required.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct BoundsDto {
+    /// Lower bound.
+    pub min: f64,
+    /// Upper bound.
+    pub max: f64,
+}
+
+/// Terminal tolerances (g5–g8).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields, default)]
+pub struct TolerancesDto {
+    /// ε on |x(N) − x_F| and |y(N) − y_F| (m). Default 1e-3.
+    pub position: f64,
+    /// ε_φ on |φ(N) − φ_F| (rad). Default 1e-7.
+    pub heading: f64,
+    /// ε_v on |v(N)| and |ω(N)|. Default 1e-9.
+    pub velocity: f64,
+}
+
+impl Default for TolerancesDto {
+    fn default() -> Self {
+        Self { position: 1e-3, heading: 1e-7, velocity: 1e-9 }
+    }
+}
+
+/// Which velocities the kinetic-energy cost uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum KineticEnergyDto {
+    /// Body velocities v = (v, ω) (eq. 16). The default.
+    #[default]
+    Body,
+    /// Wheel velocities ν = (v_R, v_L) (eq. 15).
+    Wheels,
+}
+
+/// Gains of E_optimal (eq. 27).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields, default)]
+pub struct EnergyGainsDto {
+    /// k_τ. Default 1.
+    pub torque: f64,
+    /// k_m. Default 1.
+    pub kinetic: f64,
+}
+
+impl Default for EnergyGainsDto {
+    fn default() -> Self {
+        Self { torque: 1.0, kinetic: 1.0 }
+    }
+}
+
+/// Robot parameters; each defaults to SPEC.md's preset.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields, default)]
+pub struct RobotDto {
+    /// Wheel radius r (m). Default 0.15.
+    pub wheel_radius: f64,
+    /// Half axle width b (m). Default 0.75.
+    pub half_width: f64,
+    /// Centre-of-mass offset d from the axle (m). Default 0.3.
+    pub mass_offset: f64,
+    /// Body mass m_c (kg). Default 30.
+    pub body_mass: f64,
+    /// Wheel mass m_w (kg). Default 1.
+    pub wheel_mass: f64,
+    /// Body inertia I_c (kg m²). Default 15.625.
+    pub body_inertia: f64,
+    /// Wheel inertia I_w (kg m²). Default 0.005.
+    pub wheel_inertia: f64,
+    /// Motor inertia I_m (kg m²). Default 0.0025.
+    pub motor_inertia: f64,
+}
+
+impl Default for RobotDto {
+    fn default() -> Self {
+        let p = RobotParams::default();
+        Self {
+            wheel_radius: p.wheel_radius,
+            half_width: p.half_width,
+            mass_offset: p.mass_offset,
+            body_mass: p.body_mass,
+            wheel_mass: p.wheel_mass,
+            body_inertia: p.body_inertia,
+            wheel_inertia: p.wheel_inertia,
+            motor_inertia: p.motor_inertia,
+        }
+    }
+}
+
+/// Solver settings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields, default)]
+pub struct SolverDto {
+    /// Iteration limit. Default 1000.
+    pub max_iterations: u64,
+    /// Tolerance on the scaled KKT error and constraint violation. Default 1e-9.
+    pub tolerance: f64,
+    /// Wall-clock limit of the solve (ms). Default 10000; the server's ceiling applies.
+    pub time_limit_ms: u64,
+}
+
+impl Default for SolverDto {
+    fn default() -> Self {
+        Self { max_iterations: 1000, tolerance: 1e-9, time_limit_ms: 10_000 }
+    }
+}
+
+/// A problem to solve (POST /solve). Every field but `start` and `goal` has a default.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SolveRequest {
+    /// Start pose x(0), optionally moving.
+    pub start: StartDto,
+    /// Goal pose (x_F, y_F, φ_F).
+    pub goal: PoseDto,
+    /// Cost weights.
+    #[serde(default)]
+    pub weights: WeightsDto,
+    /// N, the number of steps. Default 40, at most 2000.
+    #[serde(default = "default_steps")]
+    pub steps: u64,
+    /// Sampling-period bounds.
+    #[serde(default)]
+    pub sampling_period: SamplingPeriodDto,
+    /// Torque bounds.
+    #[serde(default)]
+    pub torque: TorqueDto,
+    /// Terminal tolerances.
+    #[serde(default)]
+    pub tolerances: TolerancesDto,
+    /// Kinetic-energy term: "body" (default) or "wheels".
+    #[serde(default)]
+    pub kinetic_energy: KineticEnergyDto,
+    /// Gains of E_optimal.
+    #[serde(default)]
+    pub energy_gains: EnergyGainsDto,
+    /// Robot parameters.
+    #[serde(default)]
+    pub robot: RobotDto,
+    /// Optional bounds on each wheel acceleration u (rad/s²).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wheel_acceleration: Option<BoundsDto>,
+    /// Optional bounds on each wheel speed ν (rad/s).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wheel_speed: Option<BoundsDto>,
+    /// Solver settings.
+    #[serde(default)]
+    pub solver: SolverDto,
+}
+
+fn default_steps() -> u64 {
+    40
+}
+
+/// Invalid request: every offending field.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{}", .0.iter().map(|e| format!("{}: {}", e.field, e.message)).collect::<Vec<_>>().join("; "))]
+pub struct ValidationError(pub Vec<FieldError>);
+
+impl ValidationError {
+    /// The same errors with `prefix.` in front of every field.
+    pub fn prefixed(self, prefix: &str) -> Self {
+        Self(self.0.into_iter().map(|e| FieldError { field: format!("{prefix}.{}", e.field), ..e }).collect())
+    }
+}
+
+impl SolveRequest {
+    /// The problem and solver settings this request describes, validated. `time_limit_ceiling`
+    /// caps `solver.time_limit_ms`.
+    pub fn to_problem(&self, time_limit_ceiling: Duration) -> Result<(problem::Problem, Settings), ValidationError> {
+        let mut errors = Vec::new();
+        let steps = usize::try_from(self.steps).unwrap_or(usize::MAX);
+        let spec = ProblemSpec {
+            start: Pose { x: self.start.x, y: self.start.y, heading: self.start.heading },
+            start_wheel_speeds: [self.start.v_r, self.start.v_l],
+            goal: Pose { x: self.goal.x, y: self.goal.y, heading: self.goal.heading },
+            energy_weight: self.weights.energy,
+            time_weight: self.weights.time,
+            steps,
+            sampling_period: self.sampling_period.into(),
+            torque: self.torque.into(),
+            tol_position: self.tolerances.position,
+            tol_heading: self.tolerances.heading,
+            tol_velocity: self.tolerances.velocity,
+            kinetic_energy: match self.kinetic_energy {
+                KineticEnergyDto::Body => KineticEnergy::Body,
+                KineticEnergyDto::Wheels => KineticEnergy::Wheels,
+            },
+            gain_torque: self.energy_gains.torque,
+            gain_kinetic: self.energy_gains.kinetic,
+            robot: RobotParams {
+                wheel_radius: self.robot.wheel_radius,
+                half_width: self.robot.half_width,
+                mass_offset: self.robot.mass_offset,
+                body_mass: self.robot.body_mass,
+                wheel_mass: self.robot.wheel_mass,
+                body_inertia: self.robot.body_inertia,
+                wheel_inertia: self.robot.wheel_inertia,
+                motor_inertia: self.robot.motor_inertia,
+            },
+            wheel_acceleration: self.wheel_acceleration.map(|b| Interval { min: b.min, max: b.max }),
+            wheel_speed: self.wheel_speed.map(|b| Interval { min: b.min, max: b.max }),
+        };
+        let problem = problem::Problem::new(spec).map_err(|e| errors.extend(e.errors)).ok();
+        let ceiling_ms = time_limit_ceiling.as_millis();
+        if self.solver.time_limit_ms == 0 || u128::from(self.solver.time_limit_ms) > ceiling_ms {
+            errors.push(FieldError {
+                field: "solver.time_limit_ms".into(),
+                message: format!("must be between 1 and {ceiling_ms} (the server's ceiling)"),
+            });
+        }
+        let settings = Settings {
+            max_iterations: usize::try_from(self.solver.max_iterations).unwrap_or(usize::MAX),
+            tolerance: self.solver.tolerance,
+            time_limit: Duration::from_millis(self.solver.time_limit_ms.max(1)),
+            cancel: Vec::new(),
+        };
+        for (field, message) in settings.problems() {
+            if field != "solver.time_limit_ms" {
+                errors.push(FieldError { field: field.into(), message });
+            }
+        }
+        match problem {
+            Some(p) if errors.is_empty() => Ok((p, settings)),
+            _ => Err(ValidationError(errors)),
+        }
+    }
+}
+
+/// How a solve ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum StatusDto {
+    /// KKT conditions hold to the tolerance.
+    Optimal,
+    /// Constraints hold; optimality not proven (limit hit, or nothing to optimise).
+    Feasible,
+    /// Locally infeasible.
+    Infeasible,
+    /// Iteration limit reached before a feasible point.
+    IterationLimit,
+    /// Time limit reached (or cancelled) before a feasible point.
+    TimeLimit,
+    /// Numerical breakdown.
+    NumericalError,
+}
+
+impl From<Status> for StatusDto {
+    fn from(s: Status) -> Self {
+        match s {
+            Status::Optimal => Self::Optimal,
+            Status::Feasible => Self::Feasible,
+            Status::Infeasible => Self::Infeasible,
+            Status::IterationLimit => Self::IterationLimit,
+            Status::TimeLimit => Self::TimeLimit,
+            Status::NumericalError => Self::NumericalError,
+        }
+    }
+}
+
+/// One trajectory sample.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct TrajectorySample {
+    /// Time (s).
+    pub t: f64,
+    /// x (m).
+    pub x: f64,
+    /// y (m).
+    pub y: f64,
+    /// Heading φ (rad).
+    pub heading: f64,
+    /// Right wheel angle θ_R (rad).
+    pub theta_r: f64,
+    /// Left wheel angle θ_L (rad).
+    pub theta_l: f64,
+    /// Right wheel speed v_R (rad/s).
+    pub v_r: f64,
+    /// Left wheel speed v_L (rad/s).
+    pub v_l: f64,
+}
+
+/// Final errors: pose minus goal, and final body velocities.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct TerminalErrorDto {
+    /// x(N) − x_F (m).
+    pub x: f64,
+    /// y(N) − y_F (m).
+    pub y: f64,
+    /// φ(N) − φ_F (rad).
+    pub heading: f64,
+    /// v(N) (m/s).
+    pub v: f64,
+    /// ω(N) (rad/s).
+    pub omega: f64,
+}
+
+/// Solver report.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SolverReportDto {
+    /// Interior-point iterations.
+    pub iterations: u64,
+    /// Solve time (ms).
+    pub solve_time_ms: f64,
+    /// Largest constraint violation of the re-simulated plan.
+    pub constraint_violation: f64,
+    /// KKT residual at the returned point.
+    pub kkt_residual: f64,
+}
+
+/// The optimal plan (or the best iterate, with its status).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SolveResponse {
+    /// How the solve ended.
+    pub status: StatusDto,
+    /// Final time t_f = Σ T_s (eq. 28), s.
+    pub t_f: f64,
+    /// E_optimal (eq. 27), J.
+    pub e_optimal: f64,
+    /// z(N) (eq. 25).
+    pub objective: f64,
+    /// Wheel accelerations (u_R, u_L) per step, rad/s² (N rows).
+    pub u: Vec<[f64; 2]>,
+    /// Sampling periods T_s per step, s (N entries).
+    pub ts: Vec<f64>,
+    /// Torques (τ_R, τ_L) per step, N m (N rows).
+    pub torque: Vec<[f64; 2]>,
+    /// x(0) and the state after each step (N+1 samples).
+    pub trajectory: Vec<TrajectorySample>,
+    /// Final errors.
+    pub terminal_error: TerminalErrorDto,
+    /// Solver report.
+    pub solver: SolverReportDto,
+}
+
+/// JSON has no NaN or infinity; a broken-down solve reports the largest finite magnitude instead.
+fn finite(v: f64) -> f64 {
+    if v.is_finite() {
+        v
+    } else if v.is_nan() {
+        f64::MAX
+    } else {
+        v.signum() * f64::MAX
+    }
+}
+
+impl From<&Plan> for SolveResponse {
+    fn from(p: &Plan) -> Self {
+        Self {
+            status: p.status.into(),
+            t_f: finite(p.t_f),
+            e_optimal: finite(p.e_optimal),
+            objective: finite(p.objective),
+            u: p.u.iter().map(|r| [finite(r[0]), finite(r[1])]).collect(),
+            ts: p.ts.iter().map(|&t| finite(t)).collect(),
+            torque: p.torque.iter().map(|r| [finite(r[0]), finite(r[1])]).collect(),
+            trajectory: p
+                .trajectory
+                .iter()
+                .map(|s| {
+                    let x = s.state.map(finite);
+                    TrajectorySample {
+                        t: finite(s.t),
+                        x: x[0],
+                        y: x[1],
+                        heading: x[2],
+                        theta_r: x[3],
+                        theta_l: x[4],
+                        v_r: x[5],
+                        v_l: x[6],
+                    }
+                })
+                .collect(),
+            terminal_error: TerminalErrorDto {
+                x: finite(p.terminal_error.x),
+                y: finite(p.terminal_error.y),
+                heading: finite(p.terminal_error.heading),
+                v: finite(p.terminal_error.v),
+                omega: finite(p.terminal_error.omega),
+            },
+            solver: SolverReportDto {
+                iterations: p.solver.iterations as u64,
+                solve_time_ms: p.solver.solve_time.as_secs_f64() * 1e3,
+                constraint_violation: finite(p.solver.constraint_violation),
+                kkt_residual: finite(p.solver.kkt_residual),
+            },
+        }
+    }
+}
+
+/// A start and goal pair for a sweep.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioDto {
+    /// Start pose.
+    pub start: StartDto,
+    /// Goal pose.
+    pub goal: PoseDto,
+}
+
+/// A sweep over a weight grid (POST /sweep).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SweepRequest {
+    /// The base problem; its weights are replaced by the grid.
+    pub problem: SolveRequest,
+    /// Values of α.
+    pub energy_weights: Vec<f64>,
+    /// Values of β.
+    pub time_weights: Vec<f64>,
+    /// Start/goal pairs; default the problem's own.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scenarios: Option<Vec<ScenarioDto>>,
+    /// Include each point's full SolveResponse. Default false.
+    #[serde(default)]
+    pub include_solutions: bool,
+}
+
+/// One point of a sweep.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SweepPoint {
+    /// Scenario index.
+    pub scenario: u64,
+    /// α at this point.
+    pub energy_weight: f64,
+    /// β at this point.
+    pub time_weight: f64,
+    /// How the solve ended.
+    pub status: StatusDto,
+    /// t_f (s).
+    pub t_f: f64,
+    /// E_optimal (J).
+    pub e_optimal: f64,
+    /// z(N).
+    pub objective: f64,
+    /// Solve time (ms).
+    pub solve_time_ms: f64,
+    /// The full solution, when requested.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub solution: Option<SolveResponse>,
+}
+
+/// Counts of points by status.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, ToSchema)]
+pub struct StatusCounts {
+    /// Points with status optimal.
+    pub optimal: u64,
+    /// feasible.
+    pub feasible: u64,
+    /// infeasible.
+    pub infeasible: u64,
+    /// iteration_limit.
+    pub iteration_limit: u64,
+    /// time_limit.
+    pub time_limit: u64,
+    /// numerical_error.
+    pub numerical_error: u64,
+}
+
+impl StatusCounts {
+    /// Counts one more point of status `s`.
+    pub fn add(&mut self, s: StatusDto) {
+        match s {
+            StatusDto::Optimal => self.optimal += 1,
+            StatusDto::Feasible => self.feasible += 1,
+            StatusDto::Infeasible => self.infeasible += 1,
+            StatusDto::IterationLimit => self.iteration_limit += 1,
+            StatusDto::TimeLimit => self.time_limit += 1,
+            StatusDto::NumericalError => self.numerical_error += 1,
+        }
+    }
+}
+
+/// Summary of a sweep.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SweepSummary {
+    /// Number of points.
+    pub points: u64,
+    /// Counts by status.
+    pub statuses: StatusCounts,
+    /// Wall time of the sweep (ms).
+    pub wall_time_ms: f64,
+}
+
+/// All points of a sweep, in (scenario, energy weight, time weight) order, and a summary.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SweepResponse {
+    /// Points in nesting order.
+    pub points: Vec<SweepPoint>,
+    /// Summary.
+    pub summary: SweepSummary,
+}
+
+/// The summary line that ends an NDJSON sweep stream.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SweepSummaryLine {
+    /// The summary.
+    pub summary: SweepSummary,
+}
