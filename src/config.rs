@@ -66,7 +66,11 @@ impl Config {
     /// Slots for concurrent solves.
     pub fn slots(&self) -> usize {
         self.max_in_flight
-            .unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1))
+            .unwrap_or_else(|| {
+                std::thread::available_parallelism()
+                    .map(|n| n.get())
+                    .unwrap_or(1)
+            })
             .max(1)
     }
 

@@ -31,17 +31,32 @@ impl Path {
             let i = ((sigma * n as f64).floor() as usize).min(n.saturating_sub(1));
             let f = sigma * n as f64 - i as f64;
             let (a, b) = (self.pts[i], self.pts[(i + 1).min(n)]);
-            return [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]), a[2] + f * (b[2] - a[2])];
+            return [
+                a[0] + f * (b[0] - a[0]),
+                a[1] + f * (b[1] - a[1]),
+                a[2] + f * (b[2] - a[2]),
+            ];
         }
         let target = sigma.clamp(0.0, 1.0) * total;
-        let i = match self.arc.binary_search_by(|a| a.partial_cmp(&target).unwrap()) {
+        let i = match self
+            .arc
+            .binary_search_by(|a| a.partial_cmp(&target).unwrap())
+        {
             Ok(i) => i.min(self.pts.len() - 2),
             Err(i) => i.saturating_sub(1).min(self.pts.len() - 2),
         };
         let span = self.arc[i + 1] - self.arc[i];
-        let f = if span > 0.0 { (target - self.arc[i]) / span } else { 0.0 };
+        let f = if span > 0.0 {
+            (target - self.arc[i]) / span
+        } else {
+            0.0
+        };
         let (a, b) = (self.pts[i], self.pts[i + 1]);
-        [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]), a[2] + f * (b[2] - a[2])]
+        [
+            a[0] + f * (b[0] - a[0]),
+            a[1] + f * (b[1] - a[1]),
+            a[2] + f * (b[2] - a[2]),
+        ]
     }
 }
 
@@ -53,8 +68,14 @@ fn hermite(problem: &Problem, reverse: bool) -> (Path, f64) {
     let (p0, p1) = ([s.start.x, s.start.y], [s.goal.x, s.goal.y]);
     let dist = ((p1[0] - p0[0]).powi(2) + (p1[1] - p0[1]).powi(2)).sqrt();
     let sign = if reverse { -1.0 } else { 1.0 };
-    let m0 = [sign * dist * s.start.heading.cos(), sign * dist * s.start.heading.sin()];
-    let m1 = [sign * dist * s.goal.heading.cos(), sign * dist * s.goal.heading.sin()];
+    let m0 = [
+        sign * dist * s.start.heading.cos(),
+        sign * dist * s.start.heading.sin(),
+    ];
+    let m1 = [
+        sign * dist * s.goal.heading.cos(),
+        sign * dist * s.goal.heading.sin(),
+    ];
     let mut pts = Vec::with_capacity(SAMPLES + 1);
     let mut arc = Vec::with_capacity(SAMPLES + 1);
     let mut heading = s.start.heading;
@@ -63,8 +84,18 @@ fn hermite(problem: &Problem, reverse: bool) -> (Path, f64) {
     for i in 0..=SAMPLES {
         let t = i as f64 / SAMPLES as f64;
         let (t2, t3) = (t * t, t * t * t);
-        let (h00, h10, h01, h11) = (2.0 * t3 - 3.0 * t2 + 1.0, t3 - 2.0 * t2 + t, -2.0 * t3 + 3.0 * t2, t3 - t2);
-        let (d00, d10, d01, d11) = (6.0 * t2 - 6.0 * t, 3.0 * t2 - 4.0 * t + 1.0, -6.0 * t2 + 6.0 * t, 3.0 * t2 - 2.0 * t);
+        let (h00, h10, h01, h11) = (
+            2.0 * t3 - 3.0 * t2 + 1.0,
+            t3 - 2.0 * t2 + t,
+            -2.0 * t3 + 3.0 * t2,
+            t3 - t2,
+        );
+        let (d00, d10, d01, d11) = (
+            6.0 * t2 - 6.0 * t,
+            3.0 * t2 - 4.0 * t + 1.0,
+            -6.0 * t2 + 6.0 * t,
+            3.0 * t2 - 2.0 * t,
+        );
         let p = [
             h00 * p0[0] + h10 * m0[0] + h01 * p1[0] + h11 * m1[0],
             h00 * p0[1] + h10 * m0[1] + h01 * p1[1] + h11 * m1[1],
@@ -89,7 +120,11 @@ fn hermite(problem: &Problem, reverse: bool) -> (Path, f64) {
     }
     let extra = s.goal.heading - heading;
     for (i, pt) in pts.iter_mut().enumerate() {
-        let frac = if length > 0.0 { arc[i] / length } else { i as f64 / SAMPLES as f64 };
+        let frac = if length > 0.0 {
+            arc[i] / length
+        } else {
+            i as f64 / SAMPLES as f64
+        };
         pt[2] += extra * frac;
     }
     (Path { pts, arc }, extra.abs())
@@ -101,10 +136,17 @@ fn spin(problem: &Problem) -> Path {
     let pts = (0..=SAMPLES)
         .map(|i| {
             let f = i as f64 / SAMPLES as f64;
-            [s.start.x, s.start.y, s.start.heading + f * (s.goal.heading - s.start.heading)]
+            [
+                s.start.x,
+                s.start.y,
+                s.start.heading + f * (s.goal.heading - s.start.heading),
+            ]
         })
         .collect();
-    Path { pts, arc: vec![0.0; SAMPLES + 1] }
+    Path {
+        pts,
+        arc: vec![0.0; SAMPLES + 1],
+    }
 }
 
 /// Total absolute turning along the path.
@@ -121,8 +163,14 @@ pub fn default_guess(problem: &Problem) -> Guess {
     } else {
         let (fwd, fwd_extra) = hermite(problem, false);
         let (rev, rev_extra) = hermite(problem, true);
-        let key = |extra: f64, p: &Path| (extra / PI).round() as i64 * 1_000_000 + (p.length() / dist * 1000.0) as i64;
-        if key(rev_extra, &rev) < key(fwd_extra, &fwd) { rev } else { fwd }
+        let key = |extra: f64, p: &Path| {
+            (extra / PI).round() as i64 * 1_000_000 + (p.length() / dist * 1000.0) as i64
+        };
+        if key(rev_extra, &rev) < key(fwd_extra, &fwd) {
+            rev
+        } else {
+            fwd
+        }
     };
     guess_along(problem, &path)
 }
@@ -145,16 +193,22 @@ fn guess_along(problem: &Problem, path: &Path) -> Guess {
     let length = path.length();
     let rot = turning(path);
     // Peak acceleration of the profile is 2π·distance/T²; use half the limit.
-    let mut t_total = (2.0 * PI * length / (0.5 * a_lin)).sqrt().max((2.0 * PI * rot / (0.5 * a_rot)).sqrt());
+    let mut t_total = (2.0 * PI * length / (0.5 * a_lin))
+        .sqrt()
+        .max((2.0 * PI * rot / (0.5 * a_rot)).sqrt());
     if let Some(v) = s.wheel_speed {
         // Peak speed of the profile is 2·distance/T.
         let vmax = v.max.min(-v.min);
         if vmax > 0.0 {
-            t_total = t_total.max(2.0 * length / (0.5 * vmax * r)).max(2.0 * rot / (0.5 * vmax * r / b));
+            t_total = t_total
+                .max(2.0 * length / (0.5 * vmax * r))
+                .max(2.0 * rot / (0.5 * vmax * r / b));
         }
     }
     let (tmin, tmax) = (s.sampling_period.min, s.sampling_period.max);
-    let ts = (t_total / n as f64).clamp(tmin + 0.01 * (tmax - tmin), tmax - 0.01 * (tmax - tmin)).max(tmin);
+    let ts = (t_total / n as f64)
+        .clamp(tmin + 0.01 * (tmax - tmin), tmax - 0.01 * (tmax - tmin))
+        .max(tmin);
     let t_total = ts * n as f64;
 
     let sigma = |tau: f64| tau - (2.0 * PI * tau).sin() / (2.0 * PI);
@@ -174,10 +228,22 @@ fn guess_along(problem: &Problem, path: &Path) -> Guess {
         let (vr, vl) = ((along + b * dheading) / r, (along - b * dheading) / r);
         x.push(VecX::new(p[0], p[1], p[2], vr, vl));
     }
-    x[0] = VecX::new(s.start.x, s.start.y, s.start.heading, s.start_wheel_speeds[0], s.start_wheel_speeds[1]);
+    x[0] = VecX::new(
+        s.start.x,
+        s.start.y,
+        s.start.heading,
+        s.start_wheel_speeds[0],
+        s.start_wheel_speeds[1],
+    );
     x[n] = VecX::new(s.goal.x, s.goal.y, s.goal.heading, 0.0, 0.0);
     let u = (0..n)
-        .map(|k| VecU::new((x[k + 1][3] - x[k][3]) / ts, (x[k + 1][4] - x[k][4]) / ts, ts))
+        .map(|k| {
+            VecU::new(
+                (x[k + 1][3] - x[k][3]) / ts,
+                (x[k + 1][4] - x[k][4]) / ts,
+                ts,
+            )
+        })
         .collect();
     Guess { x, u }
 }

@@ -12,7 +12,10 @@ fn main() -> ExitCode {
         Command::Solve { file } => cli::solve_file(&file).map(|out| println!("{out}")),
         Command::Sweep { file } => cli::sweep_file(&file).map(|out| println!("{out}")),
         command @ (Command::Serve | Command::Healthcheck) => {
-            let runtime = match tokio::runtime::Builder::new_multi_thread().enable_all().build() {
+            let runtime = match tokio::runtime::Builder::new_multi_thread()
+                .enable_all()
+                .build()
+            {
                 Ok(rt) => rt,
                 Err(e) => {
                     eprintln!("wheelopt: cannot start the runtime: {e}");
@@ -24,7 +27,11 @@ fn main() -> ExitCode {
                 if addr.ip().is_unspecified() {
                     addr.set_ip(std::net::Ipv4Addr::LOCALHOST.into());
                 }
-                return if runtime.block_on(cli::probe(addr)) { ExitCode::SUCCESS } else { ExitCode::FAILURE };
+                return if runtime.block_on(cli::probe(addr)) {
+                    ExitCode::SUCCESS
+                } else {
+                    ExitCode::FAILURE
+                };
             }
             runtime.block_on(cli::serve(args.config))
         }

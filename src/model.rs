@@ -252,7 +252,9 @@ mod tests {
     use super::*;
 
     fn lcg(seed: &mut u64) -> f64 {
-        *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((*seed >> 11) as f64) / ((1u64 << 53) as f64)
     }
 
@@ -312,7 +314,10 @@ mod tests {
         assert!((robot.M[(0, 0)] - 0.379_55).abs() < 1e-5);
         assert!((robot.M[(0, 1)] + 0.014_55).abs() < 1e-4);
         assert!(RobotParams::default().problems().is_empty());
-        let bad = RobotParams { wheel_radius: -1.0, ..Default::default() };
+        let bad = RobotParams {
+            wheel_radius: -1.0,
+            ..Default::default()
+        };
         assert_eq!(bad.problems()[0].0, "wheel_radius");
     }
 }

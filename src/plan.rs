@@ -95,8 +95,15 @@ pub struct Evaluation {
 pub fn evaluate(problem: &Problem, u: &[[f64; 2]], ts: &[f64]) -> Evaluation {
     let spec = problem.spec();
     let robot = problem.robot();
-    let mut x: State =
-        [spec.start.x, spec.start.y, spec.start.heading, 0.0, 0.0, spec.start_wheel_speeds[0], spec.start_wheel_speeds[1]];
+    let mut x: State = [
+        spec.start.x,
+        spec.start.y,
+        spec.start.heading,
+        0.0,
+        0.0,
+        spec.start_wheel_speeds[0],
+        spec.start_wheel_speeds[1],
+    ];
     let mut t = 0.0;
     let mut trajectory = vec![Sample { t, state: x }];
     let mut torque = Vec::with_capacity(u.len());
@@ -119,19 +126,28 @@ pub fn evaluate(problem: &Problem, u: &[[f64; 2]], ts: &[f64]) -> Evaluation {
         }
         viol = viol.max(over(tk, spec.sampling_period.min, spec.sampling_period.max));
         if let Some(a) = spec.wheel_acceleration {
-            viol = viol.max(over(uk[0], a.min, a.max)).max(over(uk[1], a.min, a.max));
+            viol = viol
+                .max(over(uk[0], a.min, a.max))
+                .max(over(uk[1], a.min, a.max));
         }
         torque.push(tau);
         x = robot.step(&x, *uk, tk);
         t += tk;
         if let Some(s) = spec.wheel_speed {
-            viol = viol.max(over(x[5], s.min, s.max)).max(over(x[6], s.min, s.max));
+            viol = viol
+                .max(over(x[5], s.min, s.max))
+                .max(over(x[6], s.min, s.max));
         }
         trajectory.push(Sample { t, state: x });
     }
     let [v, w] = robot.body_velocity(x[5], x[6]);
-    let terminal_error =
-        TerminalError { x: x[0] - spec.goal.x, y: x[1] - spec.goal.y, heading: x[2] - spec.goal.heading, v, omega: w };
+    let terminal_error = TerminalError {
+        x: x[0] - spec.goal.x,
+        y: x[1] - spec.goal.y,
+        heading: x[2] - spec.goal.heading,
+        v,
+        omega: w,
+    };
     viol = viol
         .max(terminal_error.x.abs() - spec.tol_position)
         .max(terminal_error.y.abs() - spec.tol_position)
@@ -142,11 +158,23 @@ pub fn evaluate(problem: &Problem, u: &[[f64; 2]], ts: &[f64]) -> Evaluation {
     if !viol.is_finite() || !objective.is_finite() {
         viol = f64::INFINITY;
     }
-    Evaluation { t_f: t, e_optimal: energy, objective, torque, trajectory, terminal_error, constraint_violation: viol }
+    Evaluation {
+        t_f: t,
+        e_optimal: energy,
+        objective,
+        torque,
+        trajectory,
+        terminal_error,
+        constraint_violation: viol,
+    }
 }
 
 /// Solves `problem` from `guess` (the default guess when `None`).
-pub fn solve(problem: &Problem, settings: Settings, guess: Option<&Guess>) -> Result<Plan, SettingsError> {
+pub fn solve(
+    problem: &Problem,
+    settings: Settings,
+    guess: Option<&Guess>,
+) -> Result<Plan, SettingsError> {
     let mut solver = Solver::new(problem, settings)?;
     let default;
     let guess = match guess {

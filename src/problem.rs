@@ -107,8 +107,14 @@ impl Default for ProblemSpec {
             energy_weight: 20.0,
             time_weight: 20.0,
             steps: 40,
-            sampling_period: Interval { min: 0.01, max: 2.0 },
-            torque: Interval { min: -1.0, max: 1.0 },
+            sampling_period: Interval {
+                min: 0.01,
+                max: 2.0,
+            },
+            torque: Interval {
+                min: -1.0,
+                max: 1.0,
+            },
             tol_position: 1e-3,
             tol_heading: 1e-7,
             tol_velocity: 1e-9,
@@ -147,7 +153,10 @@ pub(crate) struct Checker {
 
 impl Checker {
     pub(crate) fn fail(&mut self, field: impl Into<String>, message: impl Into<String>) {
-        self.errors.push(FieldError { field: field.into(), message: message.into() });
+        self.errors.push(FieldError {
+            field: field.into(),
+            message: message.into(),
+        });
     }
 
     /// Finite and within [lo, hi].
@@ -180,7 +189,13 @@ impl Checker {
     }
 
     pub(crate) fn finish(self) -> Result<(), ProblemError> {
-        if self.errors.is_empty() { Ok(()) } else { Err(ProblemError { errors: self.errors }) }
+        if self.errors.is_empty() {
+            Ok(())
+        } else {
+            Err(ProblemError {
+                errors: self.errors,
+            })
+        }
     }
 }
 
@@ -202,20 +217,31 @@ impl Problem {
         for (name, pose) in [("start", &spec.start), ("goal", &spec.goal)] {
             c.range(&format!("{name}.x"), pose.x, -m, m);
             c.range(&format!("{name}.y"), pose.y, -m, m);
-            c.range(&format!("{name}.heading"), pose.heading, -MAX_HEADING, MAX_HEADING);
+            c.range(
+                &format!("{name}.heading"),
+                pose.heading,
+                -MAX_HEADING,
+                MAX_HEADING,
+            );
         }
         c.range("start.v_r", spec.start_wheel_speeds[0], -m, m);
         c.range("start.v_l", spec.start_wheel_speeds[1], -m, m);
         c.range("weights.energy", spec.energy_weight, 0.0, m);
         c.range("weights.time", spec.time_weight, 0.0, m);
         if spec.steps == 0 || spec.steps > MAX_STEPS {
-            c.fail("steps", format!("must be between 1 and {MAX_STEPS}, got {}", spec.steps));
+            c.fail(
+                "steps",
+                format!("must be between 1 and {MAX_STEPS}, got {}", spec.steps),
+            );
         }
         let ts = spec.sampling_period;
         let ok_min = c.positive("sampling_period.min", ts.min, 1e4);
         let ok_max = c.positive("sampling_period.max", ts.max, 1e4);
         if ok_min && ok_max && ts.min > ts.max {
-            c.fail("sampling_period.min", format!("must not exceed sampling_period.max ({})", ts.max));
+            c.fail(
+                "sampling_period.min",
+                format!("must not exceed sampling_period.max ({})", ts.max),
+            );
         }
         interval(&mut c, "torque", spec.torque, false);
         c.positive("tolerances.position", spec.tol_position, m);
@@ -235,7 +261,10 @@ impl Problem {
             for (i, name) in ["start.v_r", "start.v_l"].into_iter().enumerate() {
                 let s = spec.start_wheel_speeds[i];
                 if s < v.min || s > v.max {
-                    c.fail(name, format!("must lie within wheel_speed [{}, {}]", v.min, v.max));
+                    c.fail(
+                        name,
+                        format!("must lie within wheel_speed [{}, {}]", v.min, v.max),
+                    );
                 }
             }
         }
@@ -270,9 +299,11 @@ impl Problem {
     /// over (v_R, v_L).
     fn kinetic(&self, vr: f64, vl: f64) -> (f64, [f64; 2], [[f64; 2]; 2]) {
         match self.spec.kinetic_energy {
-            KineticEnergy::Wheels => {
-                (vr * vr + vl * vl, [2.0 * vr, 2.0 * vl], [[2.0, 0.0], [0.0, 2.0]])
-            }
+            KineticEnergy::Wheels => (
+                vr * vr + vl * vl,
+                [2.0 * vr, 2.0 * vl],
+                [[2.0, 0.0], [0.0, 2.0]],
+            ),
             KineticEnergy::Body => {
                 let (r, b) = (self.robot.r(), self.robot.b());
                 let [v, w] = self.robot.body_velocity(vr, vl);
@@ -319,11 +350,17 @@ fn interval(c: &mut Checker, name: &str, iv: Interval, must_hold_zero: bool) -> 
         return false;
     }
     if iv.min >= iv.max {
-        c.fail(format!("{name}.min"), format!("must be less than {name}.max ({})", iv.max));
+        c.fail(
+            format!("{name}.min"),
+            format!("must be less than {name}.max ({})", iv.max),
+        );
         return false;
     }
     if must_hold_zero && (iv.min > 0.0 || iv.max < 0.0) {
-        c.fail(format!("{name}.min"), "the interval must contain 0 (the robot starts and ends at rest)");
+        c.fail(
+            format!("{name}.min"),
+            "the interval must contain 0 (the robot starts and ends at rest)",
+        );
         return false;
     }
     true
@@ -336,12 +373,20 @@ impl Ocp for Problem {
 
     fn initial_state(&self) -> VecX {
         let s = &self.spec;
-        VecX::new(s.start.x, s.start.y, s.start.heading, s.start_wheel_speeds[0], s.start_wheel_speeds[1])
+        VecX::new(
+            s.start.x,
+            s.start.y,
+            s.start.heading,
+            s.start_wheel_speeds[0],
+            s.start_wheel_speeds[1],
+        )
     }
 
     fn control_bounds(&self, _k: usize) -> (VecU, VecU) {
         let s = &self.spec;
-        let (amin, amax) = s.wheel_acceleration.map_or((f64::NEG_INFINITY, f64::INFINITY), |a| (a.min, a.max));
+        let (amin, amax) = s
+            .wheel_acceleration
+            .map_or((f64::NEG_INFINITY, f64::INFINITY), |a| (a.min, a.max));
         (
             VecU::new(amin, amin, s.sampling_period.min),
             VecU::new(amax, amax, s.sampling_period.max),
@@ -522,7 +567,11 @@ impl Ocp for Problem {
                 sym_add(h, $i, $j, $v)
             };
         }
-        add!(7, 7, p * r / 2.0 * usum + q * 2.0 * k2 * (vr * vr - vl * vl));
+        add!(
+            7,
+            7,
+            p * r / 2.0 * usum + q * 2.0 * k2 * (vr * vr - vl * vl)
+        );
         add!(7, 3, p * r / 2.0 + q * 4.0 * k2 * ts * vr);
         add!(7, 4, p * r / 2.0 - q * 4.0 * k2 * ts * vl);
         add!(7, 5, p * r / 2.0 * ts);
@@ -585,7 +634,9 @@ mod tests {
     use super::*;
 
     fn lcg(seed: &mut u64) -> f64 {
-        *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((*seed >> 11) as f64) / ((1u64 << 53) as f64)
     }
 
@@ -597,7 +648,11 @@ mod tests {
                     energy_weight: a,
                     time_weight: b,
                     kinetic_energy: ke,
-                    robot: RobotParams { mass_offset: 0.4, body_inertia: 9.0, ..Default::default() },
+                    robot: RobotParams {
+                        mass_offset: 0.4,
+                        body_inertia: 9.0,
+                        ..Default::default()
+                    },
                     ..Default::default()
                 };
                 out.push(Problem::new(spec).unwrap());
@@ -614,7 +669,10 @@ mod tests {
     }
 
     fn split(z: &VecZ) -> (VecX, VecU) {
-        (z.fixed_rows::<5>(0).into_owned(), z.fixed_rows::<3>(5).into_owned())
+        (
+            z.fixed_rows::<5>(0).into_owned(),
+            z.fixed_rows::<3>(5).into_owned(),
+        )
     }
 
     fn join(x: &VecX, u: &VecU) -> VecZ {
@@ -626,7 +684,10 @@ mod tests {
 
     fn close(a: f64, b: f64, what: &str) {
         let err = (a - b).abs() / (1.0 + a.abs().max(b.abs()));
-        assert!(err <= 1e-6, "{what}: analytic {a}, finite difference {b} (rel err {err:e})");
+        assert!(
+            err <= 1e-6,
+            "{what}: analytic {a}, finite difference {b} (rel err {err:e})"
+        );
     }
 
     #[test]
@@ -651,15 +712,31 @@ mod tests {
                     p.eval_stage(0, &xp, &up, &mut ep);
                     p.eval_stage(0, &xm, &um, &mut em);
                     for i in 0..5 {
-                        close(e.jf[(i, j)], (ep.f[i] - em.f[i]) / (2.0 * h), &format!("df{i}/dz{j}"));
+                        close(
+                            e.jf[(i, j)],
+                            (ep.f[i] - em.f[i]) / (2.0 * h),
+                            &format!("df{i}/dz{j}"),
+                        );
                     }
-                    close(e.grad[j], (ep.cost - em.cost) / (2.0 * h), &format!("dl/dz{j}"));
+                    close(
+                        e.grad[j],
+                        (ep.cost - em.cost) / (2.0 * h),
+                        &format!("dl/dz{j}"),
+                    );
                     for i in 0..2 {
-                        close(e.jg[i][j], (ep.g[i] - em.g[i]) / (2.0 * h), &format!("dg{i}/dz{j}"));
+                        close(
+                            e.jg[i][j],
+                            (ep.g[i] - em.g[i]) / (2.0 * h),
+                            &format!("dg{i}/dz{j}"),
+                        );
                     }
                 }
                 // The dynamics agree with the model's full f_D.
-                let full = p.robot().step(&[x[0], x[1], x[2], 0.0, 0.0, x[3], x[4]], [u[0], u[1]], u[2]);
+                let full = p.robot().step(
+                    &[x[0], x[1], x[2], 0.0, 0.0, x[3], x[4]],
+                    [u[0], u[1]],
+                    u[2],
+                );
                 for (i, fi) in [0, 1, 2, 5, 6].into_iter().enumerate() {
                     close(e.f[i], full[fi], "f vs model");
                 }
@@ -703,7 +780,10 @@ mod tests {
     #[test]
     fn terminal_jacobian_matches_values() {
         let p = &problems()[0];
-        let mut e = TerminalEval { g: vec![0.0; 2], jg: vec![VecX::zeros(); 2] };
+        let mut e = TerminalEval {
+            g: vec![0.0; 2],
+            jg: vec![VecX::zeros(); 2],
+        };
         let x = VecX::new(1.0, 2.0, 3.0, 0.4, -0.2);
         p.eval_terminal(&x, &mut e);
         let [v, w] = p.robot().body_velocity(0.4, -0.2);
@@ -718,12 +798,21 @@ mod tests {
             sampling_period: Interval { min: 3.0, max: 2.0 },
             tol_position: 0.0,
             energy_weight: f64::NAN,
-            robot: RobotParams { body_mass: -1.0, ..Default::default() },
+            robot: RobotParams {
+                body_mass: -1.0,
+                ..Default::default()
+            },
             ..Default::default()
         };
         let err = Problem::new(spec).unwrap_err();
         let fields: Vec<_> = err.errors.iter().map(|e| e.field.as_str()).collect();
-        for f in ["steps", "sampling_period.min", "tolerances.position", "weights.energy", "robot.body_mass"] {
+        for f in [
+            "steps",
+            "sampling_period.min",
+            "tolerances.position",
+            "weights.energy",
+            "robot.body_mass",
+        ] {
             assert!(fields.contains(&f), "{f} missing from {fields:?}");
         }
     }

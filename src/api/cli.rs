@@ -67,7 +67,9 @@ pub enum CliError {
 fn read_input(file: &str) -> Result<String, CliError> {
     let mut text = String::new();
     if file == "-" {
-        std::io::stdin().read_to_string(&mut text).map_err(|e| CliError::Read("stdin".into(), e))?;
+        std::io::stdin()
+            .read_to_string(&mut text)
+            .map_err(|e| CliError::Read("stdin".into(), e))?;
     } else {
         text = std::fs::read_to_string(file).map_err(|e| CliError::Read(file.into(), e))?;
     }
@@ -80,21 +82,33 @@ fn parse<T: serde::de::DeserializeOwned>(file: &str, text: &str) -> Result<T, Cl
     serde_path_to_error::deserialize(de).map_err(|e| {
         let path = e.path().to_string();
         let inner = e.into_inner();
-        let message = if path == "." || path.is_empty() { inner.to_string() } else { format!("{path}: {inner}") };
-        CliError::Parse { file: file.into(), message }
+        let message = if path == "." || path.is_empty() {
+            inner.to_string()
+        } else {
+            format!("{path}: {inner}")
+        };
+        CliError::Parse {
+            file: file.into(),
+            message,
+        }
     })
 }
 
 fn input_name(file: &str) -> String {
-    if file == "-" { "stdin".into() } else { file.into() }
+    if file == "-" {
+        "stdin".into()
+    } else {
+        file.into()
+    }
 }
 
 /// `wheelopt solve`.
 pub fn solve_file(file: &str) -> Result<String, CliError> {
     let text = read_input(file)?;
     let req: SolveRequest = parse(&input_name(file), &text)?;
-    let (problem, settings) =
-        req.to_problem(Config::default().time_limit_ceiling()).map_err(|e| CliError::Invalid(input_name(file), e))?;
+    let (problem, settings) = req
+        .to_problem(Config::default().time_limit_ceiling())
+        .map_err(|e| CliError::Invalid(input_name(file), e))?;
     let plan = plan::solve(&problem, settings, None).map_err(|e| CliError::Serve(e.to_string()))?;
     Ok(serde_json::to_string_pretty(&SolveResponse::from(&plan)).unwrap_or_default())
 }
@@ -103,7 +117,8 @@ pub fn solve_file(file: &str) -> Result<String, CliError> {
 pub fn sweep_file(file: &str) -> Result<String, CliError> {
     let text = read_input(file)?;
     let req: SweepRequest = parse(&input_name(file), &text)?;
-    let (tasks, settings) = validate_sweep(&req, &Config::default()).map_err(|e| CliError::Invalid(input_name(file), e))?;
+    let (tasks, settings) = validate_sweep(&req, &Config::default())
+        .map_err(|e| CliError::Invalid(input_name(file), e))?;
     let started = Instant::now();
     let bar = std::io::stderr().is_terminal().then(|| {
         let b = indicatif::ProgressBar::new(tasks.len() as u64);
@@ -134,7 +149,9 @@ pub fn sweep_file(file: &str) -> Result<String, CliError> {
 fn init_tracing(format: LogFormat) {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,tower_http=info"));
-    let builder = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr);
+    let builder = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr);
     let _ = match format {
         LogFormat::Json => builder.json().try_init(),
         LogFormat::Text => builder.try_init(),
@@ -201,7 +218,9 @@ async fn shutdown_signal() {
 /// `wheelopt healthcheck`-style probe used by the container's HEALTHCHECK: GET /healthz on `addr`.
 pub async fn probe(addr: std::net::SocketAddr) -> bool {
     use tokio::io::{AsyncReadExt, AsyncWriteExt};
-    let Ok(Ok(mut s)) = tokio::time::timeout(Duration::from_secs(2), tokio::net::TcpStream::connect(addr)).await else {
+    let Ok(Ok(mut s)) =
+        tokio::time::timeout(Duration::from_secs(2), tokio::net::TcpStream::connect(addr)).await
+    else {
         return false;
     };
     let req = format!("GET /healthz HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n");

@@ -51,7 +51,10 @@ pub struct WeightsDto {
 
 impl Default for WeightsDto {
     fn default() -> Self {
-        Self { energy: 20.0, time: 20.0 }
+        Self {
+            energy: 20.0,
+            time: 20.0,
+        }
     }
 }
 
@@ -69,20 +72,38 @@ macro_rules! interval_dto {
 
         impl Default for $name {
             fn default() -> Self {
-                Self { min: $min, max: $max }
+                Self {
+                    min: $min,
+                    max: $max,
+                }
             }
         }
 
         impl From<$name> for Interval {
             fn from(v: $name) -> Interval {
-                Interval { min: v.min, max: v.max }
+                Interval {
+                    min: v.min,
+                    max: v.max,
+                }
             }
         }
     };
 }
 
-interval_dto!(SamplingPeriodDto, "Bounds T_min ≤ T_s(k) ≤ T_max (g1, g2).", 0.01, 2.0, "s");
-interval_dto!(TorqueDto, "Bounds τ_min ≤ τ(k) ≤ τ_max on both wheels (g3, g4).", -1.0, 1.0, "N m");
+interval_dto!(
+    SamplingPeriodDto,
+    "Bounds T_min ≤ T_s(k) ≤ T_max (g1, g2).",
+    0.01,
+    2.0,
+    "s"
+);
+interval_dto!(
+    TorqueDto,
+    "Bounds τ_min ≤ τ(k) ≤ τ_max on both wheels (g3, g4).",
+    -1.0,
+    1.0,
+    "N m"
+);
 
 /// Optional bounds on a wheel quantity; both ends are required.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
@@ -108,7 +129,11 @@ pub struct TolerancesDto {
 
 impl Default for TolerancesDto {
     fn default() -> Self {
-        Self { position: 1e-3, heading: 1e-7, velocity: 1e-9 }
+        Self {
+            position: 1e-3,
+            heading: 1e-7,
+            velocity: 1e-9,
+        }
     }
 }
 
@@ -135,7 +160,10 @@ pub struct EnergyGainsDto {
 
 impl Default for EnergyGainsDto {
     fn default() -> Self {
-        Self { torque: 1.0, kinetic: 1.0 }
+        Self {
+            torque: 1.0,
+            kinetic: 1.0,
+        }
     }
 }
 
@@ -191,7 +219,11 @@ pub struct SolverDto {
 
 impl Default for SolverDto {
     fn default() -> Self {
-        Self { max_iterations: 1000, tolerance: 1e-9, time_limit_ms: 10_000 }
+        Self {
+            max_iterations: 1000,
+            tolerance: 1e-9,
+            time_limit_ms: 10_000,
+        }
     }
 }
 
@@ -250,20 +282,39 @@ pub struct ValidationError(pub Vec<FieldError>);
 impl ValidationError {
     /// The same errors with `prefix.` in front of every field.
     pub fn prefixed(self, prefix: &str) -> Self {
-        Self(self.0.into_iter().map(|e| FieldError { field: format!("{prefix}.{}", e.field), ..e }).collect())
+        Self(
+            self.0
+                .into_iter()
+                .map(|e| FieldError {
+                    field: format!("{prefix}.{}", e.field),
+                    ..e
+                })
+                .collect(),
+        )
     }
 }
 
 impl SolveRequest {
     /// The problem and solver settings this request describes, validated. `time_limit_ceiling`
     /// caps `solver.time_limit_ms`.
-    pub fn to_problem(&self, time_limit_ceiling: Duration) -> Result<(problem::Problem, Settings), ValidationError> {
+    pub fn to_problem(
+        &self,
+        time_limit_ceiling: Duration,
+    ) -> Result<(problem::Problem, Settings), ValidationError> {
         let mut errors = Vec::new();
         let steps = usize::try_from(self.steps).unwrap_or(usize::MAX);
         let spec = ProblemSpec {
-            start: Pose { x: self.start.x, y: self.start.y, heading: self.start.heading },
+            start: Pose {
+                x: self.start.x,
+                y: self.start.y,
+                heading: self.start.heading,
+            },
             start_wheel_speeds: [self.start.v_r, self.start.v_l],
-            goal: Pose { x: self.goal.x, y: self.goal.y, heading: self.goal.heading },
+            goal: Pose {
+                x: self.goal.x,
+                y: self.goal.y,
+                heading: self.goal.heading,
+            },
             energy_weight: self.weights.energy,
             time_weight: self.weights.time,
             steps,
@@ -288,10 +339,18 @@ impl SolveRequest {
                 wheel_inertia: self.robot.wheel_inertia,
                 motor_inertia: self.robot.motor_inertia,
             },
-            wheel_acceleration: self.wheel_acceleration.map(|b| Interval { min: b.min, max: b.max }),
-            wheel_speed: self.wheel_speed.map(|b| Interval { min: b.min, max: b.max }),
+            wheel_acceleration: self.wheel_acceleration.map(|b| Interval {
+                min: b.min,
+                max: b.max,
+            }),
+            wheel_speed: self.wheel_speed.map(|b| Interval {
+                min: b.min,
+                max: b.max,
+            }),
         };
-        let problem = problem::Problem::new(spec).map_err(|e| errors.extend(e.errors)).ok();
+        let problem = problem::Problem::new(spec)
+            .map_err(|e| errors.extend(e.errors))
+            .ok();
         let ceiling_ms = time_limit_ceiling.as_millis();
         if self.solver.time_limit_ms == 0 || u128::from(self.solver.time_limit_ms) > ceiling_ms {
             errors.push(FieldError {
@@ -307,7 +366,10 @@ impl SolveRequest {
         };
         for (field, message) in settings.problems() {
             if field != "solver.time_limit_ms" {
-                errors.push(FieldError { field: field.into(), message });
+                errors.push(FieldError {
+                    field: field.into(),
+                    message,
+                });
             }
         }
         match problem {
@@ -442,7 +504,11 @@ impl From<&Plan> for SolveResponse {
             objective: finite(p.objective),
             u: p.u.iter().map(|r| [finite(r[0]), finite(r[1])]).collect(),
             ts: p.ts.iter().map(|&t| finite(t)).collect(),
-            torque: p.torque.iter().map(|r| [finite(r[0]), finite(r[1])]).collect(),
+            torque: p
+                .torque
+                .iter()
+                .map(|r| [finite(r[0]), finite(r[1])])
+                .collect(),
             trajectory: p
                 .trajectory
                 .iter()

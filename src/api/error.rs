@@ -74,7 +74,9 @@ impl ApiError {
             ApiError::MalformedJson(_) => StatusCode::BAD_REQUEST,
             ApiError::UnsupportedMediaType => StatusCode::UNSUPPORTED_MEDIA_TYPE,
             ApiError::PayloadTooLarge(_) => StatusCode::PAYLOAD_TOO_LARGE,
-            ApiError::Unprocessable { .. } | ApiError::Invalid(_) => StatusCode::UNPROCESSABLE_ENTITY,
+            ApiError::Unprocessable { .. } | ApiError::Invalid(_) => {
+                StatusCode::UNPROCESSABLE_ENTITY
+            }
             ApiError::Overloaded => StatusCode::SERVICE_UNAVAILABLE,
             ApiError::Unauthorized => StatusCode::UNAUTHORIZED,
             ApiError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
@@ -92,7 +94,10 @@ impl ApiError {
                     .strip_prefix("Failed to deserialize the JSON body into the target type: ")
                     .unwrap_or(&text)
                     .to_string();
-                ApiError::Unprocessable { field: field_of(&message), message }
+                ApiError::Unprocessable {
+                    field: field_of(&message),
+                    message,
+                }
             }
             JsonRejection::BytesRejection(e) => {
                 if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
@@ -126,18 +131,37 @@ impl ApiError {
         };
         let errors = match self {
             ApiError::Invalid(v) => {
-                v.0.iter().map(|e| FieldProblem { field: e.field.clone(), message: e.message.clone() }).collect()
+                v.0.iter()
+                    .map(|e| FieldProblem {
+                        field: e.field.clone(),
+                        message: e.message.clone(),
+                    })
+                    .collect()
             }
-            ApiError::Unprocessable { message, field: Some(f) } => {
-                vec![FieldProblem { field: f.clone(), message: message.clone() }]
+            ApiError::Unprocessable {
+                message,
+                field: Some(f),
+            } => {
+                vec![FieldProblem {
+                    field: f.clone(),
+                    message: message.clone(),
+                }]
             }
             _ => Vec::new(),
         };
         let detail = match self {
-            ApiError::Internal(_) => "the server failed to handle the request; it has been logged".to_string(),
+            ApiError::Internal(_) => {
+                "the server failed to handle the request; it has been logged".to_string()
+            }
             other => other.to_string(),
         };
-        ProblemDetails { kind: format!("https://wheelopt.dev/problems/{kind}"), title: title.into(), status: status.as_u16(), detail, errors }
+        ProblemDetails {
+            kind: format!("https://wheelopt.dev/problems/{kind}"),
+            title: title.into(),
+            status: status.as_u16(),
+            detail,
+            errors,
+        }
     }
 }
 
@@ -155,13 +179,18 @@ fn source_text(e: &dyn std::error::Error) -> String {
 /// The field named by a serde message (`unknown field `x``, `missing field `x``) or by the path
 /// prefix axum puts in front (`start.x: invalid type …`).
 fn field_of(message: &str) -> Option<String> {
-    let path = message.split_once(": ").map(|(p, _)| p).filter(|p| !p.contains(' ') && *p != ".");
+    let path = message
+        .split_once(": ")
+        .map(|(p, _)| p)
+        .filter(|p| !p.contains(' ') && *p != ".");
     for marker in ["unknown field `", "missing field `"] {
         if let Some(i) = message.find(marker) {
             let rest = &message[i + marker.len()..];
             let name = rest.find('`').map(|j| rest[..j].to_string())?;
             return Some(match path {
-                Some(p) if marker.starts_with("unknown") => format!("{p}.{name}"),
+                // serde_path_to_error's path already ends at an unknown field…
+                Some(p) if marker.starts_with("unknown") => p.to_string(),
+                // …but stops at the parent of a missing one.
                 Some(p) => format!("{p}.{name}"),
                 None => name,
             });
@@ -176,13 +205,22 @@ impl IntoResponse for ApiError {
             tracing::error!(%cause, "internal error");
         }
         let body = self.details();
-        let mut resp = (self.status(), serde_json::to_string(&body).unwrap_or_default()).into_response();
-        resp.headers_mut().insert(header::CONTENT_TYPE, HeaderValue::from_static("application/problem+json"));
+        let mut resp = (
+            self.status(),
+            serde_json::to_string(&body).unwrap_or_default(),
+        )
+            .into_response();
+        resp.headers_mut().insert(
+            header::CONTENT_TYPE,
+            HeaderValue::from_static("application/problem+json"),
+        );
         if matches!(self, ApiError::Overloaded) {
-            resp.headers_mut().insert(header::RETRY_AFTER, HeaderValue::from_static("1"));
+            resp.headers_mut()
+                .insert(header::RETRY_AFTER, HeaderValue::from_static("1"));
         }
         if matches!(self, ApiError::Unauthorized) {
-            resp.headers_mut().insert(header::WWW_AUTHENTICATE, HeaderValue::from_static("Bearer"));
+            resp.headers_mut()
+                .insert(header::WWW_AUTHENTICATE, HeaderValue::from_static("Bearer"));
         }
         resp
     }

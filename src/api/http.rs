@@ -1,7 +1,8 @@
 //! The HTTP service: routes, handlers and middleware. `app(state)` builds the router that `main`
 //! serves and the integration tests talk to.
 use super::dto::{
-    SolveRequest, SolveResponse, SweepPoint, SweepRequest, SweepResponse, SweepSummary, SweepSummaryLine,
+    SolveRequest, SolveResponse, SweepPoint, SweepRequest, SweepResponse, SweepSummary,
+    SweepSummaryLine,
 };
 use super::error::{ApiError, ProblemDetails};
 use super::metrics::{Metrics, ReasonLabels, RequestLabels};
@@ -90,7 +91,9 @@ where
     type Rejection = ApiError;
 
     async fn from_request(req: Request, state: &S) -> Result<Self, Self::Rejection> {
-        let limit = <AppState as axum::extract::FromRef<S>>::from_ref(state).config.max_body_bytes;
+        let limit = <AppState as axum::extract::FromRef<S>>::from_ref(state)
+            .config
+            .max_body_bytes;
         match Json::<T>::from_request(req, state).await {
             Ok(Json(v)) => Ok(ApiJson(v)),
             Err(r) => Err(ApiError::from_json_rejection(r, limit)),
@@ -106,15 +109,33 @@ async fn not_found() -> Response {
         detail: "no such route".into(),
         errors: Vec::new(),
     };
-    let mut r = (StatusCode::NOT_FOUND, serde_json::to_string(&body).unwrap_or_default()).into_response();
-    r.headers_mut().insert(header::CONTENT_TYPE, HeaderValue::from_static("application/problem+json"));
+    let mut r = (
+        StatusCode::NOT_FOUND,
+        serde_json::to_string(&body).unwrap_or_default(),
+    )
+        .into_response();
+    r.headers_mut().insert(
+        header::CONTENT_TYPE,
+        HeaderValue::from_static("application/problem+json"),
+    );
     r
 }
 
 async fn count_requests(State(state): State<AppState>, req: Request, next: Next) -> Response {
-    let route = req.extensions().get::<MatchedPath>().map(|m| m.as_str().to_string()).unwrap_or_else(|| "unmatched".into());
+    let route = req
+        .extensions()
+        .get::<MatchedPath>()
+        .map(|m| m.as_str().to_string())
+        .unwrap_or_else(|| "unmatched".into());
     let resp = next.run(req).await;
-    state.metrics.requests.get_or_create(&RequestLabels { route, status: resp.status().as_u16() }).inc();
+    state
+        .metrics
+        .requests
+        .get_or_create(&RequestLabels {
+            route,
+            status: resp.status().as_u16(),
+        })
+        .inc();
     resp
 }
 
@@ -168,7 +189,10 @@ struct SolveSlot {
 impl SolveSlot {
     fn new(metrics: Arc<Metrics>, permit: tokio::sync::OwnedSemaphorePermit) -> Self {
         metrics.solves_in_flight.inc();
-        Self { metrics, _permit: permit }
+        Self {
+            metrics,
+            _permit: permit,
+        }
     }
 }
 
@@ -189,8 +213,15 @@ fn take_slot(state: &AppState) -> Result<SolveSlot, ApiError> {
 }
 
 fn record(metrics: &Metrics, plan: &Plan) {
-    metrics.solve_duration.observe(plan.solver.solve_time.as_secs_f64());
-    metrics.solves.get_or_create(&ReasonLabels { reason: plan.status.as_str().into() }).inc();
+    metrics
+        .solve_duration
+        .observe(plan.solver.solve_time.as_secs_f64());
+    metrics
+        .solves
+        .get_or_create(&ReasonLabels {
+            reason: plan.status.as_str().into(),
+        })
+        .inc();
 }
 
 fn join_error(e: tokio::task::JoinError) -> ApiError {
@@ -223,12 +254,19 @@ fn join_error(e: tokio::task::JoinError) -> ApiError {
             headers(("Retry-After" = u32, description = "Seconds to wait"))),
     )
 )]
-pub async fn solve(State(state): State<AppState>, ApiJson(req): ApiJson<SolveRequest>) -> Result<Json<SolveResponse>, ApiError> {
+pub async fn solve(
+    State(state): State<AppState>,
+    ApiJson(req): ApiJson<SolveRequest>,
+) -> Result<Json<SolveResponse>, ApiError> {
     let (problem, mut settings) = req.to_problem(state.config.time_limit_ceiling())?;
     let slot = take_slot(&state)?;
     let flag = Arc::new(AtomicBool::new(false));
     settings.cancel = vec![flag.clone(), state.abort.clone()];
-    let mut guard = CancelOnDrop { flag, metrics: state.metrics.clone(), armed: true };
+    let mut guard = CancelOnDrop {
+        flag,
+        metrics: state.metrics.clone(),
+        armed: true,
+    };
     let metrics = state.metrics.clone();
     let result = tokio::task::spawn_blocking(move || {
         let _slot = slot;
@@ -240,7 +278,9 @@ pub async fn solve(State(state): State<AppState>, ApiJson(req): ApiJson<SolveReq
     })
     .await;
     guard.armed = false;
-    let plan = result.map_err(join_error)?.map_err(|e| ApiError::Internal(e.to_string()))?;
+    let plan = result
+        .map_err(join_error)?
+        .map_err(|e| ApiError::Internal(e.to_string()))?;
     Ok(Json(SolveResponse::from(&plan)))
 }
 
@@ -248,7 +288,10 @@ fn wants_ndjson(headers: &HeaderMap) -> bool {
     headers
         .get(header::ACCEPT)
         .and_then(|v| v.to_str().ok())
-        .is_some_and(|v| v.split(',').any(|p| p.trim().starts_with("application/x-ndjson")))
+        .is_some_and(|v| {
+            v.split(',')
+                .any(|p| p.trim().starts_with("application/x-ndjson"))
+        })
 }
 
 /// Solve a grid of weights over one or more scenarios.
@@ -268,7 +311,11 @@ fn wants_ndjson(headers: &HeaderMap) -> bool {
             headers(("Retry-After" = u32, description = "Seconds to wait"))),
     )
 )]
-pub async fn sweep(State(state): State<AppState>, headers: HeaderMap, ApiJson(req): ApiJson<SweepRequest>) -> Result<Response, ApiError> {
+pub async fn sweep(
+    State(state): State<AppState>,
+    headers: HeaderMap,
+    ApiJson(req): ApiJson<SweepRequest>,
+) -> Result<Response, ApiError> {
     let (tasks, mut settings) = validate_sweep(&req, &state.config)?;
     let slot = take_slot(&state)?;
     let flag = Arc::new(AtomicBool::new(false));
@@ -279,43 +326,65 @@ pub async fn sweep(State(state): State<AppState>, headers: HeaderMap, ApiJson(re
 
     if wants_ndjson(&headers) {
         let (tx, rx) = mpsc::channel::<String>(64);
-        let guard = CancelOnDrop { flag: flag.clone(), metrics: metrics.clone(), armed: true };
+        let guard = CancelOnDrop {
+            flag: flag.clone(),
+            metrics: metrics.clone(),
+            armed: true,
+        };
         tokio::task::spawn_blocking(move || {
             let _slot = slot;
             let plans = crate::sweep::run(&tasks, &settings, |_, task, plan| {
                 record(&metrics, plan);
-                let line = serde_json::to_string(&point_of(task, plan, include)).unwrap_or_default();
+                let line =
+                    serde_json::to_string(&point_of(task, plan, include)).unwrap_or_default();
                 tx.blocking_send(line + "\n").is_ok()
             });
             let summary = summarize(&tasks, &plans, started);
-            let _ = tx.blocking_send(serde_json::to_string(&SweepSummaryLine { summary }).unwrap_or_default() + "\n");
+            let _ = tx.blocking_send(
+                serde_json::to_string(&SweepSummaryLine { summary }).unwrap_or_default() + "\n",
+            );
         });
         // The guard travels with the body: dropping the stream (client gone) cancels the sweep.
-        let stream = futures_util::stream::unfold((rx, guard), |(mut rx, mut guard): (mpsc::Receiver<String>, CancelOnDrop)| async move {
-            match rx.recv().await {
-                Some(line) => Some((Ok::<_, std::convert::Infallible>(line), (rx, guard))),
-                None => {
-                    guard.disarm();
-                    None
+        let stream = futures_util::stream::unfold(
+            (rx, guard),
+            |(mut rx, mut guard): (mpsc::Receiver<String>, CancelOnDrop)| async move {
+                match rx.recv().await {
+                    Some(line) => Some((Ok::<_, std::convert::Infallible>(line), (rx, guard))),
+                    None => {
+                        guard.disarm();
+                        None
+                    }
                 }
-            }
-        });
+            },
+        );
         let mut resp = Response::new(Body::from_stream(stream));
-        resp.headers_mut().insert(header::CONTENT_TYPE, HeaderValue::from_static("application/x-ndjson"));
-        resp.headers_mut().insert(header::CACHE_CONTROL, HeaderValue::from_static("no-cache"));
-        resp.headers_mut().insert("x-accel-buffering", HeaderValue::from_static("no"));
+        resp.headers_mut().insert(
+            header::CONTENT_TYPE,
+            HeaderValue::from_static("application/x-ndjson"),
+        );
+        resp.headers_mut()
+            .insert(header::CACHE_CONTROL, HeaderValue::from_static("no-cache"));
+        resp.headers_mut()
+            .insert("x-accel-buffering", HeaderValue::from_static("no"));
         return Ok(resp);
     }
 
-    let mut guard = CancelOnDrop { flag, metrics: metrics.clone(), armed: true };
+    let mut guard = CancelOnDrop {
+        flag,
+        metrics: metrics.clone(),
+        armed: true,
+    };
     let result = tokio::task::spawn_blocking(move || {
         let _slot = slot;
         let plans = crate::sweep::run(&tasks, &settings, |_, _, plan| {
             record(&metrics, plan);
             true
         });
-        let points: Vec<SweepPoint> =
-            tasks.iter().zip(&plans).filter_map(|(t, p)| p.as_ref().map(|p| point_of(t, p, include))).collect();
+        let points: Vec<SweepPoint> = tasks
+            .iter()
+            .zip(&plans)
+            .filter_map(|(t, p)| p.as_ref().map(|p| point_of(t, p, include)))
+            .collect();
         let summary: SweepSummary = summarize(&tasks, &plans, started);
         SweepResponse { points, summary }
     })
@@ -349,7 +418,36 @@ pub async fn readyz(State(state): State<AppState>) -> (StatusCode, &'static str)
     (status = 401, description = "Missing or wrong bearer token (when WHEELOPT_API_TOKEN is set)", body = ProblemDetails, content_type = "application/problem+json")))]
 pub async fn metrics(State(state): State<AppState>) -> Response {
     let mut r = state.metrics.render().into_response();
-    r.headers_mut().insert(header::CONTENT_TYPE, HeaderValue::from_static("text/plain; version=0.0.4; charset=utf-8"));
+    r.headers_mut().insert(
+        header::CONTENT_TYPE,
+        HeaderValue::from_static("text/plain; version=0.0.4; charset=utf-8"),
+    );
     r
 }
 
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[tokio::test]
+    async fn a_panicking_solve_becomes_a_500_problem() {
+        let err = tokio::task::spawn_blocking(|| -> u32 { panic!("boom") })
+            .await
+            .unwrap_err();
+        let api = join_error(err);
+        assert!(matches!(&api, ApiError::Internal(m) if m.contains("boom")));
+        let resp = api.into_response();
+        assert_eq!(resp.status(), StatusCode::INTERNAL_SERVER_ERROR);
+        assert_eq!(
+            resp.headers()[header::CONTENT_TYPE],
+            "application/problem+json"
+        );
+        let body = axum::body::to_bytes(resp.into_body(), 1 << 16)
+            .await
+            .unwrap();
+        let v: serde_json::Value = serde_json::from_slice(&body).unwrap();
+        assert_eq!(v["status"], 500);
+        // The cause is logged, not sent.
+        assert!(!v["detail"].as_str().unwrap().contains("boom"));
+    }
+}

@@ -50,19 +50,49 @@ impl Metrics {
     pub fn new() -> Self {
         let mut registry = Registry::with_prefix("wheelopt");
         let requests = Family::<RequestLabels, Counter>::default();
-        let buckets = [0.0005, 0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 30.0];
+        let buckets = [
+            0.0005, 0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 30.0,
+        ];
         let solve_duration = Histogram::new(buckets);
         let solves_in_flight = Gauge::default();
         let solves = Family::<ReasonLabels, Counter>::default();
         let solves_cancelled = Counter::default();
         let rejected = Family::<ReasonLabels, Counter>::default();
-        registry.register("http_requests", "HTTP requests by route and status", requests.clone());
-        registry.register("solve_duration_seconds", "Wall time of each solve", solve_duration.clone());
-        registry.register("solves_in_flight", "Solves running now", solves_in_flight.clone());
+        registry.register(
+            "http_requests",
+            "HTTP requests by route and status",
+            requests.clone(),
+        );
+        registry.register(
+            "solve_duration_seconds",
+            "Wall time of each solve",
+            solve_duration.clone(),
+        );
+        registry.register(
+            "solves_in_flight",
+            "Solves running now",
+            solves_in_flight.clone(),
+        );
         registry.register("solves", "Finished solves by solver status", solves.clone());
-        registry.register("solves_cancelled", "Solves stopped because the client disconnected", solves_cancelled.clone());
-        registry.register("rejected_requests", "Requests rejected before solving, by reason", rejected.clone());
-        Self { registry, requests, solve_duration, solves_in_flight, solves, solves_cancelled, rejected }
+        registry.register(
+            "solves_cancelled",
+            "Solves stopped because the client disconnected",
+            solves_cancelled.clone(),
+        );
+        registry.register(
+            "rejected_requests",
+            "Requests rejected before solving, by reason",
+            rejected.clone(),
+        );
+        Self {
+            registry,
+            requests,
+            solve_duration,
+            solves_in_flight,
+            solves,
+            solves_cancelled,
+            rejected,
+        }
     }
 
     /// The text exposition.
@@ -76,6 +106,10 @@ impl Metrics {
 
     /// Counts a rejection.
     pub fn reject(&self, reason: &str) {
-        self.rejected.get_or_create(&ReasonLabels { reason: reason.into() }).inc();
+        self.rejected
+            .get_or_create(&ReasonLabels {
+                reason: reason.into(),
+            })
+            .inc();
     }
 }

@@ -1,5 +1,7 @@
 //! Sweep requests: validation into solver tasks, and the points and summary of the response.
-use super::dto::{StatusCounts, StatusDto, SolveResponse, SweepPoint, SweepRequest, SweepSummary, ValidationError};
+use super::dto::{
+    SolveResponse, StatusCounts, StatusDto, SweepPoint, SweepRequest, SweepSummary, ValidationError,
+};
 use crate::config::Config;
 use crate::plan::Plan;
 use crate::problem::FieldError;
@@ -9,16 +11,25 @@ use std::time::Instant;
 
 /// Checks a sweep request against the limits and builds one task per point, in
 /// (scenario, energy weight, time weight) order.
-pub fn validate_sweep(req: &SweepRequest, config: &Config) -> Result<(Vec<SweepTask>, Settings), ValidationError> {
+pub fn validate_sweep(
+    req: &SweepRequest,
+    config: &Config,
+) -> Result<(Vec<SweepTask>, Settings), ValidationError> {
     let mut errors = Vec::new();
     let mut fail = |field: String, message: String| errors.push(FieldError { field, message });
-    for (name, grid) in [("energy_weights", &req.energy_weights), ("time_weights", &req.time_weights)] {
+    for (name, grid) in [
+        ("energy_weights", &req.energy_weights),
+        ("time_weights", &req.time_weights),
+    ] {
         if grid.is_empty() {
             fail(name.into(), "must hold at least one weight".into());
         }
         for (i, w) in grid.iter().enumerate() {
             if !(w.is_finite() && (0.0..=crate::problem::MAX_MAGNITUDE).contains(w)) {
-                fail(format!("{name}[{i}]"), "must be a finite number between 0 and 1e6".into());
+                fail(
+                    format!("{name}[{i}]"),
+                    "must be a finite number between 0 and 1e6".into(),
+                );
             }
         }
     }
@@ -27,20 +38,32 @@ pub fn validate_sweep(req: &SweepRequest, config: &Config) -> Result<(Vec<SweepT
         None => vec![(req.problem.start, req.problem.goal)],
     };
     if scenarios.is_empty() {
-        fail("scenarios".into(), "must hold at least one scenario (or be left out)".into());
+        fail(
+            "scenarios".into(),
+            "must hold at least one scenario (or be left out)".into(),
+        );
     }
     if scenarios.len() > config.max_scenarios {
-        fail("scenarios".into(), format!("at most {} scenarios per sweep", config.max_scenarios));
+        fail(
+            "scenarios".into(),
+            format!("at most {} scenarios per sweep", config.max_scenarios),
+        );
     }
     let points = scenarios.len() * req.energy_weights.len() * req.time_weights.len();
     if points > config.max_sweep_points {
         fail(
             "energy_weights".into(),
-            format!("the sweep has {points} points (scenarios × energy weights × time weights); at most {}", config.max_sweep_points),
+            format!(
+                "the sweep has {points} points (scenarios × energy weights × time weights); at most {}",
+                config.max_sweep_points
+            ),
         );
     }
     // The base problem must be valid in itself.
-    let base = req.problem.to_problem(config.time_limit_ceiling()).map_err(|e| e.prefixed("problem"));
+    let base = req
+        .problem
+        .to_problem(config.time_limit_ceiling())
+        .map_err(|e| e.prefixed("problem"));
     let settings = match base {
         Ok((_, s)) => Some(s),
         Err(e) => {
@@ -62,10 +85,19 @@ pub fn validate_sweep(req: &SweepRequest, config: &Config) -> Result<(Vec<SweepT
                 p.weights.energy = a;
                 p.weights.time = b;
                 match p.to_problem(config.time_limit_ceiling()) {
-                    Ok((problem, _)) => tasks.push(SweepTask { scenario: si, energy_weight: a, time_weight: b, problem }),
+                    Ok((problem, _)) => tasks.push(SweepTask {
+                        scenario: si,
+                        energy_weight: a,
+                        time_weight: b,
+                        problem,
+                    }),
                     Err(e) => {
                         if errors.is_empty() {
-                            let prefix = if req.scenarios.is_some() { format!("scenarios[{si}]") } else { "problem".into() };
+                            let prefix = if req.scenarios.is_some() {
+                                format!("scenarios[{si}]")
+                            } else {
+                                "problem".into()
+                            };
                             errors.extend(e.prefixed(&prefix).0);
                         }
                     }
@@ -101,5 +133,9 @@ pub fn summarize(tasks: &[SweepTask], plans: &[Option<Plan>], started: Instant) 
     for p in plans {
         statuses.add(p.as_ref().map_or(StatusDto::TimeLimit, |p| p.status.into()));
     }
-    SweepSummary { points: tasks.len() as u64, statuses, wall_time_ms: started.elapsed().as_secs_f64() * 1e3 }
+    SweepSummary {
+        points: tasks.len() as u64,
+        statuses,
+        wall_time_ms: started.elapsed().as_secs_f64() * 1e3,
+    }
 }

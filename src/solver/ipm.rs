@@ -153,7 +153,11 @@ fn xi(k: usize) -> usize {
 }
 
 fn state(w: &[f64], x0: &VecX, k: usize) -> VecX {
-    if k == 0 { *x0 } else { VecX::from_column_slice(&w[xi(k)..xi(k) + NX]) }
+    if k == 0 {
+        *x0
+    } else {
+        VecX::from_column_slice(&w[xi(k)..xi(k) + NX])
+    }
 }
 
 fn control(w: &[f64], k: usize) -> VecU {
@@ -165,11 +169,19 @@ fn push_inside(v: f64, lo: f64, hi: f64) -> f64 {
     let width = hi - lo;
     let mut v = v;
     if lo.is_finite() {
-        let p = (BOUND_PUSH * lo.abs().max(1.0)).min(if hi.is_finite() { BOUND_PUSH * width } else { f64::INFINITY });
+        let p = (BOUND_PUSH * lo.abs().max(1.0)).min(if hi.is_finite() {
+            BOUND_PUSH * width
+        } else {
+            f64::INFINITY
+        });
         v = v.max(lo + p);
     }
     if hi.is_finite() {
-        let p = (BOUND_PUSH * hi.abs().max(1.0)).min(if lo.is_finite() { BOUND_PUSH * width } else { f64::INFINITY });
+        let p = (BOUND_PUSH * hi.abs().max(1.0)).min(if lo.is_finite() {
+            BOUND_PUSH * width
+        } else {
+            f64::INFINITY
+        });
         v = v.min(hi - p);
     }
     if lo.is_finite() && hi.is_finite() && !(v > lo && v < hi) {
@@ -212,9 +224,14 @@ impl<'a, P: Ocp> Solver<'a, P> {
             wl[xi(k + 1)..xi(k + 1) + NX].copy_from_slice(lo.as_slice());
             wu[xi(k + 1)..xi(k + 1) + NX].copy_from_slice(hi.as_slice());
         }
-        let evals: Vec<_> = (0..n).map(|k| StageEval::new(problem.stage_constraint_count(k))).collect();
+        let evals: Vec<_> = (0..n)
+            .map(|k| StageEval::new(problem.stage_constraint_count(k)))
+            .collect();
         let mt = problem.terminal_constraint_count();
-        let term = TerminalEval { g: vec![0.0; mt], jg: vec![VecX::zeros(); mt] };
+        let term = TerminalEval {
+            g: vec![0.0; mt],
+            jg: vec![VecX::zeros(); mt],
+        };
         let ws = Workspace {
             n,
             x0: problem.initial_state(),
@@ -263,7 +280,11 @@ impl<'a, P: Ocp> Solver<'a, P> {
             best_w: vec![0.0; nw],
             best_lam: vec![VecX::zeros(); n],
         };
-        Ok(Self { problem, settings, ws })
+        Ok(Self {
+            problem,
+            settings,
+            ws,
+        })
     }
 
     /// The settings in use.
@@ -284,8 +305,18 @@ impl<'a, P: Ocp> Solver<'a, P> {
 
         // Starting point, pushed strictly inside the bounds.
         for k in 0..n {
-            let u = guess.u.get(k).or(guess.u.last()).copied().unwrap_or_else(VecU::zeros);
-            let x = guess.x.get(k + 1).or(guess.x.last()).copied().unwrap_or(ws.x0);
+            let u = guess
+                .u
+                .get(k)
+                .or(guess.u.last())
+                .copied()
+                .unwrap_or_else(VecU::zeros);
+            let x = guess
+                .x
+                .get(k + 1)
+                .or(guess.x.last())
+                .copied()
+                .unwrap_or(ws.x0);
             ws.w[ui(k)..ui(k) + NU].copy_from_slice(u.as_slice());
             ws.w[xi(k + 1)..xi(k + 1) + NX].copy_from_slice(x.as_slice());
         }
@@ -358,7 +389,11 @@ impl<'a, P: Ocp> Solver<'a, P> {
             let mut delta = 0.0;
             let mut factored = ws.riccati.factor(&ws.kkt, &ws.H_N, 0.0).is_ok();
             if !factored {
-                delta = if delta_last == 0.0 { 1e-4 } else { (delta_last / 3.0).max(1e-20) };
+                delta = if delta_last == 0.0 {
+                    1e-4
+                } else {
+                    (delta_last / 3.0).max(1e-20)
+                };
                 loop {
                     if ws.riccati.factor(&ws.kkt, &ws.H_N, delta).is_ok() {
                         factored = true;
@@ -375,7 +410,8 @@ impl<'a, P: Ocp> Solver<'a, P> {
                 status = Some(Status::NumericalError);
                 break;
             }
-            ws.riccati.solve(&ws.kkt, &ws.q_N, &mut ws.dx, &mut ws.du, &mut ws.lam_qp);
+            ws.riccati
+                .solve(&ws.kkt, &ws.q_N, &mut ws.dx, &mut ws.du, &mut ws.lam_qp);
             ws.expand_step(mu);
 
             // Step sizes.
@@ -391,20 +427,24 @@ impl<'a, P: Ocp> Solver<'a, P> {
             }
             let theta_max = 1e4 * theta_init.max(1.0);
             let theta_min = 1e-4 * theta_init.max(1.0);
-            let switching = |alpha: f64| dphi < 0.0 && alpha * (-dphi).powf(S_PHI) > DELTA_SW * theta.powf(S_THETA);
-            let acceptable = |filter: &[(f64, f64)], alpha: f64, th: f64, ph: f64| -> Option<bool> {
-                if !(th.is_finite() && ph.is_finite()) || th > theta_max {
-                    return None;
-                }
-                if filter.iter().any(|&(ft, fp)| th >= ft && ph >= fp) {
-                    return None;
-                }
-                if switching(alpha) && theta <= theta_min {
-                    (ph <= phi + ETA * alpha * dphi).then_some(true)
-                } else {
-                    (th <= (1.0 - GAMMA_THETA) * theta || ph <= phi - GAMMA_PHI * theta).then_some(false)
-                }
+            let switching = |alpha: f64| {
+                dphi < 0.0 && alpha * (-dphi).powf(S_PHI) > DELTA_SW * theta.powf(S_THETA)
             };
+            let acceptable =
+                |filter: &[(f64, f64)], alpha: f64, th: f64, ph: f64| -> Option<bool> {
+                    if !(th.is_finite() && ph.is_finite()) || th > theta_max {
+                        return None;
+                    }
+                    if filter.iter().any(|&(ft, fp)| th >= ft && ph >= fp) {
+                        return None;
+                    }
+                    if switching(alpha) && theta <= theta_min {
+                        (ph <= phi + ETA * alpha * dphi).then_some(true)
+                    } else {
+                        (th <= (1.0 - GAMMA_THETA) * theta || ph <= phi - GAMMA_PHI * theta)
+                            .then_some(false)
+                    }
+                };
             let mut alpha = alpha_p;
             let mut accepted = None;
             let mut first = true;
@@ -423,7 +463,8 @@ impl<'a, P: Ocp> Solver<'a, P> {
                     // Second-order correction of the constraint residuals, same factorisation.
                     ws.soc_rhs(alpha);
                     ws.build_kkt(mu);
-                    ws.riccati.solve(&ws.kkt, &ws.q_N, &mut ws.dx, &mut ws.du, &mut ws.lam_qp);
+                    ws.riccati
+                        .solve(&ws.kkt, &ws.q_N, &mut ws.dx, &mut ws.du, &mut ws.lam_qp);
                     ws.expand_step(mu);
                     let a_soc = ws.max_primal_step(tau);
                     ws.trial(problem, a_soc);
@@ -436,7 +477,8 @@ impl<'a, P: Ocp> Solver<'a, P> {
                     // Back to the plain Newton step.
                     ws.fill_rhs();
                     ws.build_kkt(mu);
-                    ws.riccati.solve(&ws.kkt, &ws.q_N, &mut ws.dx, &mut ws.du, &mut ws.lam_qp);
+                    ws.riccati
+                        .solve(&ws.kkt, &ws.q_N, &mut ws.dx, &mut ws.du, &mut ws.lam_qp);
                     ws.expand_step(mu);
                 }
                 first = false;
@@ -462,7 +504,11 @@ impl<'a, P: Ocp> Solver<'a, P> {
                         iterations += 1;
                         let metrics = ws.residuals(0.0);
                         best.offer(&metrics, ws);
-                        status = Some(if metrics.primal > tol.sqrt() { Status::Infeasible } else { Status::NumericalError });
+                        status = Some(if metrics.primal > tol.sqrt() {
+                            Status::Infeasible
+                        } else {
+                            Status::NumericalError
+                        });
                         break;
                     }
                 }
@@ -472,7 +518,12 @@ impl<'a, P: Ocp> Solver<'a, P> {
             if trace {
                 eprintln!(
                     "{iterations:4} mu={mu:.2e} err={:.2e} dual={:.2e} prim={:.2e} compl={:.2e} theta={theta:.2e} a={alpha:.2e} ap={alpha_p:.2e} ad={alpha_d:.2e} delta={delta:.1e} filt={} f={:.6}",
-                    metrics.error(0.0), metrics.dual, metrics.primal, metrics.compl, filter.len(), metrics.objective
+                    metrics.error(0.0),
+                    metrics.dual,
+                    metrics.primal,
+                    metrics.compl,
+                    filter.len(),
+                    metrics.objective
                 );
             }
         }
@@ -491,7 +542,9 @@ impl<'a, P: Ocp> Solver<'a, P> {
             }
             let metrics = ws.residuals(0.0);
             let st = match limit_status {
-                Status::IterationLimit | Status::TimeLimit if metrics.primal <= tol => Status::Feasible,
+                Status::IterationLimit | Status::TimeLimit if metrics.primal <= tol => {
+                    Status::Feasible
+                }
                 other => other,
             };
             (st, metrics)
@@ -523,11 +576,16 @@ struct Metrics {
 
 impl Metrics {
     fn error(&self, _mu: f64) -> f64 {
-        (self.dual / self.sd).max(self.primal).max(self.compl / self.sc)
+        (self.dual / self.sd)
+            .max(self.primal)
+            .max(self.compl / self.sc)
     }
 
     fn all_finite(&self) -> bool {
-        self.dual.is_finite() && self.primal.is_finite() && self.compl.is_finite() && self.objective.is_finite()
+        self.dual.is_finite()
+            && self.primal.is_finite()
+            && self.compl.is_finite()
+            && self.objective.is_finite()
     }
 
     /// Lexicographic: feasible before infeasible, then lower objective, else lower violation.
@@ -561,7 +619,13 @@ impl Best {
     }
 }
 
-fn evaluate<P: Ocp>(problem: &P, w: &[f64], x0: &VecX, evals: &mut [StageEval], term: &mut TerminalEval) {
+fn evaluate<P: Ocp>(
+    problem: &P,
+    w: &[f64],
+    x0: &VecX,
+    evals: &mut [StageEval],
+    term: &mut TerminalEval,
+) {
     let n = evals.len();
     for (k, e) in evals.iter_mut().enumerate() {
         problem.eval_stage(k, &state(w, x0, k), &control(w, k), e);
@@ -569,7 +633,13 @@ fn evaluate<P: Ocp>(problem: &P, w: &[f64], x0: &VecX, evals: &mut [StageEval], 
     problem.eval_terminal(&state(w, x0, n), term);
 }
 
-fn constraint_value(evals: &[StageEval], term: &TerminalEval, goff: &[usize], k: usize, j: usize) -> f64 {
+fn constraint_value(
+    evals: &[StageEval],
+    term: &TerminalEval,
+    goff: &[usize],
+    k: usize,
+    j: usize,
+) -> f64 {
     let n = evals.len();
     let i = j - goff[k];
     if k == n { term.g[i] } else { evals[k].g[i] }
@@ -647,7 +717,14 @@ impl Workspace {
         let n_mult = (n * NX + self.s.len() + count_z).max(1) as f64;
         let sd = (S_MAX.max((sum_lam + sum_y + sum_z) / n_mult)) / S_MAX;
         let sc = (S_MAX.max(sum_z / (count_z.max(1) as f64))) / S_MAX;
-        Metrics { dual, primal, compl, sd, sc, objective: self.evals.iter().map(|e| e.cost).sum() }
+        Metrics {
+            dual,
+            primal,
+            compl,
+            sd,
+            sc,
+            objective: self.evals.iter().map(|e| e.cost).sum(),
+        }
     }
 
     fn residuals_error(&mut self, mu: f64) -> f64 {
@@ -669,7 +746,11 @@ impl Workspace {
             );
         }
         let (a, b) = (self.goff[n], self.goff[n + 1]);
-        problem.terminal_hessian(&state(&self.w, &self.x0, n), &self.y[a..b], &mut self.hess_N);
+        problem.terminal_hessian(
+            &state(&self.w, &self.x0, n),
+            &self.y[a..b],
+            &mut self.hess_N,
+        );
     }
 
     /// Barrier gradient −μ/(w−w_L) + μ/(w_U−w) of component i.
@@ -891,7 +972,8 @@ impl Workspace {
                 }
             }
         }
-        phi += barrier_value(&self.w, &self.wl, &self.wu, mu) + barrier_value(&self.s, &self.gl, &self.gu, mu);
+        phi += barrier_value(&self.w, &self.wl, &self.wu, mu)
+            + barrier_value(&self.s, &self.gl, &self.gu, mu);
         for i in 0..self.w.len() {
             dphi += self.barrier_grad(i, mu) * self.dw[i];
         }
@@ -915,15 +997,31 @@ impl Workspace {
         for j in 0..self.s.len() {
             self.s_trial[j] = self.s[j] + alpha * self.ds[j];
         }
-        evaluate(problem, &self.w_trial, &self.x0, &mut self.evals_trial, &mut self.term_trial);
+        evaluate(
+            problem,
+            &self.w_trial,
+            &self.x0,
+            &mut self.evals_trial,
+            &mut self.term_trial,
+        );
     }
 
     /// (θ, φ_μ) at the trial point.
     fn trial_measures(&self, mu: f64) -> (f64, f64) {
         let f: f64 = self.evals_trial.iter().map(|e| e.cost).sum();
-        let phi = f + barrier_value(&self.w_trial, &self.wl, &self.wu, mu)
+        let phi = f
+            + barrier_value(&self.w_trial, &self.wl, &self.wu, mu)
             + barrier_value(&self.s_trial, &self.gl, &self.gu, mu);
-        (theta(&self.w_trial, &self.s_trial, &self.evals_trial, &self.term_trial, &self.goff), phi)
+        (
+            theta(
+                &self.w_trial,
+                &self.s_trial,
+                &self.evals_trial,
+                &self.term_trial,
+                &self.goff,
+            ),
+            phi,
+        )
     }
 
     /// Residual right-hand sides of the Newton system at the current point: dynamics defects and
@@ -937,7 +1035,8 @@ impl Workspace {
         }
         for k in 0..=n {
             for j in self.goff[k]..self.goff[k + 1] {
-                self.rg[j] = constraint_value(&self.evals, &self.term, &self.goff, k, j) - self.s[j];
+                self.rg[j] =
+                    constraint_value(&self.evals, &self.term, &self.goff, k, j) - self.s[j];
             }
         }
     }
@@ -953,7 +1052,8 @@ impl Workspace {
         }
         for k in 0..=n {
             for j in self.goff[k]..self.goff[k + 1] {
-                let t = constraint_value(&self.evals_trial, &self.term_trial, &self.goff, k, j) - self.s_trial[j];
+                let t = constraint_value(&self.evals_trial, &self.term_trial, &self.goff, k, j)
+                    - self.s_trial[j];
                 self.rg[j] = alpha * self.rg[j] + t;
             }
         }

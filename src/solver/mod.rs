@@ -35,7 +35,12 @@ pub struct Settings {
 
 impl Default for Settings {
     fn default() -> Self {
-        Self { max_iterations: 1000, tolerance: 1e-9, time_limit: Duration::from_secs(10), cancel: Vec::new() }
+        Self {
+            max_iterations: 1000,
+            tolerance: 1e-9,
+            time_limit: Duration::from_secs(10),
+            cancel: Vec::new(),
+        }
     }
 }
 
@@ -45,17 +50,25 @@ impl Settings {
 
     /// Whether any cancellation flag is set.
     pub fn cancelled(&self) -> bool {
-        self.cancel.iter().any(|c| c.load(std::sync::atomic::Ordering::Relaxed))
+        self.cancel
+            .iter()
+            .any(|c| c.load(std::sync::atomic::Ordering::Relaxed))
     }
 
     /// Problems with these settings, as (field, message) pairs named as in the request JSON.
     pub fn problems(&self) -> Vec<(&'static str, String)> {
         let mut out = Vec::new();
         if self.max_iterations == 0 || self.max_iterations > Self::MAX_ITERATIONS {
-            out.push(("solver.max_iterations", format!("must be between 1 and {}", Self::MAX_ITERATIONS)));
+            out.push((
+                "solver.max_iterations",
+                format!("must be between 1 and {}", Self::MAX_ITERATIONS),
+            ));
         }
         if !(self.tolerance.is_finite() && (1e-14..=1e-2).contains(&self.tolerance)) {
-            out.push(("solver.tolerance", "must be between 1e-14 and 1e-2".to_string()));
+            out.push((
+                "solver.tolerance",
+                "must be between 1e-14 and 1e-2".to_string(),
+            ));
         }
         if self.time_limit.is_zero() {
             out.push(("solver.time_limit_ms", "must be greater than 0".to_string()));

@@ -38,7 +38,13 @@ pub struct KktStage {
 impl KktStage {
     /// Zeroed stage data.
     pub fn zeros() -> Self {
-        Self { H: HessZ::zeros(), q: VecZ::zeros(), A: MatX::zeros(), B: MatXU::zeros(), c: VecX::zeros() }
+        Self {
+            H: HessZ::zeros(),
+            q: VecZ::zeros(),
+            A: MatX::zeros(),
+            B: MatXU::zeros(),
+            c: VecX::zeros(),
+        }
     }
 }
 
@@ -75,12 +81,16 @@ impl Riccati {
             let st = &stages[k];
             let P = &self.P[k + 1];
             let PB = P * st.B;
-            let R = st.H.fixed_view::<NU, NU>(NX, NX) + st.B.transpose() * PB + SMatrix::<f64, NU, NU>::identity() * delta;
+            let R = st.H.fixed_view::<NU, NU>(NX, NX)
+                + st.B.transpose() * PB
+                + SMatrix::<f64, NU, NU>::identity() * delta;
             let S_bar = st.H.fixed_view::<NU, NX>(NX, 0) + PB.transpose() * st.A;
             let chol = Cholesky::new(R).ok_or(k)?;
             let K = -chol.solve(&S_bar);
             if k > 0 {
-                let mut Pk = st.H.fixed_view::<NX, NX>(0, 0) + st.A.transpose() * P * st.A + S_bar.transpose() * K;
+                let mut Pk = st.H.fixed_view::<NX, NX>(0, 0)
+                    + st.A.transpose() * P * st.A
+                    + S_bar.transpose() * K;
                 Pk += MatX::identity() * delta;
                 self.P[k] = (Pk + Pk.transpose()) * 0.5;
             }
@@ -107,10 +117,14 @@ impl Riccati {
             let st = &stages[k];
             let h = self.P[k + 1] * st.c + self.p[k + 1];
             let ru = st.q.fixed_rows::<NU>(NX) + st.B.transpose() * h;
-            let chol = self.chol[k].as_ref().expect("solve called after a successful factor");
+            let chol = self.chol[k]
+                .as_ref()
+                .expect("solve called after a successful factor");
             self.kk[k] = -chol.solve(&ru);
             if k > 0 {
-                self.p[k] = st.q.fixed_rows::<NX>(0) + st.A.transpose() * h + self.S_bar[k].transpose() * self.kk[k];
+                self.p[k] = st.q.fixed_rows::<NX>(0)
+                    + st.A.transpose() * h
+                    + self.S_bar[k].transpose() * self.kk[k];
             }
         }
         dx[0] = VecX::zeros();
@@ -129,7 +143,9 @@ mod tests {
     use nalgebra::DMatrix;
 
     fn lcg(seed: &mut u64) -> f64 {
-        *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((*seed >> 11) as f64) / ((1u64 << 53) as f64) - 0.5
     }
 
@@ -170,11 +186,23 @@ mod tests {
             let st = &stages[k];
             for a in 0..8 {
                 for b in 0..8 {
-                    let ia = if a < NX { if k == 0 { continue } else { xi(k) + a } } else { ui(k) + a - NX };
-                    let ib = if b < NX { if k == 0 { continue } else { xi(k) + b } } else { ui(k) + b - NX };
+                    let ia = if a < NX {
+                        if k == 0 { continue } else { xi(k) + a }
+                    } else {
+                        ui(k) + a - NX
+                    };
+                    let ib = if b < NX {
+                        if k == 0 { continue } else { xi(k) + b }
+                    } else {
+                        ui(k) + b - NX
+                    };
                     K[(ia, ib)] += st.H[(a, b)];
                 }
-                let ia = if a < NX { if k == 0 { continue } else { xi(k) + a } } else { ui(k) + a - NX };
+                let ia = if a < NX {
+                    if k == 0 { continue } else { xi(k) + a }
+                } else {
+                    ui(k) + a - NX
+                };
                 rhs[ia] -= st.q[a];
             }
         }

@@ -1,0 +1,68 @@
+//! Test helpers: start the real server on an ephemeral port.
+#![allow(dead_code)]
+use std::net::SocketAddr;
+use wheelopt::api::http::{AppState, app};
+use wheelopt::config::Config;
+
+/// A running server.
+pub struct TestApp {
+    pub addr: SocketAddr,
+    pub state: AppState,
+    pub client: reqwest::Client,
+}
+
+impl TestApp {
+    pub fn url(&self, path: &str) -> String {
+        format!("http://{}{}", self.addr, path)
+    }
+
+    pub async fn metrics(&self) -> String {
+        self.client
+            .get(self.url("/metrics"))
+            .send()
+            .await
+            .unwrap()
+            .text()
+            .await
+            .unwrap()
+    }
+}
+
+/// Starts the service with `config` (its address is replaced by 127.0.0.1:0).
+pub async fn spawn_app(mut config: Config) -> TestApp {
+    config.addr = "127.0.0.1:0".parse().unwrap();
+    let listener = tokio::net::TcpListener::bind(config.addr).await.unwrap();
+    let addr = listener.local_addr().unwrap();
+    let state = AppState::new(config);
+    let router = app(state.clone());
+    tokio::spawn(async move {
+        axum::serve(listener, router).await.unwrap();
+    });
+    TestApp {
+        addr,
+        state,
+        client: reqwest::Client::new(),
+    }
+}
+
+pub fn example(name: &str) -> serde_json::Value {
+    let path = format!("{}/examples/{name}", env!("CARGO_MANIFEST_DIR"));
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// A request that keeps a solver busy for well over a second on this class of machine (Example 1
+/// with N = 2000 and the tightest tolerance; several hundred iterations), capped at `ms`.
+pub fn long_request(ms: u64) -> serde_json::Value {
+    let mut req = example("example1-time-energy.json");
+    req["steps"] = 2000.into();
+    req["solver"] =
+        serde_json::json!({"tolerance": 1e-14, "max_iterations": 100000, "time_limit_ms": ms});
+    req
+}
+
+/// Reads one sample value from Prometheus text, e.g. `wheelopt_solves_cancelled_total`.
+pub fn metric_value(text: &str, name: &str) -> Option<f64> {
+    text.lines()
+        .find(|l| l.starts_with(name) && !l.starts_with('#'))
+        .and_then(|l| l.rsplit(' ').next()?.parse().ok())
+}
