@@ -17,32 +17,62 @@ pub enum LogFormat {
 #[derive(Debug, Clone, Args)]
 pub struct Config {
     /// Address to listen on.
-    #[arg(long, global = true, env = "WHEELOPT_ADDR", default_value = "127.0.0.1:8080")]
+    #[arg(
+        long,
+        global = true,
+        env = "WHEELOPT_ADDR",
+        default_value = "127.0.0.1:8080"
+    )]
     pub addr: SocketAddr,
     /// Solves (and sweeps) running at once; further requests get 503 at once. Default: the number of
     /// cores available to the process (container CPU limits included).
     #[arg(long, global = true, env = "WHEELOPT_MAX_IN_FLIGHT")]
     pub max_in_flight: Option<usize>,
     /// Ceiling on `solver.time_limit_ms` (ms).
-    #[arg(long, global = true, env = "WHEELOPT_MAX_TIME_LIMIT_MS", default_value_t = 60_000)]
+    #[arg(
+        long,
+        global = true,
+        env = "WHEELOPT_MAX_TIME_LIMIT_MS",
+        default_value_t = 60_000
+    )]
     pub max_time_limit_ms: u64,
     /// Largest request body accepted (bytes).
     #[arg(long, global = true, env = "WHEELOPT_MAX_BODY_BYTES", default_value_t = 1 << 20)]
     pub max_body_bytes: usize,
     /// Most points (scenarios × energy weights × time weights) in one sweep.
-    #[arg(long, global = true, env = "WHEELOPT_MAX_SWEEP_POINTS", default_value_t = 2_500)]
+    #[arg(
+        long,
+        global = true,
+        env = "WHEELOPT_MAX_SWEEP_POINTS",
+        default_value_t = 2_500
+    )]
     pub max_sweep_points: usize,
     /// Most scenarios in one sweep.
-    #[arg(long, global = true, env = "WHEELOPT_MAX_SCENARIOS", default_value_t = 100)]
+    #[arg(
+        long,
+        global = true,
+        env = "WHEELOPT_MAX_SCENARIOS",
+        default_value_t = 100
+    )]
     pub max_scenarios: usize,
     /// Seconds to let in-flight work finish after SIGTERM/Ctrl-C before it is cancelled.
-    #[arg(long, global = true, env = "WHEELOPT_SHUTDOWN_GRACE_S", default_value_t = 10)]
+    #[arg(
+        long,
+        global = true,
+        env = "WHEELOPT_SHUTDOWN_GRACE_S",
+        default_value_t = 10
+    )]
     pub shutdown_grace_s: u64,
     /// Log format.
     #[arg(long, global = true, env = "WHEELOPT_LOG_FORMAT", value_enum, default_value_t = LogFormat::Text)]
     pub log_format: LogFormat,
     /// Bearer token required by /solve, /sweep and /metrics when set (health endpoints stay open).
-    #[arg(long, global = true, env = "WHEELOPT_API_TOKEN", hide_env_values = true)]
+    #[arg(
+        long,
+        global = true,
+        env = "WHEELOPT_API_TOKEN",
+        hide_env_values = true
+    )]
     pub api_token: Option<String>,
 }
 

@@ -184,7 +184,12 @@ pub fn solve(
             &default
         }
     };
-    let sol = solver.solve(guess);
+    let mut sol = solver.solve(guess);
+    if sol.u.iter().any(|c| !c.iter().all(|v| v.is_finite())) {
+        // A broken-down solve reports the (finite) starting controls rather than garbage.
+        sol.u.clone_from(&guess.u);
+        sol.status = Status::NumericalError;
+    }
     Ok(finish(problem, sol))
 }
 

@@ -146,3 +146,48 @@ fn zero_weights_give_a_feasible_plan_not_an_error() {
     assert_eq!(plan.status, Status::Feasible);
     assert_feasible(&p, &plan, "α=β=0");
 }
+
+#[test]
+fn optional_wheel_speed_and_acceleration_bounds_hold() {
+    use wheelopt::problem::Interval;
+    let spec = ProblemSpec {
+        start: Pose {
+            x: EX1.0.0,
+            y: EX1.0.1,
+            heading: EX1.0.2,
+        },
+        goal: Pose {
+            x: EX1.1.0,
+            y: EX1.1.1,
+            heading: EX1.1.2,
+        },
+        wheel_speed: Some(Interval {
+            min: -4.0,
+            max: 4.0,
+        }),
+        wheel_acceleration: Some(Interval {
+            min: -1.0,
+            max: 1.0,
+        }),
+        ..Default::default()
+    };
+    let problem = Problem::new(spec).unwrap();
+    let free = solve(EX1.0, EX1.1, 20.0, 20.0).1;
+    // Unbounded, the plan uses faster wheels and harder accelerations than these bounds allow.
+    assert!(
+        free.trajectory
+            .iter()
+            .any(|s| s.state[5].abs() > 4.0 || s.state[6].abs() > 4.0)
+            || free.u.iter().any(|u| u[0].abs() > 1.0 || u[1].abs() > 1.0)
+    );
+    let plan = plan::solve(&problem, Settings::default(), None).unwrap();
+    assert_eq!(plan.status, Status::Optimal);
+    assert_feasible(&problem, &plan, "bounded wheels");
+    for s in &plan.trajectory {
+        assert!(s.state[5].abs() <= 4.0 + 1e-8 && s.state[6].abs() <= 4.0 + 1e-8);
+    }
+    for u in &plan.u {
+        assert!(u[0].abs() <= 1.0 + 1e-8 && u[1].abs() <= 1.0 + 1e-8);
+    }
+    assert!(plan.objective >= free.objective);
+}

@@ -69,6 +69,7 @@ pub fn app(state: AppState) -> Router {
         .merge(SwaggerUi::new("/docs").url("/openapi.json", ApiDoc::openapi()))
         .fallback(not_found)
         .layer(axum::extract::DefaultBodyLimit::max(state.config.max_body_bytes))
+        .layer(tower_http::catch_panic::CatchPanicLayer::custom(handler_panic))
         .layer(middleware::from_fn_with_state(state.clone(), count_requests))
         .layer(PropagateRequestIdLayer::x_request_id())
         .layer(TraceLayer::new_for_http().make_span_with(|req: &Request| {
@@ -119,6 +120,16 @@ async fn not_found() -> Response {
         HeaderValue::from_static("application/problem+json"),
     );
     r
+}
+
+/// A panic in a handler answers 500 problem+json instead of dropping the connection.
+fn handler_panic(cause: Box<dyn std::any::Any + Send + 'static>) -> Response {
+    let msg = cause
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| cause.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "panic".into());
+    ApiError::Internal(format!("handler panicked: {msg}")).into_response()
 }
 
 async fn count_requests(State(state): State<AppState>, req: Request, next: Next) -> Response {
