@@ -336,6 +336,32 @@ impl Problem {
         (t, [g0, g1])
     }
 
+    /// Displacement along the heading (a1) and across it (a2) over one step, with their
+    /// gradients over z = (x, y, φ, v_R, v_L, u_R, u_L, T_s):
+    /// a1 = r/2 T_s (v_R + v_L) + r/4 T_s² (u_R + u_L), a2 = r²/(8b) T_s² (v_R² − v_L²), so that
+    /// f_D's position rows are p + R(φ) (a1, a2).
+    fn displacement(&self, x: &VecX, u: &VecU) -> (f64, f64, VecZ, VecZ) {
+        let (r, b) = (self.robot.r(), self.robot.b());
+        let (vr, vl) = (x[3], x[4]);
+        let ts = u[2];
+        let (sum, usum) = (vr + vl, u[0] + u[1]);
+        let k2 = r * r / (8.0 * b);
+        let t2 = ts * ts;
+        let a1 = r / 2.0 * ts * sum + r / 4.0 * t2 * usum;
+        let a2 = k2 * t2 * (vr * vr - vl * vl);
+        let mut da1 = VecZ::zeros();
+        da1[3] = r / 2.0 * ts;
+        da1[4] = r / 2.0 * ts;
+        da1[5] = r / 4.0 * t2;
+        da1[6] = r / 4.0 * t2;
+        da1[7] = r / 2.0 * sum + r / 2.0 * ts * usum;
+        let mut da2 = VecZ::zeros();
+        da2[3] = 2.0 * k2 * t2 * vr;
+        da2[4] = -2.0 * k2 * t2 * vl;
+        da2[7] = 2.0 * k2 * ts * (vr * vr - vl * vl);
+        (a1, a2, da1, da2)
+    }
+
     /// c' = c r / (2b): τ_R = … + c' (v_R − v_L) v_L, τ_L = … − c' (v_R − v_L) v_R.
     fn coriolis_gain(&self) -> f64 {
         self.robot.c * self.robot.r() / (2.0 * self.robot.b())
@@ -436,25 +462,9 @@ impl Ocp for Problem {
         let (phi, vr, vl) = (x[2], x[3], x[4]);
         let (ur, ul, ts) = (u[0], u[1], u[2]);
         let (sn, cs) = phi.sin_cos();
-        let (sum, diff) = (vr + vl, vr - vl);
-        let (usum, udiff) = (ur + ul, ur - ul);
-        let k2 = r * r / (8.0 * b);
+        let (diff, udiff) = (vr - vl, ur - ul);
         let t2 = ts * ts;
-
-        // Displacement along the heading (a1) and across it (a2) over the step, and gradients over
-        // z = (x, y, φ, v_R, v_L, u_R, u_L, T_s).
-        let a1 = r / 2.0 * ts * sum + r / 4.0 * t2 * usum;
-        let a2 = k2 * t2 * (vr * vr - vl * vl);
-        let mut da1 = VecZ::zeros();
-        da1[3] = r / 2.0 * ts;
-        da1[4] = r / 2.0 * ts;
-        da1[5] = r / 4.0 * t2;
-        da1[6] = r / 4.0 * t2;
-        da1[7] = r / 2.0 * sum + r / 2.0 * ts * usum;
-        let mut da2 = VecZ::zeros();
-        da2[3] = 2.0 * k2 * t2 * vr;
-        da2[4] = -2.0 * k2 * t2 * vl;
-        da2[7] = 2.0 * k2 * ts * (vr * vr - vl * vl);
+        let (a1, a2, da1, da2) = self.displacement(x, u);
 
         let f = &mut out.f;
         f[0] = x[0] + a1 * cs - a2 * sn;
@@ -528,7 +538,6 @@ impl Ocp for Problem {
         let (phi, vr, vl) = (x[2], x[3], x[4]);
         let (ur, ul, ts) = (u[0], u[1], u[2]);
         let (sn, cs) = phi.sin_cos();
-        let (sum, diff) = (vr + vl, vr - vl);
         let (usum, udiff) = (ur + ul, ur - ul);
         let k2 = r * r / (8.0 * b);
         let t2 = ts * ts;
@@ -537,18 +546,7 @@ impl Ocp for Problem {
         // λ_x f_x + λ_y f_y = λ·p + a1 P + a2 Q with P = λ_x cos φ + λ_y sin φ, Q = −λ_x sin φ + λ_y cos φ.
         let p = lambda[0] * cs + lambda[1] * sn;
         let q = -lambda[0] * sn + lambda[1] * cs;
-        let a1 = r / 2.0 * ts * sum + r / 4.0 * t2 * usum;
-        let a2 = k2 * t2 * (vr * vr - vl * vl);
-        let mut da1 = VecZ::zeros();
-        da1[3] = r / 2.0 * ts;
-        da1[4] = r / 2.0 * ts;
-        da1[5] = r / 4.0 * t2;
-        da1[6] = r / 4.0 * t2;
-        da1[7] = r / 2.0 * sum + r / 2.0 * ts * usum;
-        let mut da2 = VecZ::zeros();
-        da2[3] = 2.0 * k2 * t2 * vr;
-        da2[4] = -2.0 * k2 * t2 * vl;
-        da2[7] = 2.0 * k2 * ts * (vr * vr - vl * vl);
+        let (a1, a2, da1, da2) = self.displacement(x, u);
         h[(2, 2)] = -(a1 * p + a2 * q);
         for j in 3..8 {
             let v = da1[j] * q - da2[j] * p;
@@ -591,10 +589,10 @@ impl Ocp for Problem {
         add!(7, 6, lambda[4]);
 
         // Torque terms: ∇²τ_R has (v_R,v_L) = c', (v_L,v_L) = −2c'; ∇²τ_L has (v_R,v_R) = −2c', (v_R,v_L) = c'.
-        let (alpha, beta) = (self.spec.energy_weight, self.spec.time_weight);
+        let alpha = self.spec.energy_weight;
         let cp = self.coriolis_gain();
         let (tau, dtau) = self.torque_with_grad(x, u);
-        let (ke, dke, hke) = self.kinetic(vr, vl);
+        let (_, dke, hke) = self.kinetic(vr, vl);
         let s = sigma * self.scale;
         // Weight on ∇²τ_i: constraint multiplier plus the cost's 2 α τ_i σ T_s.
         let wr = y[0] + s * ts * 2.0 * alpha * tau[0];
@@ -621,7 +619,6 @@ impl Ocp for Problem {
         for j in 3..7 {
             add!(7, j, s * dg[j]);
         }
-        let _ = (ke, beta, diff);
     }
 
     fn terminal_hessian(&self, _x: &VecX, _y: &[f64], out: &mut SMatrix<f64, NX, NX>) {

@@ -360,7 +360,7 @@ impl<'a, P: Ocp> Solver<'a, P> {
                 status = Some(Status::NumericalError);
                 break;
             }
-            if metrics.error(0.0) <= tol && feas_ok {
+            if metrics.error() <= tol && feas_ok {
                 status = Some(Status::Optimal);
                 break;
             }
@@ -518,7 +518,7 @@ impl<'a, P: Ocp> Solver<'a, P> {
             if trace {
                 eprintln!(
                     "{iterations:4} mu={mu:.2e} err={:.2e} dual={:.2e} prim={:.2e} compl={:.2e} theta={theta:.2e} a={alpha:.2e} ap={alpha_p:.2e} ad={alpha_d:.2e} delta={delta:.1e} filt={} f={:.6}",
-                    metrics.error(0.0),
+                    metrics.error(),
                     metrics.dual,
                     metrics.primal,
                     metrics.compl,
@@ -575,7 +575,7 @@ struct Metrics {
 }
 
 impl Metrics {
-    fn error(&self, _mu: f64) -> f64 {
+    fn error(&self) -> f64 {
         (self.dual / self.sd)
             .max(self.primal)
             .max(self.compl / self.sc)
@@ -728,7 +728,7 @@ impl Workspace {
     }
 
     fn residuals_error(&mut self, mu: f64) -> f64 {
-        self.residuals(mu).error(mu)
+        self.residuals(mu).error()
     }
 
     fn hessians<P: Ocp>(&mut self, problem: &P) {
@@ -751,18 +751,6 @@ impl Workspace {
             &self.y[a..b],
             &mut self.hess_N,
         );
-    }
-
-    /// Barrier gradient −μ/(w−w_L) + μ/(w_U−w) of component i.
-    fn barrier_grad(&self, i: usize, mu: f64) -> f64 {
-        let mut g = 0.0;
-        if self.wl[i].is_finite() {
-            g -= mu / (self.w[i] - self.wl[i]);
-        }
-        if self.wu[i].is_finite() {
-            g += mu / (self.wu[i] - self.w[i]);
-        }
-        g
     }
 
     fn build_kkt(&mut self, mu: f64) {
@@ -813,30 +801,11 @@ impl Workspace {
                 }
             }
             for i in 0..NU {
-                let bi = {
-                    let idx = ui(k) + i;
-                    let mut g = 0.0;
-                    if self.wl[idx].is_finite() {
-                        g -= mu / (self.w[idx] - self.wl[idx]);
-                    }
-                    if self.wu[idx].is_finite() {
-                        g += mu / (self.wu[idx] - self.w[idx]);
-                    }
-                    g
-                };
-                st.q[NX + i] += bi;
+                st.q[NX + i] += barrier_grad(&self.w, &self.wl, &self.wu, ui(k) + i, mu);
             }
             if k > 0 {
                 for i in 0..NX {
-                    let idx = xi(k) + i;
-                    let mut g = 0.0;
-                    if self.wl[idx].is_finite() {
-                        g -= mu / (self.w[idx] - self.wl[idx]);
-                    }
-                    if self.wu[idx].is_finite() {
-                        g += mu / (self.wu[idx] - self.w[idx]);
-                    }
-                    st.q[i] += g;
+                    st.q[i] += barrier_grad(&self.w, &self.wl, &self.wu, xi(k) + i, mu);
                 }
             }
             st.A = e.jf.fixed_view::<NX, NX>(0, 0).into_owned();
@@ -853,7 +822,7 @@ impl Workspace {
         for i in 0..NX {
             let idx = xi(n) + i;
             self.H_N[(i, i)] += self.sigma_w[idx];
-            self.q_N[i] += self.barrier_grad(idx, mu);
+            self.q_N[i] += barrier_grad(&self.w, &self.wl, &self.wu, idx, mu);
         }
     }
 
@@ -975,17 +944,10 @@ impl Workspace {
         phi += barrier_value(&self.w, &self.wl, &self.wu, mu)
             + barrier_value(&self.s, &self.gl, &self.gu, mu);
         for i in 0..self.w.len() {
-            dphi += self.barrier_grad(i, mu) * self.dw[i];
+            dphi += barrier_grad(&self.w, &self.wl, &self.wu, i, mu) * self.dw[i];
         }
         for j in 0..self.s.len() {
-            let mut g = 0.0;
-            if self.gl[j].is_finite() {
-                g -= mu / (self.s[j] - self.gl[j]);
-            }
-            if self.gu[j].is_finite() {
-                g += mu / (self.gu[j] - self.s[j]);
-            }
-            dphi += g * self.ds[j];
+            dphi += barrier_grad(&self.s, &self.gl, &self.gu, j, mu) * self.ds[j];
         }
         (phi, dphi)
     }
@@ -1094,6 +1056,18 @@ impl Workspace {
             }
         }
     }
+}
+
+/// Barrier gradient −μ/(v−lo) + μ/(hi−v) of component i (finite sides only).
+fn barrier_grad(v: &[f64], lo: &[f64], hi: &[f64], i: usize, mu: f64) -> f64 {
+    let mut g = 0.0;
+    if lo[i].is_finite() {
+        g -= mu / (v[i] - lo[i]);
+    }
+    if hi[i].is_finite() {
+        g += mu / (hi[i] - v[i]);
+    }
+    g
 }
 
 fn barrier_value(v: &[f64], lo: &[f64], hi: &[f64], mu: f64) -> f64 {
