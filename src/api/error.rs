@@ -59,6 +59,9 @@ pub enum ApiError {
     /// All solve slots busy.
     #[error("all solver slots are busy; retry shortly")]
     Overloaded,
+    /// No such route.
+    #[error("no such route")]
+    NotFound,
     /// Missing or wrong bearer token.
     #[error("missing or invalid bearer token")]
     Unauthorized,
@@ -79,6 +82,7 @@ impl ApiError {
             }
             ApiError::Overloaded => StatusCode::SERVICE_UNAVAILABLE,
             ApiError::Unauthorized => StatusCode::UNAUTHORIZED,
+            ApiError::NotFound => StatusCode::NOT_FOUND,
             ApiError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
         }
     }
@@ -127,6 +131,7 @@ impl ApiError {
             ApiError::Invalid(_) => ("invalid-request", "Invalid request"),
             ApiError::Overloaded => ("overloaded", "Service overloaded"),
             ApiError::Unauthorized => ("unauthorized", "Unauthorized"),
+            ApiError::NotFound => ("not-found", "Not found"),
             ApiError::Internal(_) => ("internal", "Internal server error"),
         };
         let errors = match self {

@@ -102,34 +102,26 @@ where
     }
 }
 
-async fn not_found() -> Response {
-    let body = ProblemDetails {
-        kind: "https://wheelopt.dev/problems/not-found".into(),
-        title: "Not found".into(),
-        status: 404,
-        detail: "no such route".into(),
-        errors: Vec::new(),
-    };
-    let mut r = (
-        StatusCode::NOT_FOUND,
-        serde_json::to_string(&body).unwrap_or_default(),
-    )
-        .into_response();
-    r.headers_mut().insert(
-        header::CONTENT_TYPE,
-        HeaderValue::from_static("application/problem+json"),
-    );
-    r
+async fn not_found() -> ApiError {
+    ApiError::NotFound
 }
 
 /// A panic in a handler answers 500 problem+json instead of dropping the connection.
 fn handler_panic(cause: Box<dyn std::any::Any + Send + 'static>) -> Response {
-    let msg = cause
+    ApiError::Internal(format!(
+        "handler panicked: {}",
+        panic_message(cause.as_ref())
+    ))
+    .into_response()
+}
+
+/// The text a panic was raised with.
+fn panic_message(cause: &(dyn std::any::Any + Send)) -> String {
+    cause
         .downcast_ref::<&str>()
         .map(|s| s.to_string())
         .or_else(|| cause.downcast_ref::<String>().cloned())
-        .unwrap_or_else(|| "panic".into());
-    ApiError::Internal(format!("handler panicked: {msg}")).into_response()
+        .unwrap_or_else(|| "panic".into())
 }
 
 async fn count_requests(State(state): State<AppState>, req: Request, next: Next) -> Response {
@@ -237,13 +229,11 @@ fn record(metrics: &Metrics, plan: &Plan) {
 
 fn join_error(e: tokio::task::JoinError) -> ApiError {
     if e.is_panic() {
-        let p = e.into_panic();
-        let msg = p
-            .downcast_ref::<&str>()
-            .map(|s| s.to_string())
-            .or_else(|| p.downcast_ref::<String>().cloned())
-            .unwrap_or_else(|| "panic".into());
-        ApiError::Internal(format!("solver panicked: {msg}"))
+        let cause = e.into_panic();
+        ApiError::Internal(format!(
+            "solver panicked: {}",
+            panic_message(cause.as_ref())
+        ))
     } else {
         ApiError::Internal("solver task was cancelled".into())
     }
