@@ -36,6 +36,15 @@ pub enum Command {
         /// Request file, or - for standard input.
         file: String,
     },
+    /// Benchmark the paper's cases: median solve time, iterations and objective.
+    Bench {
+        /// Solves per case.
+        #[arg(long, default_value_t = 21)]
+        repeat: usize,
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
     /// Print the OpenAPI document.
     Openapi,
     /// Exit 0 when the server at --addr answers GET /healthz (for container health checks).
@@ -144,6 +153,16 @@ pub fn sweep_file(file: &str) -> Result<String, CliError> {
         .collect();
     let summary = summarize(&tasks, &plans, started);
     Ok(serde_json::to_string_pretty(&SweepResponse { points, summary }).unwrap_or_default())
+}
+
+/// `wheelopt bench`.
+pub fn bench(repeat: usize, json: bool) -> Result<String, CliError> {
+    let rows = super::bench::run(repeat).map_err(CliError::Serve)?;
+    Ok(if json {
+        serde_json::to_string_pretty(&rows).unwrap_or_default() + "\n"
+    } else {
+        super::bench::table(&rows)
+    })
 }
 
 fn init_tracing(format: LogFormat) {

@@ -1,0 +1,111 @@
+//! `wheelopt bench`: median solve time, iterations and objective of the paper's cases.
+//!
+//! The cases are the request files under `examples/`, compiled in, so the benchmark needs no
+//! working directory. Each case is solved `repeat` times, single-threaded per solve, and the
+//! median wall time of the whole `plan::solve` call (guess, solve, re-simulation) is reported.
+use super::dto::SolveRequest;
+use crate::config::Config;
+use crate::plan;
+use std::time::Instant;
+
+/// The paper's cases as (name, request JSON).
+pub const PAPER_CASES: &[(&str, &str)] = &[
+    (
+        "ex1 a=b=20",
+        include_str!("../../examples/example1-time-energy.json"),
+    ),
+    (
+        "ex1 a=20 b=0",
+        include_str!("../../examples/example1-energy.json"),
+    ),
+    (
+        "ex1 a=0 b=20",
+        include_str!("../../examples/example1-time.json"),
+    ),
+    (
+        "ex2 case1",
+        include_str!("../../examples/example2-case1.json"),
+    ),
+    (
+        "ex2 case2",
+        include_str!("../../examples/example2-case2.json"),
+    ),
+    (
+        "ex2 case3",
+        include_str!("../../examples/example2-case3.json"),
+    ),
+    (
+        "ex3 a=b=10",
+        include_str!("../../examples/example3-base.json"),
+    ),
+];
+
+/// One benchmarked case.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct BenchRow {
+    /// Case name.
+    pub case: String,
+    /// Final status.
+    pub status: String,
+    /// Median wall time of one solve (ms).
+    pub median_ms: f64,
+    /// Fastest solve (ms).
+    pub min_ms: f64,
+    /// Interior-point iterations (of the winning start).
+    pub iterations: usize,
+    /// z(N).
+    pub objective: f64,
+    /// t_f (s).
+    pub t_f: f64,
+    /// E_optimal (J).
+    pub e_optimal: f64,
+}
+
+/// Runs every paper case `repeat` times.
+pub fn run(repeat: usize) -> Result<Vec<BenchRow>, String> {
+    let repeat = repeat.max(1);
+    let ceiling = Config::default().time_limit_ceiling();
+    let mut rows = Vec::new();
+    for (name, text) in PAPER_CASES {
+        let req: SolveRequest = serde_json::from_str(text).map_err(|e| format!("{name}: {e}"))?;
+        let (problem, settings) = req
+            .to_problem(ceiling)
+            .map_err(|e| format!("{name}: {e}"))?;
+        let mut times = Vec::with_capacity(repeat);
+        let mut last = None;
+        for _ in 0..repeat {
+            let t0 = Instant::now();
+            let p = plan::solve(&problem, settings.clone(), None).map_err(|e| e.to_string())?;
+            times.push(t0.elapsed().as_secs_f64() * 1e3);
+            last = Some(p);
+        }
+        let p = last.ok_or("no run")?;
+        times.sort_by(f64::total_cmp);
+        rows.push(BenchRow {
+            case: (*name).into(),
+            status: p.status.as_str().into(),
+            median_ms: times[times.len() / 2],
+            min_ms: times[0],
+            iterations: p.solver.iterations,
+            objective: p.objective,
+            t_f: p.t_f,
+            e_optimal: p.e_optimal,
+        });
+    }
+    Ok(rows)
+}
+
+/// The rows as a plain-text table.
+pub fn table(rows: &[BenchRow]) -> String {
+    let mut out = format!(
+        "{:<14} {:<10} {:>10} {:>9} {:>6} {:>12} {:>9} {:>9}\n",
+        "case", "status", "median_ms", "min_ms", "iters", "objective", "t_f", "E"
+    );
+    for r in rows {
+        out += &format!(
+            "{:<14} {:<10} {:>10.3} {:>9.3} {:>6} {:>12.4} {:>9.4} {:>9.4}\n",
+            r.case, r.status, r.median_ms, r.min_ms, r.iterations, r.objective, r.t_f, r.e_optimal
+        );
+    }
+    out
+}
