@@ -44,6 +44,8 @@ const GAMMA_PHI: f64 = 1e-8;
 const DELTA_SW: f64 = 1.0;
 const S_THETA: f64 = 1.1;
 const S_PHI: f64 = 2.3;
+/// Above this last regularisation δ the factorisation at δ = 0 is not tried first.
+const DELTA_SKIP_ZERO: f64 = 1e-6;
 /// Smallest step tried by the line search.
 const ALPHA_MIN: f64 = 1e-12;
 
@@ -374,12 +376,14 @@ impl<'a, P: Ocp> Solver<'a, P> {
             }
             // Barrier update (possibly several times).
             let mu_min = tol / 10.0;
-            while mu > mu_min && ws.residuals_error(mu) <= KAPPA_EPS * mu {
+            let mut at_mu = metrics;
+            while mu > mu_min && at_mu.error() <= KAPPA_EPS * mu {
                 let next = mu_min.max((KAPPA_MU * mu).min(mu.powf(THETA_MU)));
                 if next >= mu {
                     break;
                 }
                 mu = next;
+                at_mu.compl = ws.complementarity(mu);
             }
 
             // Newton system.
@@ -387,7 +391,10 @@ impl<'a, P: Ocp> Solver<'a, P> {
             ws.fill_rhs();
             ws.build_kkt(mu);
             let mut delta = 0.0;
-            let mut factored = ws.riccati.factor(&ws.kkt, &ws.H_N, 0.0).is_ok();
+            // After a regularised step the next Hessian is usually indefinite too: start from the
+            // last δ/3 instead of paying for a failed factorisation at δ = 0.
+            let try_zero = delta_last <= DELTA_SKIP_ZERO;
+            let mut factored = try_zero && ws.riccati.factor(&ws.kkt, &ws.H_N, 0.0).is_ok();
             if !factored {
                 delta = if delta_last == 0.0 {
                     1e-4
@@ -727,8 +734,24 @@ impl Workspace {
         }
     }
 
-    fn residuals_error(&mut self, mu: f64) -> f64 {
-        self.residuals(mu).error()
+    /// Complementarity error ‖(w − w_L) z_L − μ, …‖∞ at another μ (the other residuals do not
+    /// depend on μ).
+    fn complementarity(&self, mu: f64) -> f64 {
+        let mut compl = 0.0_f64;
+        let mut side = |gap: f64, z: f64| {
+            if gap.is_finite() {
+                compl = compl.max((gap * z - mu).abs());
+            }
+        };
+        for i in 0..self.w.len() {
+            side(self.w[i] - self.wl[i], self.zl[i]);
+            side(self.wu[i] - self.w[i], self.zu[i]);
+        }
+        for j in 0..self.s.len() {
+            side(self.s[j] - self.gl[j], self.vl[j]);
+            side(self.gu[j] - self.s[j], self.vu[j]);
+        }
+        compl
     }
 
     fn hessians<P: Ocp>(&mut self, problem: &P) {

@@ -1,0 +1,191 @@
+#!/usr/bin/env python3
+"""Solve the paper's cases with CasADi + IPOPT and CasADi + FATROP, and compare with wheelopt.
+
+Same NLP as wheelopt (eq. 25 with SPEC.md's robot and defaults): multiple shooting over the reduced
+state (x, y, phi, v_R, v_L), controls (u_R, u_L, T_s), the 2nd-order Taylor model f_D, torque limits
+as path constraints, terminal pose as bounds and terminal body velocities within tolerance, exact
+Hessian, tolerance 1e-9, objective scaled by 1/max(alpha, beta) as wheelopt does.
+
+Each CasADi solver runs from several initial guesses (straight line between the poses at rest,
+uniform periods); the median wall time over the converged ones is reported, with the best objective.
+
+    python3 -m venv /tmp/cas && /tmp/cas/bin/pip install casadi numpy
+    cargo build --release
+    /tmp/cas/bin/python bench/casadi_compare.py [--repeat 21]
+
+Not used by the tests.
+"""
+import argparse
+import json
+import math
+import pathlib
+import statistics
+import subprocess
+import sys
+
+import casadi as ca
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+CASES = [
+    ("ex1 a=b=20", "example1-time-energy.json"),
+    ("ex1 a=20 b=0", "example1-energy.json"),
+    ("ex1 a=0 b=20", "example1-time.json"),
+    ("ex2 case1", "example2-case1.json"),
+    ("ex2 case2", "example2-case2.json"),
+    ("ex2 case3", "example2-case3.json"),
+    ("ex3 a=b=10", "example3-base.json"),
+]
+
+# SPEC.md's robot preset and derived quantities.
+R, B, D = 0.15, 0.75, 0.3
+MC, MW, IC, IW, IM = 30.0, 1.0, 15.625, 0.005, 0.0025
+M_TOT = MC + 2 * MW
+I_TOT = MC * D * D + 2 * MW * B * B + IC + 2 * IM
+K = R * R / (4 * B * B)
+M11 = K * (M_TOT * B * B + I_TOT) + IW
+M12 = K * (M_TOT * B * B - I_TOT)
+C = R * R * MC * D / (2 * B)
+
+
+def spec_of(req):
+    s = {
+        "steps": 40, "ts": (0.01, 2.0), "torque": (-1.0, 1.0),
+        "tol_p": 1e-3, "tol_h": 1e-7, "tol_v": 1e-9,
+    }
+    s["start"] = (req["start"]["x"], req["start"]["y"], req["start"]["heading"])
+    s["goal"] = (req["goal"]["x"], req["goal"]["y"], req["goal"]["heading"])
+    w = req.get("weights", {})
+    s["alpha"], s["beta"] = w.get("energy", 20.0), w.get("time", 20.0)
+    s["steps"] = req.get("steps", s["steps"])
+    return s
+
+
+def model():
+    x = ca.SX.sym("x", 5)
+    u = ca.SX.sym("u", 3)
+    phi, vr, vl = x[2], x[3], x[4]
+    ur, ul, ts = u[0], u[1], u[2]
+    v, w = R * (vr + vl) / 2, R * (vr - vl) / (2 * B)
+    vd, wd = R * (ur + ul) / 2, R * (ur - ul) / (2 * B)
+    a1 = ts * v + ts * ts / 2 * vd
+    a2 = ts * ts / 2 * v * w
+    f = ca.vertcat(
+        x[0] + a1 * ca.cos(phi) - a2 * ca.sin(phi),
+        x[1] + a1 * ca.sin(phi) + a2 * ca.cos(phi),
+        phi + ts * w + ts * ts / 2 * wd,
+        vr + ts * ur,
+        vl + ts * ul,
+    )
+    tau = ca.vertcat(M11 * ur + M12 * ul + C * w * vl, M12 * ur + M11 * ul - C * w * vr)
+    return ca.Function("F", [x, u], [f, tau, v * v + w * w, ca.sumsqr(tau)])
+
+
+def build(spec, solver):
+    F = model()
+    n = spec["steps"]
+    alpha, beta = spec["alpha"], spec["beta"]
+    scale = 1.0 / max(alpha, beta) if max(alpha, beta) > 0 else 1.0
+    opti = ca.Opti()
+    xs, us = [], []
+    for k in range(n + 1):
+        xs.append(opti.variable(5))
+        if k < n:
+            us.append(opti.variable(3))
+    cost = 0
+    opti.subject_to(xs[0] == ca.DM([*spec["start"], 0, 0]))
+    for k in range(n):
+        f, tau, ke, tt = F(xs[k], us[k])
+        opti.subject_to(xs[k + 1] == f)
+        opti.subject_to(opti.bounded(spec["torque"][0], tau, spec["torque"][1]))
+        opti.subject_to(opti.bounded(spec["ts"][0], us[k][2], spec["ts"][1]))
+        cost += scale * us[k][2] * (alpha * (tt + ke) + beta)
+    g = spec["goal"]
+    xn = xs[n]
+    opti.subject_to(opti.bounded(g[0] - spec["tol_p"], xn[0], g[0] + spec["tol_p"]))
+    opti.subject_to(opti.bounded(g[1] - spec["tol_p"], xn[1], g[1] + spec["tol_p"]))
+    opti.subject_to(opti.bounded(g[2] - spec["tol_h"], xn[2], g[2] + spec["tol_h"]))
+    v, w = R * (xn[3] + xn[4]) / 2, R * (xn[3] - xn[4]) / (2 * B)
+    opti.subject_to(opti.bounded(-spec["tol_v"], v, spec["tol_v"]))
+    opti.subject_to(opti.bounded(-spec["tol_v"], w, spec["tol_v"]))
+    opti.minimize(cost)
+    if solver == "ipopt":
+        opti.solver("ipopt", {"expand": True, "print_time": False, "record_time": True},
+                    {"tol": 1e-9, "print_level": 0, "max_iter": 3000})
+    else:
+        opti.solver("fatrop", {"expand": True, "print_time": False, "record_time": True, "structure_detection": "auto",
+                               "fatrop": {"tol": 1e-9, "print_level": 0, "max_iter": 3000}})
+    return opti, xs, us, scale
+
+
+def guesses(spec):
+    """Straight-line states at rest with uniform periods of several lengths."""
+    n = spec["steps"]
+    out = []
+    for ts in (0.3, 0.5, 0.8):
+        for wiggle in (0.0, 0.1):
+            xs = []
+            for k in range(n + 1):
+                f = k / n
+                p = [a + f * (b - a) for a, b in zip(spec["start"], spec["goal"])]
+                xs.append([p[0], p[1], p[2], wiggle, -wiggle])
+            us = [[0.0, 0.0, ts] for _ in range(n)]
+            out.append((xs, us))
+    return out
+
+
+def run_casadi(spec, solver, repeat):
+    opti, xs, us, scale = build(spec, solver)
+    rows = []
+    for gx, gu in guesses(spec):
+        for x, v in zip(xs, gx):
+            opti.set_initial(x, v)
+        for u, v in zip(us, gu):
+            opti.set_initial(u, v)
+        times = []
+        for _ in range(repeat):
+            try:
+                sol = opti.solve()
+                st = sol.stats()
+            except RuntimeError:
+                st = opti.stats()
+                sol = None
+            times.append(st.get("t_wall_total", float("nan")) * 1e3)
+        ok = sol is not None and st.get("success", False)
+        obj = float(sol.value(opti.f)) / scale if ok else float("nan")
+        rows.append({"ok": ok, "ms": statistics.median(times), "iters": st.get("iter_count", -1), "obj": obj})
+    good = [r for r in rows if r["ok"]]
+    if not good:
+        return {"ms": float("nan"), "iters": -1, "obj": float("nan"), "converged": 0, "starts": len(rows)}
+    return {
+        "ms": statistics.median(r["ms"] for r in good),
+        "iters": int(statistics.median(r["iters"] for r in good)),
+        "obj": min(r["obj"] for r in good),
+        "converged": len(good),
+        "starts": len(rows),
+    }
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=5, help="solves per guess and solver")
+    ap.add_argument("--wheelopt", default=str(ROOT / "target/release/wheelopt"))
+    args = ap.parse_args()
+    ours = json.loads(subprocess.check_output([args.wheelopt, "bench", "--json", "--repeat", "21"]))
+    ours = {r["case"]: r for r in ours}
+    print(f"{'case':<14} {'wheelopt ms':>11} {'it':>4} {'z':>9} | {'IPOPT ms':>9} {'it':>4} {'z':>9} | "
+          f"{'FATROP ms':>9} {'it':>4} {'z':>9} | {'vs IPOPT':>8} {'vs FATROP':>9}")
+    for name, file in CASES:
+        spec = spec_of(json.loads((ROOT / "examples" / file).read_text()))
+        ip = run_casadi(spec, "ipopt", args.repeat)
+        fa = run_casadi(spec, "fatrop", args.repeat)
+        o = ours[name]
+        print(f"{name:<14} {o['median_ms']:>11.3f} {o['iterations']:>4} {o['objective']:>9.3f} | "
+              f"{ip['ms']:>9.2f} {ip['iters']:>4} {ip['obj']:>9.3f} | "
+              f"{fa['ms']:>9.2f} {fa['iters']:>4} {fa['obj']:>9.3f} | "
+              f"{ip['ms'] / o['median_ms']:>7.1f}x {fa['ms'] / o['median_ms']:>8.1f}x", flush=True)
+        print(f"{'':<14} converged starts: IPOPT {ip['converged']}/{ip['starts']}, "
+              f"FATROP {fa['converged']}/{fa['starts']}", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()
