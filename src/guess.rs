@@ -9,7 +9,7 @@
 //! and accelerations are sampled from that motion, so the guess nearly satisfies the dynamics.
 use crate::problem::Problem;
 use crate::solver::Guess;
-use crate::solver::ocp::{VecU, VecX};
+use crate::solver::ocp::{Ocp, VecU, VecX};
 use std::f64::consts::PI;
 
 /// Samples of a path: positions and headings at equally spaced curve parameters, and arc length.
@@ -63,18 +63,18 @@ impl Path {
 const SAMPLES: usize = 400;
 
 /// The Hermite path driven forwards (`reverse` false) or backwards, heading corrected to end at φ_F.
-fn hermite(problem: &Problem, reverse: bool) -> (Path, f64) {
+fn hermite(problem: &Problem, reverse: bool, tangent: f64) -> (Path, f64) {
     let s = problem.spec();
     let (p0, p1) = ([s.start.x, s.start.y], [s.goal.x, s.goal.y]);
     let dist = ((p1[0] - p0[0]).powi(2) + (p1[1] - p0[1]).powi(2)).sqrt();
     let sign = if reverse { -1.0 } else { 1.0 };
     let m0 = [
-        sign * dist * s.start.heading.cos(),
-        sign * dist * s.start.heading.sin(),
+        sign * tangent * dist * s.start.heading.cos(),
+        sign * tangent * dist * s.start.heading.sin(),
     ];
     let m1 = [
-        sign * dist * s.goal.heading.cos(),
-        sign * dist * s.goal.heading.sin(),
+        sign * tangent * dist * s.goal.heading.cos(),
+        sign * tangent * dist * s.goal.heading.sin(),
     ];
     let mut pts = Vec::with_capacity(SAMPLES + 1);
     let mut arc = Vec::with_capacity(SAMPLES + 1);
@@ -154,29 +154,166 @@ fn turning(path: &Path) -> f64 {
     path.pts.windows(2).map(|w| (w[1][2] - w[0][2]).abs()).sum()
 }
 
+/// Curve parameter interval of the Hermite tangents, relative to the start–goal distance.
+const TANGENT: f64 = 1.0;
+
+/// The shape of a guessed path.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Shape {
+    /// The Hermite curve in the direction needing the least extra rotation (the default).
+    Preferred,
+    /// The Hermite curve in the other direction.
+    Other,
+    /// The preferred direction with tangents of this relative length.
+    Tangent(f64),
+    /// The straight segment with the heading interpolated linearly, at rest at every sample.
+    Straight,
+    /// The straight segment with the wheels turning against each other at ±this speed (rad/s)
+    /// in the states (not consistent with the dynamics).
+    StraightSpin(f64),
+}
+
+/// How a guess is timed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Timing {
+    /// Rest-to-rest profile whose peak acceleration uses this fraction of the torque limit.
+    Pace(f64),
+    /// Uniform periods at this fraction of the way from the smallest to the largest period.
+    Period(f64),
+}
+
+/// One recipe of the multi-start family: a path shape and a timing.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Recipe {
+    /// Name reported for the start that wins.
+    pub name: &'static str,
+    shape: Shape,
+    timing: Timing,
+}
+
+const fn recipe(name: &'static str, shape: Shape, timing: Timing) -> Recipe {
+    Recipe {
+        name,
+        shape,
+        timing,
+    }
+}
+
+/// The guesses of the multi-start family, in its order of preference (see
+/// [`crate::multistart`]); the first is [`default_guess`]'s.
+pub const RECIPES: &[Recipe] = &[
+    recipe("hermite", Shape::Preferred, Timing::Pace(0.5)),
+    recipe(
+        "straight-spin",
+        Shape::StraightSpin(0.1),
+        Timing::Period(0.146),
+    ),
+    recipe("straight-rest", Shape::Straight, Timing::Period(0.246)),
+    recipe("hermite-wide-slow", Shape::Tangent(1.6), Timing::Pace(0.2)),
+    recipe("straight-rest-slow", Shape::Straight, Timing::Period(0.397)),
+    recipe("hermite-tight-slow", Shape::Tangent(0.5), Timing::Pace(0.2)),
+    recipe("hermite-slow", Shape::Preferred, Timing::Pace(0.2)),
+    recipe("hermite-fast", Shape::Preferred, Timing::Pace(0.9)),
+    recipe("straight-rest-paced", Shape::Straight, Timing::Pace(0.5)),
+    recipe("hermite-reverse", Shape::Other, Timing::Pace(0.5)),
+    recipe(
+        "straight-spin-slow",
+        Shape::StraightSpin(0.1),
+        Timing::Period(0.246),
+    ),
+    recipe("hermite-moderate", Shape::Preferred, Timing::Pace(0.35)),
+];
+
 /// The default initial guess for `problem`.
 pub fn default_guess(problem: &Problem) -> Guess {
+    guess_from(problem, &RECIPES[0])
+}
+
+/// The guess a recipe gives for `problem`.
+pub fn guess_from(problem: &Problem, recipe: &Recipe) -> Guess {
     let s = problem.spec();
     let dist = (s.goal.x - s.start.x).hypot(s.goal.y - s.start.y);
-    let path = if dist <= 1e-9 * (1.0 + s.start.x.abs().max(s.start.y.abs())) {
-        spin(problem)
-    } else {
-        let (fwd, fwd_extra) = hermite(problem, false);
-        let (rev, rev_extra) = hermite(problem, true);
+    if dist <= 1e-9 * (1.0 + s.start.x.abs().max(s.start.y.abs())) {
+        return match recipe.timing {
+            Timing::Pace(p) => guess_along(problem, &spin(problem), p),
+            Timing::Period(_) => at_rest(problem, &spin(problem), recipe.timing, 0.0),
+        };
+    }
+    let preferred = || {
+        let (fwd, fwd_extra) = hermite(problem, false, TANGENT);
+        let (rev, rev_extra) = hermite(problem, true, TANGENT);
         let key = |extra: f64, p: &Path| {
             (extra / PI).round() as i64 * 1_000_000 + (p.length() / dist * 1000.0) as i64
         };
-        if key(rev_extra, &rev) < key(fwd_extra, &fwd) {
-            rev
-        } else {
-            fwd
-        }
+        let reverse = key(rev_extra, &rev) < key(fwd_extra, &fwd);
+        if reverse { (rev, true) } else { (fwd, false) }
     };
-    guess_along(problem, &path)
+    let pace = match recipe.timing {
+        Timing::Pace(p) => p,
+        Timing::Period(_) => 0.5,
+    };
+    match recipe.shape {
+        Shape::Preferred => guess_along(problem, &preferred().0, pace),
+        Shape::Other => {
+            let reverse = !preferred().1;
+            guess_along(problem, &hermite(problem, reverse, TANGENT).0, pace)
+        }
+        Shape::Tangent(t) => {
+            let reverse = preferred().1;
+            guess_along(problem, &hermite(problem, reverse, t).0, pace)
+        }
+        Shape::Straight => at_rest(problem, &straight(problem), recipe.timing, 0.0),
+        Shape::StraightSpin(w) => at_rest(problem, &straight(problem), recipe.timing, w),
+    }
 }
 
-/// Samples the rest-to-rest motion along `path` at uniform periods.
-fn guess_along(problem: &Problem, path: &Path) -> Guess {
+/// The straight segment from start to goal, heading interpolated linearly.
+fn straight(problem: &Problem) -> Path {
+    let s = problem.spec();
+    let mut pts = Vec::with_capacity(SAMPLES + 1);
+    let mut arc = Vec::with_capacity(SAMPLES + 1);
+    let dist = (s.goal.x - s.start.x).hypot(s.goal.y - s.start.y);
+    for i in 0..=SAMPLES {
+        let f = i as f64 / SAMPLES as f64;
+        pts.push([
+            s.start.x + f * (s.goal.x - s.start.x),
+            s.start.y + f * (s.goal.y - s.start.y),
+            s.start.heading + f * (s.goal.heading - s.start.heading),
+        ]);
+        arc.push(f * dist);
+    }
+    Path { pts, arc }
+}
+
+/// States sampled along `path` at equal path fractions with the wheel speeds at (spin, −spin),
+/// zero accelerations, and uniform periods.
+fn at_rest(problem: &Problem, path: &Path, timing: Timing, spin: f64) -> Guess {
+    let s = problem.spec();
+    let n = s.steps;
+    let ts = match timing {
+        Timing::Pace(p) => uniform_period(problem, path, p),
+        Timing::Period(f) => {
+            s.sampling_period.min + f * (s.sampling_period.max - s.sampling_period.min)
+        }
+    };
+    let mut x: Vec<VecX> = (0..=n)
+        .map(|k| {
+            let p = path.at(k as f64 / n as f64);
+            VecX::new(p[0], p[1], p[2], spin, -spin)
+        })
+        .collect();
+    x[0] = problem.initial_state();
+    let u = vec![VecU::new(0.0, 0.0, ts); n];
+    Guess {
+        x,
+        u,
+        mu_init: None,
+    }
+}
+
+/// The uniform period that drives `path` rest-to-rest with peak accelerations at `pace` times the
+/// torque (and wheel-acceleration) limits and peak speeds within the wheel-speed limit.
+fn uniform_period(problem: &Problem, path: &Path, pace: f64) -> f64 {
     let s = problem.spec();
     let robot = problem.robot();
     let (r, b) = (robot.r(), robot.b());
@@ -192,10 +329,10 @@ fn guess_along(problem: &Problem, path: &Path) -> Guess {
     }
     let length = path.length();
     let rot = turning(path);
-    // Peak acceleration of the profile is 2π·distance/T²; use half the limit.
-    let mut t_total = (2.0 * PI * length / (0.5 * a_lin))
+    // Peak acceleration of the profile is 2π·distance/T².
+    let mut t_total = (2.0 * PI * length / (pace * a_lin))
         .sqrt()
-        .max((2.0 * PI * rot / (0.5 * a_rot)).sqrt());
+        .max((2.0 * PI * rot / (pace * a_rot)).sqrt());
     if let Some(v) = s.wheel_speed {
         // Peak speed of the profile is 2·distance/T.
         let vmax = v.max.min(-v.min);
@@ -206,9 +343,18 @@ fn guess_along(problem: &Problem, path: &Path) -> Guess {
         }
     }
     let (tmin, tmax) = (s.sampling_period.min, s.sampling_period.max);
-    let ts = (t_total / n as f64)
+    (t_total / n as f64)
         .clamp(tmin + 0.01 * (tmax - tmin), tmax - 0.01 * (tmax - tmin))
-        .max(tmin);
+        .max(tmin)
+}
+
+/// Samples the rest-to-rest motion along `path` at uniform periods.
+fn guess_along(problem: &Problem, path: &Path, pace: f64) -> Guess {
+    let s = problem.spec();
+    let robot = problem.robot();
+    let (r, b) = (robot.r(), robot.b());
+    let n = s.steps;
+    let ts = uniform_period(problem, path, pace);
     let t_total = ts * n as f64;
 
     let sigma = |tau: f64| tau - (2.0 * PI * tau).sin() / (2.0 * PI);
@@ -228,13 +374,7 @@ fn guess_along(problem: &Problem, path: &Path) -> Guess {
         let (vr, vl) = ((along + b * dheading) / r, (along - b * dheading) / r);
         x.push(VecX::new(p[0], p[1], p[2], vr, vl));
     }
-    x[0] = VecX::new(
-        s.start.x,
-        s.start.y,
-        s.start.heading,
-        s.start_wheel_speeds[0],
-        s.start_wheel_speeds[1],
-    );
+    x[0] = problem.initial_state();
     x[n] = VecX::new(s.goal.x, s.goal.y, s.goal.heading, 0.0, 0.0);
     let u = (0..n)
         .map(|k| {
@@ -245,5 +385,39 @@ fn guess_along(problem: &Problem, path: &Path) -> Guess {
             )
         })
         .collect();
-    Guess { x, u }
+    Guess {
+        x,
+        u,
+        mu_init: None,
+    }
+}
+
+/// A warm start from a previous plan's controls `u` and periods `ts` (N of each). The states are
+/// `states` (x, y, φ, v_R, v_L per sample, N+1 of them) when given, else the re-simulation of the
+/// controls from the problem's start with f_D. The caller has checked the lengths.
+pub fn warm(problem: &Problem, u: &[[f64; 2]], ts: &[f64], states: Option<&[[f64; 5]]>) -> Guess {
+    let n = problem.spec().steps;
+    let x: Vec<VecX> = match states {
+        Some(st) => st.iter().map(|s| VecX::from_column_slice(s)).collect(),
+        None => crate::plan::evaluate(problem, u, ts)
+            .trajectory
+            .iter()
+            .map(|s| VecX::new(s.state[0], s.state[1], s.state[2], s.state[5], s.state[6]))
+            .collect(),
+    };
+    let mut x = x;
+    if let Some(first) = x.first_mut() {
+        *first = problem.initial_state();
+    }
+    let u = (0..n)
+        .map(|k| {
+            let c = u.get(k).copied().unwrap_or([0.0, 0.0]);
+            VecU::new(c[0], c[1], ts.get(k).copied().unwrap_or(1.0))
+        })
+        .collect();
+    Guess {
+        x,
+        u,
+        mu_init: Some(crate::solver::ipm::WARM_MU_INIT),
+    }
 }

@@ -15,6 +15,7 @@ pub mod api;
 pub mod config;
 pub mod guess;
 pub mod model;
+pub mod multistart;
 pub mod plan;
 pub mod problem;
 pub mod solver;

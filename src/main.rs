@@ -11,7 +11,11 @@ fn main() -> ExitCode {
         }
         Command::Solve { file } => cli::solve_file(&file).map(|out| println!("{out}")),
         Command::Sweep { file } => cli::sweep_file(&file).map(|out| println!("{out}")),
-        Command::Bench { repeat, json } => cli::bench(repeat, json).map(|out| print!("{out}")),
+        Command::Bench {
+            repeat,
+            json,
+            starts,
+        } => cli::bench(repeat, json, starts).map(|out| print!("{out}")),
         command @ (Command::Serve | Command::Healthcheck) => {
             let runtime = match tokio::runtime::Builder::new_multi_thread()
                 .enable_all()

@@ -34,8 +34,24 @@ pub struct TerminalError {
     pub omega: f64,
 }
 
+/// Which starts of a multi-start solve ran and which won (see [`crate::multistart`]).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct StartsReport {
+    /// Starts run.
+    pub ran: usize,
+    /// Starts that ended `optimal` (or `feasible` when there is nothing to optimise).
+    pub converged: usize,
+    /// Index of the winner among the starts run (0 = the first).
+    pub winner: usize,
+    /// Name of the winning start ("warm" for the caller's guess, "given" for a guess passed to
+    /// [`solve`], else the family member's name).
+    pub winner_name: String,
+    /// Interior-point iterations over all starts.
+    pub total_iterations: usize,
+}
+
 /// How the solver got there.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct SolverReport {
     /// Iterations of the interior-point method.
     pub iterations: usize,
@@ -45,6 +61,8 @@ pub struct SolverReport {
     pub constraint_violation: f64,
     /// KKT residual at the returned point (unscaled ∞-norm).
     pub kkt_residual: f64,
+    /// The starts behind this plan.
+    pub starts: StartsReport,
 }
 
 /// A motion plan with its evaluation.
@@ -169,7 +187,33 @@ pub fn evaluate(problem: &Problem, u: &[[f64; 2]], ts: &[f64]) -> Evaluation {
     }
 }
 
-/// Solves `problem` from `guess` (the default guess when `None`).
+/// Whether a solve that ended with `status` counts as converged for `problem`.
+pub fn converged(problem: &Problem, status: Status) -> bool {
+    status == Status::Optimal || (status == Status::Feasible && !problem.has_objective())
+}
+
+/// The plan of given controls and periods, re-simulated, with `status` and no solver report.
+pub fn from_controls(problem: &Problem, u: &[[f64; 2]], ts: &[f64], status: Status) -> Plan {
+    let ev = evaluate(problem, u, ts);
+    Plan {
+        status,
+        t_f: ev.t_f,
+        e_optimal: ev.e_optimal,
+        objective: ev.objective,
+        u: u.to_vec(),
+        ts: ts.to_vec(),
+        torque: ev.torque,
+        trajectory: ev.trajectory,
+        terminal_error: ev.terminal_error,
+        solver: SolverReport {
+            constraint_violation: ev.constraint_violation,
+            ..SolverReport::default()
+        },
+    }
+}
+
+/// Solves `problem` from one guess, `guess` or the default guess when `None` (see
+/// [`crate::multistart::solve`] for the multi-start solve).
 pub fn solve(
     problem: &Problem,
     settings: Settings,
@@ -177,11 +221,11 @@ pub fn solve(
 ) -> Result<Plan, SettingsError> {
     let mut solver = Solver::new(problem, settings)?;
     let default;
-    let guess = match guess {
-        Some(g) => g,
+    let (guess, name) = match guess {
+        Some(g) => (g, "given"),
         None => {
             default = default_guess(problem);
-            &default
+            (&default, "hermite")
         }
     };
     let mut sol = solver.solve(guess);
@@ -190,7 +234,15 @@ pub fn solve(
         sol.u.clone_from(&guess.u);
         sol.status = Status::NumericalError;
     }
-    Ok(finish(problem, sol))
+    let mut plan = finish(problem, sol);
+    plan.solver.starts = StartsReport {
+        ran: 1,
+        converged: usize::from(converged(problem, plan.status)),
+        winner: 0,
+        winner_name: name.into(),
+        total_iterations: plan.solver.iterations,
+    };
+    Ok(plan)
 }
 
 /// Turns a solver result into a plan, re-simulating its controls.
@@ -217,6 +269,7 @@ pub fn finish(problem: &Problem, sol: crate::solver::Solution) -> Plan {
             solve_time: sol.solve_time,
             constraint_violation: ev.constraint_violation,
             kkt_residual: sol.kkt_residual,
+            starts: StartsReport::default(),
         },
     }
 }

@@ -204,9 +204,10 @@ impl Checker {
 pub struct Problem {
     spec: ProblemSpec,
     robot: Robot,
-    /// Internal objective scale 1/max(α, β): pure-time and pure-energy problems become
-    /// independent of the weight's size.
-    scale: f64,
+    /// The weights the solver uses, (α, β) / max(α, β) (both 0 when both are): the objective is
+    /// z(N) scaled by 1/max(α, β), so a pure-time or pure-energy problem is the same NLP, bit for
+    /// bit, whatever the size of its weight.
+    weights: (f64, f64),
 }
 
 impl Problem {
@@ -271,8 +272,16 @@ impl Problem {
         c.finish()?;
         let robot = Robot::new(spec.robot);
         let peak = spec.energy_weight.max(spec.time_weight);
-        let scale = if peak > 0.0 { 1.0 / peak } else { 1.0 };
-        Ok(Self { spec, robot, scale })
+        let weights = if peak > 0.0 {
+            (spec.energy_weight / peak, spec.time_weight / peak)
+        } else {
+            (0.0, 0.0)
+        };
+        Ok(Self {
+            spec,
+            robot,
+            weights,
+        })
     }
 
     /// The specification this problem was built from.
@@ -290,9 +299,16 @@ impl Problem {
         self.spec.energy_weight > 0.0 || self.spec.time_weight > 0.0
     }
 
-    /// Factor by which the solver's objective differs from z(N).
+    /// The weights (α, β)/max(α, β) the solver uses: two problems with the same start, goal and
+    /// settings and equal solver weights are the same NLP.
+    pub fn solver_weights(&self) -> (f64, f64) {
+        self.weights
+    }
+
+    /// Factor by which the solver's objective differs from z(N): 1/max(α, β) (1 when both are 0).
     pub fn objective_scale(&self) -> f64 {
-        self.scale
+        let peak = self.spec.energy_weight.max(self.spec.time_weight);
+        if peak > 0.0 { 1.0 / peak } else { 1.0 }
     }
 
     /// The kinetic-energy term of the Lagrangian, E_KE(ν), with its gradient and (constant) Hessian
@@ -498,16 +514,16 @@ impl Ocp for Problem {
         jf[(4, 7)] = ul;
 
         // Cost ℓ = σ T_s (α (τᵀτ + E_KE) + β).
-        let (alpha, beta) = (self.spec.energy_weight, self.spec.time_weight);
+        let (alpha, beta) = self.weights;
         let (tau, dtau) = self.torque_with_grad(x, u);
         let (ke, dke, _) = self.kinetic(vr, vl);
         let g = alpha * (tau[0] * tau[0] + tau[1] * tau[1] + ke) + beta;
         let mut dg = (dtau[0] * (2.0 * alpha * tau[0])) + (dtau[1] * (2.0 * alpha * tau[1]));
         dg[3] += alpha * dke[0];
         dg[4] += alpha * dke[1];
-        out.cost = self.scale * ts * g;
-        out.grad = dg * (self.scale * ts);
-        out.grad[7] = self.scale * g;
+        out.cost = ts * g;
+        out.grad = dg * ts;
+        out.grad[7] = g;
 
         out.g[0] = tau[0];
         out.g[1] = tau[1];
@@ -589,11 +605,11 @@ impl Ocp for Problem {
         add!(7, 6, lambda[4]);
 
         // Torque terms: ∇²τ_R has (v_R,v_L) = c', (v_L,v_L) = −2c'; ∇²τ_L has (v_R,v_R) = −2c', (v_R,v_L) = c'.
-        let alpha = self.spec.energy_weight;
+        let alpha = self.weights.0;
         let cp = self.coriolis_gain();
         let (tau, dtau) = self.torque_with_grad(x, u);
         let (_, dke, hke) = self.kinetic(vr, vl);
-        let s = sigma * self.scale;
+        let s = sigma;
         // Weight on ∇²τ_i: constraint multiplier plus the cost's 2 α τ_i σ T_s.
         let wr = y[0] + s * ts * 2.0 * alpha * tau[0];
         let wl = y[1] + s * ts * 2.0 * alpha * tau[1];

@@ -1,15 +1,34 @@
 //! Sweeps: one solve per (scenario, energy weight, time weight), in parallel across the cores,
 //! reported in that nesting order whatever order they finish in.
+//!
+//! Each scenario's grid is solved in two phases. First every point runs the multi-start
+//! ([`crate::multistart`]). Then continuation: in rounds, every point is re-solved from each grid
+//! neighbour's current plan (left, right, up, down in the weight grid) and keeps the best of its
+//! own plan and those, by [`crate::multistart::compare`]. A round reads only the previous round's
+//! plans, so the result does not depend on scheduling; rounds stop when nothing improves (at most
+//! [`CONTINUATION_ROUNDS`]). At the end every point is at least as good as each neighbour's plan
+//! re-optimised from there, which keeps the trade-off curves free of jumps between local optima.
+use crate::multistart::{self, Strategy, compare, warm_from};
 use crate::plan::{self, Plan};
 use crate::problem::Problem;
 use crate::solver::Settings;
+use crate::solver::ipm::NEIGHBOUR_MU_INIT;
 use rayon::prelude::*;
+use std::cmp::Ordering;
+use std::sync::atomic::{AtomicBool, Ordering as AtomicOrdering};
+
+/// Most continuation rounds per scenario.
+pub const CONTINUATION_ROUNDS: usize = 4;
 
 /// One point to solve.
 #[derive(Debug, Clone)]
 pub struct SweepTask {
     /// Scenario index.
     pub scenario: usize,
+    /// Index of α in the energy-weight grid.
+    pub energy_index: usize,
+    /// Index of β in the time-weight grid.
+    pub time_index: usize,
     /// α.
     pub energy_weight: f64,
     /// β.
@@ -18,26 +37,195 @@ pub struct SweepTask {
     pub problem: Problem,
 }
 
-/// Solves every task on rayon's pool; `on_point(index, task, plan)` is called as each finishes
-/// (from worker threads) and may return `false` to stop the remaining points. Returns the plans in
-/// task order (`None` for points skipped after a stop).
-pub fn run<F>(tasks: &[SweepTask], settings: &Settings, on_point: F) -> Vec<Option<Plan>>
+/// Solves every task; `on_point(index, task, plan)` is called as each point's final plan is known
+/// (from worker threads, a scenario at a time) and may return `false` to stop the remaining
+/// points. `starts` is the multi-start count of each point (0 = the default). Returns the plans
+/// in task order (`None` for points skipped after a stop or a cancellation).
+pub fn run<F>(
+    tasks: &[SweepTask],
+    settings: &Settings,
+    starts: usize,
+    on_point: F,
+) -> Vec<Option<Plan>>
 where
     F: Fn(usize, &SweepTask, &Plan) -> bool + Sync,
 {
-    let stop = std::sync::atomic::AtomicBool::new(false);
-    tasks
-        .par_iter()
-        .enumerate()
-        .map(|(i, task)| {
-            if stop.load(std::sync::atomic::Ordering::Relaxed) || settings.cancelled() {
-                return None;
+    let stop = AtomicBool::new(false);
+    let halted = || stop.load(AtomicOrdering::Relaxed) || settings.cancelled();
+    let mut plans: Vec<Option<Plan>> = vec![None; tasks.len()];
+    let mut begin = 0;
+    while begin < tasks.len() {
+        let scenario = tasks[begin].scenario;
+        let end = tasks[begin..]
+            .iter()
+            .position(|t| t.scenario != scenario)
+            .map_or(tasks.len(), |p| begin + p);
+        let group = &tasks[begin..end];
+        let solved = solve_group(group, settings, starts, &halted);
+        for (i, p) in solved.into_iter().enumerate() {
+            if let Some(p) = p {
+                if !halted() && !on_point(begin + i, &group[i], &p) {
+                    stop.store(true, AtomicOrdering::Relaxed);
+                }
+                plans[begin + i] = Some(p);
             }
-            let plan = plan::solve(&task.problem, settings.clone(), None).ok()?;
-            if !on_point(i, task, &plan) {
-                stop.store(true, std::sync::atomic::Ordering::Relaxed);
-            }
-            Some(plan)
+        }
+        if halted() {
+            break;
+        }
+        begin = end;
+    }
+    plans
+}
+
+/// The points of one scenario whose problems are the same NLP: weights (α, β)/max(α, β) equal.
+/// `class[i]` is the index of the first point of i's class (its representative).
+fn classes(group: &[SweepTask]) -> Vec<usize> {
+    let key = |t: &SweepTask| {
+        let w = t.problem.solver_weights();
+        (w.0.to_bits(), w.1.to_bits())
+    };
+    (0..group.len())
+        .map(|i| {
+            (0..i)
+                .find(|&j| key(&group[j]) == key(&group[i]))
+                .unwrap_or(i)
         })
         .collect()
+}
+
+/// Multi-start on each class representative, continuation rounds between grid neighbours, and
+/// every point's plan from its class's (re-evaluated with its own weights).
+fn solve_group(
+    group: &[SweepTask],
+    settings: &Settings,
+    starts: usize,
+    halted: &(dyn Fn() -> bool + Sync),
+) -> Vec<Option<Plan>> {
+    let class = classes(group);
+    let reps: Vec<usize> = (0..group.len()).filter(|&i| class[i] == i).collect();
+    let mut current: Vec<Option<Plan>> = vec![None; group.len()];
+    let first: Vec<Option<Plan>> = reps
+        .par_iter()
+        .map(|&i| {
+            if halted() {
+                return None;
+            }
+            multistart::solve(&group[i].problem, settings, &Strategy::starts(starts)).ok()
+        })
+        .collect();
+    for (&i, p) in reps.iter().zip(first) {
+        current[i] = p;
+    }
+    // Neighbour classes of each representative: the classes of the grid neighbours of any of
+    // its members.
+    let neighbours: Vec<Vec<usize>> = (0..group.len())
+        .map(|r| {
+            let mut out: Vec<usize> = Vec::new();
+            if class[r] != r {
+                return out;
+            }
+            for (m, tm) in group.iter().enumerate().filter(|&(m, _)| class[m] == r) {
+                let _ = m;
+                for (j, tj) in group.iter().enumerate() {
+                    let d = tj.energy_index.abs_diff(tm.energy_index)
+                        + tj.time_index.abs_diff(tm.time_index);
+                    if d == 1 && class[j] != r && !out.contains(&class[j]) {
+                        out.push(class[j]);
+                    }
+                }
+            }
+            out.sort_unstable();
+            out
+        })
+        .collect();
+    let mut changed: Vec<bool> = vec![true; group.len()];
+    for _ in 0..CONTINUATION_ROUNDS {
+        if halted() {
+            break;
+        }
+        let next: Vec<Option<Plan>> = reps
+            .par_iter()
+            .map(|&r| {
+                improve(
+                    r,
+                    group,
+                    &neighbours[r],
+                    &changed,
+                    &current,
+                    settings,
+                    halted,
+                )
+            })
+            .collect();
+        changed.fill(false);
+        for (&r, better) in reps.iter().zip(next) {
+            if let Some(p) = better {
+                current[r] = Some(p);
+                changed[r] = true;
+            }
+        }
+        if !changed.iter().any(|&c| c) {
+            break;
+        }
+    }
+    (0..group.len())
+        .map(|i| {
+            let rep = current[class[i]].as_ref()?;
+            if class[i] == i {
+                return Some(rep.clone());
+            }
+            // Same NLP: the same controls, evaluated with this point's weights.
+            let mut p = plan::from_controls(&group[i].problem, &rep.u, &rep.ts, rep.status);
+            p.solver = rep.solver.clone();
+            Some(p)
+        })
+        .collect()
+}
+
+/// The best plan for representative `r` from the neighbour classes whose plans changed in the
+/// last round, if better than its own.
+fn improve(
+    r: usize,
+    group: &[SweepTask],
+    neighbours: &[usize],
+    changed: &[bool],
+    current: &[Option<Plan>],
+    settings: &Settings,
+    halted: &(dyn Fn() -> bool + Sync),
+) -> Option<Plan> {
+    let own = current[r].as_ref()?;
+    let task = &group[r];
+    let mut best: Option<Plan> = None;
+    for &j in neighbours {
+        if !changed[j] || halted() {
+            continue;
+        }
+        let Some(from) = current[j].as_ref() else {
+            continue;
+        };
+        let guess = warm_from(&task.problem, from, NEIGHBOUR_MU_INIT);
+        let Ok(mut p) = plan::solve(&task.problem, settings.clone(), Some(&guess)) else {
+            continue;
+        };
+        let bar = best.as_ref().unwrap_or(own);
+        if compare(&p, bar) == Ordering::Less && improves(&p, bar) {
+            p.solver.starts = own.solver.starts.clone();
+            p.solver.starts.winner_name = format!(
+                "continuation-from-energy-{}-time-{}",
+                group[j].energy_weight, group[j].time_weight
+            );
+            best = Some(p);
+        }
+    }
+    best
+}
+
+/// Whether `p` is better than `bar` by more than rounding: a strictly better status or, at equal
+/// status, an objective lower by a relative 1e-9 (so rounds end).
+fn improves(p: &Plan, bar: &Plan) -> bool {
+    if p.status != bar.status {
+        return true;
+    }
+    p.objective < bar.objective - 1e-9 * bar.objective.abs().max(1.0)
 }

@@ -1,10 +1,13 @@
 //! `wheelopt bench`: median solve time, iterations and objective of the paper's cases.
 //!
 //! The cases are the request files under `examples/`, compiled in, so the benchmark needs no
-//! working directory. Each case is solved `repeat` times, single-threaded per solve, and the
-//! median wall time of the whole `plan::solve` call (guess, solve, re-simulation) is reported.
+//! working directory. Each case is solved `repeat` times and the median wall time of the whole
+//! solve (guesses, solves, re-simulation) is reported. With `starts` = 1 that is one
+//! single-threaded solve from the default guess; otherwise the multi-start runs its starts in
+//! parallel on rayon's pool (0 = the default count).
 use super::dto::SolveRequest;
 use crate::config::Config;
+use crate::multistart::Strategy;
 use crate::plan;
 use std::time::Instant;
 
@@ -51,8 +54,12 @@ pub struct BenchRow {
     pub median_ms: f64,
     /// Fastest solve (ms).
     pub min_ms: f64,
-    /// Interior-point iterations (of the winning start).
+    /// Interior-point iterations of the winning start.
     pub iterations: usize,
+    /// Starts run and the winner's name.
+    pub starts: usize,
+    /// Name of the winning start.
+    pub winner: String,
     /// z(N).
     pub objective: f64,
     /// t_f (s).
@@ -62,7 +69,7 @@ pub struct BenchRow {
 }
 
 /// Runs every paper case `repeat` times.
-pub fn run(repeat: usize) -> Result<Vec<BenchRow>, String> {
+pub fn run(repeat: usize, starts: usize) -> Result<Vec<BenchRow>, String> {
     let repeat = repeat.max(1);
     let ceiling = Config::default().time_limit_ceiling();
     let mut rows = Vec::new();
@@ -75,7 +82,12 @@ pub fn run(repeat: usize) -> Result<Vec<BenchRow>, String> {
         let mut last = None;
         for _ in 0..repeat {
             let t0 = Instant::now();
-            let p = plan::solve(&problem, settings.clone(), None).map_err(|e| e.to_string())?;
+            let p = if starts == 1 {
+                plan::solve(&problem, settings.clone(), None)
+            } else {
+                crate::multistart::solve(&problem, &settings, &Strategy::starts(starts))
+            }
+            .map_err(|e| e.to_string())?;
             times.push(t0.elapsed().as_secs_f64() * 1e3);
             last = Some(p);
         }
@@ -87,6 +99,8 @@ pub fn run(repeat: usize) -> Result<Vec<BenchRow>, String> {
             median_ms: times[times.len() / 2],
             min_ms: times[0],
             iterations: p.solver.iterations,
+            starts: p.solver.starts.ran,
+            winner: p.solver.starts.winner_name.clone(),
             objective: p.objective,
             t_f: p.t_f,
             e_optimal: p.e_optimal,
@@ -98,13 +112,31 @@ pub fn run(repeat: usize) -> Result<Vec<BenchRow>, String> {
 /// The rows as a plain-text table.
 pub fn table(rows: &[BenchRow]) -> String {
     let mut out = format!(
-        "{:<14} {:<10} {:>10} {:>9} {:>6} {:>12} {:>9} {:>9}\n",
-        "case", "status", "median_ms", "min_ms", "iters", "objective", "t_f", "E"
+        "{:<14} {:<10} {:>10} {:>9} {:>6} {:>12} {:>9} {:>9} {:>6}  {}\n",
+        "case",
+        "status",
+        "median_ms",
+        "min_ms",
+        "iters",
+        "objective",
+        "t_f",
+        "E",
+        "starts",
+        "winner"
     );
     for r in rows {
         out += &format!(
-            "{:<14} {:<10} {:>10.3} {:>9.3} {:>6} {:>12.4} {:>9.4} {:>9.4}\n",
-            r.case, r.status, r.median_ms, r.min_ms, r.iterations, r.objective, r.t_f, r.e_optimal
+            "{:<14} {:<10} {:>10.3} {:>9.3} {:>6} {:>12.4} {:>9.4} {:>9.4} {:>6}  {}\n",
+            r.case,
+            r.status,
+            r.median_ms,
+            r.min_ms,
+            r.iterations,
+            r.objective,
+            r.t_f,
+            r.e_optimal,
+            r.starts,
+            r.winner
         );
     }
     out

@@ -3,7 +3,6 @@ use super::dto::{SolveRequest, SolveResponse, SweepRequest, SweepResponse, Valid
 use super::http::{AppState, app};
 use super::sweep::{point_of, summarize, validate_sweep};
 use crate::config::{Config, LogFormat};
-use crate::plan;
 use clap::{Parser, Subcommand};
 use std::io::{IsTerminal, Read};
 use std::sync::atomic::Ordering;
@@ -44,6 +43,9 @@ pub enum Command {
         /// Print JSON instead of a table.
         #[arg(long)]
         json: bool,
+        /// Multi-start count (default: the service's default).
+        #[arg(long)]
+        starts: Option<usize>,
     },
     /// Print the OpenAPI document.
     Openapi,
@@ -115,10 +117,11 @@ fn input_name(file: &str) -> String {
 pub fn solve_file(file: &str) -> Result<String, CliError> {
     let text = read_input(file)?;
     let req: SolveRequest = parse(&input_name(file), &text)?;
-    let (problem, settings) = req
-        .to_problem(Config::default().time_limit_ceiling())
+    let job = req
+        .to_job(Config::default().time_limit_ceiling())
         .map_err(|e| CliError::Invalid(input_name(file), e))?;
-    let plan = plan::solve(&problem, settings, None).map_err(|e| CliError::Serve(e.to_string()))?;
+    let plan = crate::multistart::solve(&job.problem, &job.settings, &job.strategy)
+        .map_err(|e| CliError::Serve(e.to_string()))?;
     Ok(serde_json::to_string_pretty(&SolveResponse::from(&plan)).unwrap_or_default())
 }
 
@@ -126,7 +129,7 @@ pub fn solve_file(file: &str) -> Result<String, CliError> {
 pub fn sweep_file(file: &str) -> Result<String, CliError> {
     let text = read_input(file)?;
     let req: SweepRequest = parse(&input_name(file), &text)?;
-    let (tasks, settings) = validate_sweep(&req, &Config::default())
+    let (tasks, settings, starts) = validate_sweep(&req, &Config::default())
         .map_err(|e| CliError::Invalid(input_name(file), e))?;
     let started = Instant::now();
     let bar = std::io::stderr().is_terminal().then(|| {
@@ -137,7 +140,7 @@ pub fn sweep_file(file: &str) -> Result<String, CliError> {
         );
         b
     });
-    let plans = crate::sweep::run(&tasks, &settings, |_, _, _| {
+    let plans = crate::sweep::run(&tasks, &settings, starts, |_, _, _| {
         if let Some(b) = &bar {
             b.inc(1);
         }
@@ -156,8 +159,8 @@ pub fn sweep_file(file: &str) -> Result<String, CliError> {
 }
 
 /// `wheelopt bench`.
-pub fn bench(repeat: usize, json: bool) -> Result<String, CliError> {
-    let rows = super::bench::run(repeat).map_err(CliError::Serve)?;
+pub fn bench(repeat: usize, json: bool, starts: Option<usize>) -> Result<String, CliError> {
+    let rows = super::bench::run(repeat, starts.unwrap_or(0)).map_err(CliError::Serve)?;
     Ok(if json {
         serde_json::to_string_pretty(&rows).unwrap_or_default() + "\n"
     } else {

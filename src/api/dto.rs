@@ -2,6 +2,7 @@
 //! defaults, and the conversion to and from the numerical core. One validation serves the command
 //! line and the HTTP service.
 use crate::model::RobotParams;
+use crate::multistart::{MAX_STARTS, Strategy};
 use crate::plan::Plan;
 use crate::problem::{self, FieldError, Interval, KineticEnergy, Pose, ProblemSpec};
 use crate::solver::{Settings, Status};
@@ -206,15 +207,26 @@ impl Default for RobotDto {
 }
 
 /// Solver settings.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct SolverDto {
-    /// Iteration limit. Default 1000.
+    /// Iteration limit of each start. Default 1000.
     pub max_iterations: u64,
     /// Tolerance on the scaled KKT error and constraint violation. Default 1e-9.
     pub tolerance: f64,
-    /// Wall-clock limit of the solve (ms). Default 10000; the server's ceiling applies.
+    /// Wall-clock limit of the whole solve, all starts together (ms). Default 10000; the server's
+    /// ceiling applies.
     pub time_limit_ms: u64,
+    /// How many initial guesses of the multi-start family to run in parallel (1 to 16); the best
+    /// result is returned. Default 8, or 1 (the initial guess alone) when `initial_guess` is
+    /// given; with `initial_guess`, `starts` counts it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    #[schema(minimum = 1, maximum = 16)]
+    pub starts: Option<u64>,
+    /// Warm start from a previous plan: its `u` and `ts` (and optionally its `trajectory`). A whole
+    /// previous SolveResponse may be passed; its other fields are ignored.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub initial_guess: Option<InitialGuessDto>,
 }
 
 impl Default for SolverDto {
@@ -223,8 +235,34 @@ impl Default for SolverDto {
             max_iterations: 1000,
             tolerance: 1e-9,
             time_limit_ms: 10_000,
+            starts: None,
+            initial_guess: None,
         }
     }
+}
+
+/// A previous plan to start from: N controls and periods, and optionally its N+1 samples.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct InitialGuessDto {
+    /// Wheel accelerations (u_R, u_L) per step, rad/s² (N rows).
+    pub u: Vec<[f64; 2]>,
+    /// Sampling periods T_s per step, s (N entries).
+    pub ts: Vec<f64>,
+    /// The plan's trajectory (N+1 samples); when left out the states are re-simulated from `u`
+    /// and `ts`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trajectory: Option<Vec<TrajectorySample>>,
+}
+
+/// A validated solve request: the problem, the solver settings and how to start.
+#[derive(Debug, Clone)]
+pub struct SolveJob {
+    /// The problem.
+    pub problem: problem::Problem,
+    /// Settings of every start.
+    pub settings: Settings,
+    /// Starts and warm start.
+    pub strategy: Strategy,
 }
 
 /// A problem to solve (POST /solve). Every field but `start` and `goal` has a default.
@@ -301,6 +339,12 @@ impl SolveRequest {
         &self,
         time_limit_ceiling: Duration,
     ) -> Result<(problem::Problem, Settings), ValidationError> {
+        self.to_job(time_limit_ceiling)
+            .map(|j| (j.problem, j.settings))
+    }
+
+    /// Everything this request describes, validated: problem, settings and strategy.
+    pub fn to_job(&self, time_limit_ceiling: Duration) -> Result<SolveJob, ValidationError> {
         let mut errors = Vec::new();
         let steps = usize::try_from(self.steps).unwrap_or(usize::MAX);
         let spec = ProblemSpec {
@@ -358,6 +402,17 @@ impl SolveRequest {
                 message: format!("must be between 1 and {ceiling_ms} (the server's ceiling)"),
             });
         }
+        if let Some(n) = self.solver.starts
+            && !(1..=MAX_STARTS as u64).contains(&n)
+        {
+            errors.push(FieldError {
+                field: "solver.starts".into(),
+                message: format!("must be between 1 and {MAX_STARTS}"),
+            });
+        }
+        if let Some(g) = &self.solver.initial_guess {
+            check_initial_guess(g, steps, &mut errors);
+        }
         let settings = Settings {
             max_iterations: usize::try_from(self.solver.max_iterations).unwrap_or(usize::MAX),
             tolerance: self.solver.tolerance,
@@ -373,8 +428,79 @@ impl SolveRequest {
             }
         }
         match problem {
-            Some(p) if errors.is_empty() => Ok((p, settings)),
+            Some(problem) if errors.is_empty() => {
+                let warm = self.solver.initial_guess.as_ref().map(|g| {
+                    let states: Option<Vec<[f64; 5]>> = g.trajectory.as_ref().map(|t| {
+                        t.iter()
+                            .map(|s| [s.x, s.y, s.heading, s.v_r, s.v_l])
+                            .collect()
+                    });
+                    crate::guess::warm(&problem, &g.u, &g.ts, states.as_deref())
+                });
+                let strategy = Strategy {
+                    starts: self.solver.starts.map_or(0, |n| n as usize),
+                    warm,
+                };
+                Ok(SolveJob {
+                    problem,
+                    settings,
+                    strategy,
+                })
+            }
             _ => Err(ValidationError(errors)),
+        }
+    }
+}
+
+/// Lengths and values of a warm start.
+fn check_initial_guess(g: &InitialGuessDto, steps: usize, errors: &mut Vec<FieldError>) {
+    let mut fail = |field: &str, message: String| {
+        errors.push(FieldError {
+            field: format!("solver.initial_guess.{field}"),
+            message,
+        })
+    };
+    let ok = |v: f64| v.is_finite() && v.abs() <= problem::MAX_MAGNITUDE;
+    if g.u.len() != steps {
+        fail(
+            "u",
+            format!("must hold `steps` = {steps} rows, has {}", g.u.len()),
+        );
+    } else if let Some(i) = g.u.iter().position(|r| !r.iter().all(|&v| ok(v))) {
+        fail(
+            &format!("u[{i}]"),
+            "must be finite numbers within ±1e6".into(),
+        );
+    }
+    if g.ts.len() != steps {
+        fail(
+            "ts",
+            format!("must hold `steps` = {steps} entries, has {}", g.ts.len()),
+        );
+    } else if let Some(i) = g.ts.iter().position(|&v| !ok(v)) {
+        fail(
+            &format!("ts[{i}]"),
+            "must be a finite number within ±1e6".into(),
+        );
+    }
+    if let Some(t) = &g.trajectory {
+        if t.len() != steps + 1 {
+            fail(
+                "trajectory",
+                format!(
+                    "must hold `steps` + 1 = {} samples, has {}",
+                    steps + 1,
+                    t.len()
+                ),
+            );
+        } else if let Some(i) = t
+            .iter()
+            .position(|s| ![s.x, s.y, s.heading, s.v_r, s.v_l].iter().all(|&v| ok(v)))
+        {
+            fail(
+                &format!("trajectory[{i}]"),
+                "x, y, heading, v_r and v_l must be finite numbers within ±1e6".into(),
+            );
         }
     }
 }
@@ -446,10 +572,25 @@ pub struct TerminalErrorDto {
     pub omega: f64,
 }
 
+/// Which starts of the multi-start solve ran and which won.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct StartsDto {
+    /// Starts run.
+    pub ran: u64,
+    /// Starts that ended optimal (feasible when there is nothing to optimise).
+    pub converged: u64,
+    /// Index of the winning start (0 = the first; the warm start comes first when given).
+    pub winner: u64,
+    /// Name of the winning start: "warm" for `initial_guess`, else the family member's name.
+    pub winner_name: String,
+    /// Interior-point iterations over all starts.
+    pub total_iterations: u64,
+}
+
 /// Solver report.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct SolverReportDto {
-    /// Interior-point iterations.
+    /// Interior-point iterations of the winning start.
     pub iterations: u64,
     /// Solve time (ms).
     pub solve_time_ms: f64,
@@ -457,6 +598,8 @@ pub struct SolverReportDto {
     pub constraint_violation: f64,
     /// KKT residual at the returned point.
     pub kkt_residual: f64,
+    /// The multi-start behind the plan.
+    pub starts: StartsDto,
 }
 
 /// The optimal plan (or the best iterate, with its status).
@@ -538,6 +681,13 @@ impl From<&Plan> for SolveResponse {
                 solve_time_ms: p.solver.solve_time.as_secs_f64() * 1e3,
                 constraint_violation: finite(p.solver.constraint_violation),
                 kkt_residual: finite(p.solver.kkt_residual),
+                starts: StartsDto {
+                    ran: p.solver.starts.ran as u64,
+                    converged: p.solver.starts.converged as u64,
+                    winner: p.solver.starts.winner as u64,
+                    winner_name: p.solver.starts.winner_name.clone(),
+                    total_iterations: p.solver.starts.total_iterations as u64,
+                },
             },
         }
     }

@@ -9,7 +9,7 @@ use super::metrics::{Metrics, ReasonLabels, RequestLabels};
 use super::openapi::ApiDoc;
 use super::sweep::{point_of, summarize, validate_sweep};
 use crate::config::Config;
-use crate::plan::{self, Plan};
+use crate::plan::Plan;
 use axum::body::Body;
 use axum::extract::{FromRequest, MatchedPath, Request, State};
 use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
@@ -259,7 +259,8 @@ pub async fn solve(
     State(state): State<AppState>,
     ApiJson(req): ApiJson<SolveRequest>,
 ) -> Result<Json<SolveResponse>, ApiError> {
-    let (problem, mut settings) = req.to_problem(state.config.time_limit_ceiling())?;
+    let job = req.to_job(state.config.time_limit_ceiling())?;
+    let (problem, mut settings, strategy) = (job.problem, job.settings, job.strategy);
     let slot = take_slot(&state)?;
     let flag = Arc::new(AtomicBool::new(false));
     settings.cancel = vec![flag.clone(), state.abort.clone()];
@@ -271,7 +272,7 @@ pub async fn solve(
     let metrics = state.metrics.clone();
     let result = tokio::task::spawn_blocking(move || {
         let _slot = slot;
-        let plan = plan::solve(&problem, settings, None);
+        let plan = crate::multistart::solve(&problem, &settings, &strategy);
         if let Ok(p) = &plan {
             record(&metrics, p);
         }
@@ -317,7 +318,7 @@ pub async fn sweep(
     headers: HeaderMap,
     ApiJson(req): ApiJson<SweepRequest>,
 ) -> Result<Response, ApiError> {
-    let (tasks, mut settings) = validate_sweep(&req, &state.config)?;
+    let (tasks, mut settings, starts) = validate_sweep(&req, &state.config)?;
     let slot = take_slot(&state)?;
     let flag = Arc::new(AtomicBool::new(false));
     settings.cancel = vec![flag.clone(), state.abort.clone()];
@@ -334,7 +335,7 @@ pub async fn sweep(
         };
         tokio::task::spawn_blocking(move || {
             let _slot = slot;
-            let plans = crate::sweep::run(&tasks, &settings, |_, task, plan| {
+            let plans = crate::sweep::run(&tasks, &settings, starts, |_, task, plan| {
                 record(&metrics, plan);
                 let line =
                     serde_json::to_string(&point_of(task, plan, include)).unwrap_or_default();
@@ -377,7 +378,7 @@ pub async fn sweep(
     };
     let result = tokio::task::spawn_blocking(move || {
         let _slot = slot;
-        let plans = crate::sweep::run(&tasks, &settings, |_, _, plan| {
+        let plans = crate::sweep::run(&tasks, &settings, starts, |_, _, plan| {
             record(&metrics, plan);
             true
         });

@@ -10,11 +10,12 @@ use crate::sweep::SweepTask;
 use std::time::Instant;
 
 /// Checks a sweep request against the limits and builds one task per point, in
-/// (scenario, energy weight, time weight) order.
+/// (scenario, energy weight, time weight) order, with the settings and multi-start count of every
+/// point (0 = the default).
 pub fn validate_sweep(
     req: &SweepRequest,
     config: &Config,
-) -> Result<(Vec<SweepTask>, Settings), ValidationError> {
+) -> Result<(Vec<SweepTask>, Settings, usize), ValidationError> {
     let mut errors = Vec::new();
     let mut fail = |field: String, message: String| errors.push(FieldError { field, message });
     for (name, grid) in [
@@ -59,6 +60,14 @@ pub fn validate_sweep(
             ),
         );
     }
+    if req.problem.solver.initial_guess.is_some() {
+        fail(
+            "problem.solver.initial_guess".into(),
+            "is not supported in sweeps: each point starts from the multi-start family and then \
+             from its grid neighbours' plans"
+                .into(),
+        );
+    }
     // The base problem must be valid in itself.
     let base = req
         .problem
@@ -77,8 +86,8 @@ pub fn validate_sweep(
     let mut tasks = Vec::with_capacity(points);
     let mut errors = Vec::new();
     for (si, (start, goal)) in scenarios.iter().enumerate() {
-        for &a in &req.energy_weights {
-            for &b in &req.time_weights {
+        for (ai, &a) in req.energy_weights.iter().enumerate() {
+            for (bi, &b) in req.time_weights.iter().enumerate() {
                 let mut p = req.problem.clone();
                 p.start = *start;
                 p.goal = *goal;
@@ -87,6 +96,8 @@ pub fn validate_sweep(
                 match p.to_problem(config.time_limit_ceiling()) {
                     Ok((problem, _)) => tasks.push(SweepTask {
                         scenario: si,
+                        energy_index: ai,
+                        time_index: bi,
                         energy_weight: a,
                         time_weight: b,
                         problem,
@@ -108,7 +119,8 @@ pub fn validate_sweep(
     if !errors.is_empty() {
         return Err(ValidationError(errors));
     }
-    Ok((tasks, settings.unwrap_or_default()))
+    let starts = req.problem.solver.starts.map_or(0, |n| n as usize);
+    Ok((tasks, settings.unwrap_or_default(), starts))
 }
 
 /// The response point of one task.

@@ -29,6 +29,10 @@ const NS: usize = NX + NU;
 const BOUND_PUSH: f64 = 1e-2;
 /// Barrier parameter at the start.
 const MU_INIT: f64 = 0.1;
+/// Initial barrier parameter for restarting from a solution of the same problem.
+pub const WARM_MU_INIT: f64 = 1e-8;
+/// Initial barrier parameter for starting from a solution of a neighbouring problem.
+pub const NEIGHBOUR_MU_INIT: f64 = 1e-4;
 /// Barrier update: μ ← max(tol/10, min(κ_μ μ, μ^θ_μ)) once the barrier problem is solved to κ_ε μ.
 const KAPPA_MU: f64 = 0.2;
 const THETA_MU: f64 = 1.5;
@@ -56,6 +60,10 @@ pub struct Guess {
     pub x: Vec<VecX>,
     /// Controls, N of them.
     pub u: Vec<VecU>,
+    /// Initial barrier parameter for a warm start (a previous or a neighbouring solution), e.g.
+    /// [`WARM_MU_INIT`]: the point is then pushed only μ/10 off its bounds and the bound
+    /// multipliers start at μ/gap. `None` (a cold start): μ = 0.1, IPOPT's push and multipliers 1.
+    pub mu_init: Option<f64>,
 }
 
 /// The result of a solve: the best iterate and how the solve went.
@@ -166,21 +174,21 @@ fn control(w: &[f64], k: usize) -> VecU {
     VecU::from_column_slice(&w[ui(k)..ui(k) + NU])
 }
 
-/// Moves `v` inside [lo, hi] by IPOPT's push rule.
-fn push_inside(v: f64, lo: f64, hi: f64) -> f64 {
+/// Moves `v` inside [lo, hi] by IPOPT's push rule with the given push.
+fn push_inside_by(v: f64, lo: f64, hi: f64, push: f64) -> f64 {
     let width = hi - lo;
     let mut v = v;
     if lo.is_finite() {
-        let p = (BOUND_PUSH * lo.abs().max(1.0)).min(if hi.is_finite() {
-            BOUND_PUSH * width
+        let p = (push * lo.abs().max(1.0)).min(if hi.is_finite() {
+            push * width
         } else {
             f64::INFINITY
         });
         v = v.max(lo + p);
     }
     if hi.is_finite() {
-        let p = (BOUND_PUSH * hi.abs().max(1.0)).min(if lo.is_finite() {
-            BOUND_PUSH * width
+        let p = (push * hi.abs().max(1.0)).min(if lo.is_finite() {
+            push * width
         } else {
             f64::INFINITY
         });
@@ -322,19 +330,35 @@ impl<'a, P: Ocp> Solver<'a, P> {
             ws.w[ui(k)..ui(k) + NU].copy_from_slice(u.as_slice());
             ws.w[xi(k + 1)..xi(k + 1) + NX].copy_from_slice(x.as_slice());
         }
+        let warm = guess.mu_init.filter(|m| m.is_finite() && *m > 0.0);
+        let (mu_init, push) = match warm {
+            Some(m) => (m.min(MU_INIT), (m / 10.0).min(BOUND_PUSH)),
+            None => (MU_INIT, BOUND_PUSH),
+        };
+        // Bound multipliers: 1 on a cold start (IPOPT), μ/gap on a warm one.
+        let z_init = |gap: f64| {
+            if !gap.is_finite() {
+                0.0
+            } else if warm.is_some() {
+                (mu_init / gap).min(1e6)
+            } else {
+                1.0
+            }
+        };
         for i in 0..nw {
             let v = if ws.w[i].is_finite() { ws.w[i] } else { 0.0 };
-            ws.w[i] = push_inside(v, ws.wl[i], ws.wu[i]);
-            ws.zl[i] = if ws.wl[i].is_finite() { 1.0 } else { 0.0 };
-            ws.zu[i] = if ws.wu[i].is_finite() { 1.0 } else { 0.0 };
+            ws.w[i] = push_inside_by(v, ws.wl[i], ws.wu[i], push);
+            ws.zl[i] = z_init(ws.w[i] - ws.wl[i]);
+            ws.zu[i] = z_init(ws.wu[i] - ws.w[i]);
         }
         evaluate(problem, &ws.w, &ws.x0, &mut ws.evals, &mut ws.term);
         for k in 0..=n {
             for j in ws.goff[k]..ws.goff[k + 1] {
                 let g = constraint_value(&ws.evals, &ws.term, &ws.goff, k, j);
-                ws.s[j] = push_inside(if g.is_finite() { g } else { 0.0 }, ws.gl[j], ws.gu[j]);
-                ws.vl[j] = if ws.gl[j].is_finite() { 1.0 } else { 0.0 };
-                ws.vu[j] = if ws.gu[j].is_finite() { 1.0 } else { 0.0 };
+                let g = if g.is_finite() { g } else { 0.0 };
+                ws.s[j] = push_inside_by(g, ws.gl[j], ws.gu[j], push);
+                ws.vl[j] = z_init(ws.s[j] - ws.gl[j]);
+                ws.vu[j] = z_init(ws.gu[j] - ws.s[j]);
             }
         }
         ws.y.fill(0.0);
@@ -342,7 +366,7 @@ impl<'a, P: Ocp> Solver<'a, P> {
             *l = VecX::zeros();
         }
 
-        let mut mu = MU_INIT;
+        let mut mu = mu_init;
         let mut filter: Vec<(f64, f64)> = Vec::with_capacity(64);
         let mut filter_mu = mu;
         let theta_init = ws.theta_current();

@@ -1,0 +1,243 @@
+//! Multi-start: the problem is nonconvex, so one solve runs several diverse initial guesses in
+//! parallel (on rayon's pool) and returns the best result.
+//!
+//! The family ([`FAMILY`]) mixes path shapes (the Hermite curve driven either way and with short or
+//! long tangents, the straight segment), timings (slow, moderate and fast rest-to-rest profiles,
+//! uniform periods) and weight homotopies (solve with the energy weight scaled, then re-solve the
+//! real problem from there). A solve with `starts = n` runs the first n members that apply (a
+//! homotopy does not apply to a pure-time or pure-energy problem, whose plan the weights' size
+//! cannot change), plus the caller's warm start if there is one.
+//!
+//! The winner is chosen by a total order that does not depend on which start finishes first:
+//! optimal before feasible before anything else, then the lower objective z(N) (or, for plans that
+//! are neither, the lower constraint violation), then the lower start index. Every start is itself
+//! deterministic, so the same request gives the same plan bit for bit, whatever the thread count
+//! or the load — unless the time limit or a cancellation cuts a start short.
+use crate::guess::{RECIPES, Recipe, guess_from};
+use crate::plan::{self, Plan, StartsReport};
+use crate::problem::Problem;
+use crate::solver::ipm::{NEIGHBOUR_MU_INIT, SettingsError};
+use crate::solver::{Guess, Settings, Status};
+use rayon::prelude::*;
+use std::cmp::Ordering;
+use std::time::{Duration, Instant};
+
+/// Default number of starts.
+pub const DEFAULT_STARTS: usize = 8;
+/// Largest number of starts a request may ask for.
+pub const MAX_STARTS: usize = 16;
+
+/// One member of the multi-start family.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Start {
+    /// A guess built from the request alone.
+    Recipe(&'static Recipe),
+    /// Solve with the energy weight multiplied by this factor from the default guess, then the
+    /// real problem from that plan.
+    Homotopy(f64),
+}
+
+impl Start {
+    /// Name reported for the winning start.
+    pub fn name(&self) -> String {
+        match self {
+            Start::Recipe(r) => r.name.to_string(),
+            Start::Homotopy(f) => format!("homotopy-energy-x{f}"),
+        }
+    }
+
+    fn applies(&self, problem: &Problem) -> bool {
+        match self {
+            Start::Recipe(_) => true,
+            Start::Homotopy(_) => {
+                let s = problem.spec();
+                s.energy_weight > 0.0 && s.time_weight > 0.0
+            }
+        }
+    }
+}
+
+/// The family in order of preference.
+pub const FAMILY: [Start; MAX_STARTS] = [
+    Start::Recipe(&RECIPES[0]),
+    Start::Recipe(&RECIPES[1]),
+    Start::Homotopy(4.0),
+    Start::Recipe(&RECIPES[2]),
+    Start::Recipe(&RECIPES[3]),
+    Start::Recipe(&RECIPES[4]),
+    Start::Recipe(&RECIPES[5]),
+    Start::Homotopy(0.5),
+    Start::Recipe(&RECIPES[6]),
+    Start::Recipe(&RECIPES[7]),
+    Start::Recipe(&RECIPES[8]),
+    Start::Recipe(&RECIPES[9]),
+    Start::Homotopy(2.0),
+    Start::Recipe(&RECIPES[10]),
+    Start::Recipe(&RECIPES[11]),
+    Start::Homotopy(0.25),
+];
+
+/// How a solve is started.
+#[derive(Debug, Clone, Default)]
+pub struct Strategy {
+    /// Starts from the family; 0 means [`DEFAULT_STARTS`] without a warm start and none besides
+    /// the warm start with one. At most [`MAX_STARTS`].
+    pub starts: usize,
+    /// A previous plan to start from (see [`crate::guess::warm`]); it runs first.
+    pub warm: Option<Guess>,
+}
+
+impl Strategy {
+    /// `starts` family members (0 = the default), no warm start.
+    pub fn starts(starts: usize) -> Self {
+        Self { starts, warm: None }
+    }
+
+    fn family_count(&self) -> usize {
+        match (self.starts, &self.warm) {
+            (0, None) => DEFAULT_STARTS,
+            (0, Some(_)) => 0,
+            (n, Some(_)) => n.saturating_sub(1),
+            (n, None) => n,
+        }
+        .min(MAX_STARTS)
+    }
+}
+
+fn rank(p: &Plan) -> u8 {
+    match p.status {
+        Status::Optimal => 0,
+        Status::Feasible => 1,
+        _ => 2,
+    }
+}
+
+/// The order of [`crate::multistart`]'s module header: `Less` means `a` is better.
+pub fn compare(a: &Plan, b: &Plan) -> Ordering {
+    rank(a).cmp(&rank(b)).then_with(|| {
+        if rank(a) < 2 {
+            a.objective.total_cmp(&b.objective)
+        } else {
+            a.solver
+                .constraint_violation
+                .total_cmp(&b.solver.constraint_violation)
+        }
+    })
+}
+
+/// Settings for a start beginning `elapsed` into the solve: the same deadline for all.
+fn remaining(settings: &Settings, started: Instant) -> Option<Settings> {
+    let left = settings.time_limit.checked_sub(started.elapsed())?;
+    (left > Duration::ZERO).then(|| Settings {
+        time_limit: left,
+        ..settings.clone()
+    })
+}
+
+fn run_start(problem: &Problem, settings: &Settings, start: &Start) -> Result<Plan, SettingsError> {
+    match start {
+        Start::Recipe(r) => plan::solve(problem, settings.clone(), Some(&guess_from(problem, r))),
+        Start::Homotopy(factor) => {
+            let mut spec = problem.spec().clone();
+            spec.energy_weight *= factor;
+            let Ok(side) = Problem::new(spec) else {
+                // A scaled weight past the validation ceiling: fall back to the default guess.
+                return plan::solve(problem, settings.clone(), None);
+            };
+            let t0 = Instant::now();
+            let first = plan::solve(&side, settings.clone(), None)?;
+            let mut rest = settings.clone();
+            rest.time_limit = rest.time_limit.saturating_sub(t0.elapsed());
+            if rest.time_limit.is_zero() {
+                return Ok(first_as(problem, &first));
+            }
+            let guess = warm_from(problem, &first, NEIGHBOUR_MU_INIT);
+            let mut p = plan::solve(problem, rest, Some(&guess))?;
+            p.solver.iterations += first.solver.iterations;
+            Ok(p)
+        }
+    }
+}
+
+/// A plan of another problem re-evaluated as a plan of `problem` (same controls).
+fn first_as(problem: &Problem, other: &Plan) -> Plan {
+    let mut p = plan::from_controls(problem, &other.u, &other.ts, Status::TimeLimit);
+    p.solver = other.solver.clone();
+    p
+}
+
+/// A guess from `plan` (its controls and re-simulated states) with initial barrier `mu`.
+pub fn warm_from(problem: &Problem, plan: &Plan, mu: f64) -> Guess {
+    let states: Vec<[f64; 5]> = plan
+        .trajectory
+        .iter()
+        .map(|s| [s.state[0], s.state[1], s.state[2], s.state[5], s.state[6]])
+        .collect();
+    let mut g = crate::guess::warm(problem, &plan.u, &plan.ts, Some(&states));
+    g.mu_init = Some(mu);
+    g
+}
+
+/// Solves `problem` by `strategy` and returns the best plan; its `solver.starts` says which
+/// starts ran and which won.
+pub fn solve(
+    problem: &Problem,
+    settings: &Settings,
+    strategy: &Strategy,
+) -> Result<Plan, SettingsError> {
+    // Bad settings fail before any work.
+    crate::solver::Solver::new(problem, settings.clone())?;
+    let started = Instant::now();
+    let family: Vec<Start> = FAMILY
+        .iter()
+        .filter(|s| s.applies(problem))
+        .take(strategy.family_count())
+        .copied()
+        .collect();
+    let mut names: Vec<String> = Vec::new();
+    let mut results: Vec<Option<Plan>> = Vec::new();
+    if let Some(w) = &strategy.warm {
+        names.push("warm".into());
+        results.push(Some(plan::solve(problem, settings.clone(), Some(w))?));
+    }
+    names.extend(family.iter().map(Start::name));
+    let family_results: Vec<Option<Plan>> = family
+        .par_iter()
+        .map(|start| {
+            let s = remaining(settings, started)?;
+            run_start(problem, &s, start).ok()
+        })
+        .collect();
+    results.extend(family_results);
+    let mut best: Option<(usize, &Plan)> = None;
+    let mut report = StartsReport::default();
+    for (i, p) in results.iter().enumerate() {
+        let Some(p) = p else { continue };
+        report.ran += 1;
+        report.total_iterations += p.solver.iterations;
+        if plan::converged(problem, p.status) {
+            report.converged += 1;
+        }
+        if best.is_none_or(|(_, b)| compare(p, b) == Ordering::Less) {
+            best = Some((i, p));
+        }
+    }
+    let (winner, plan) = match best {
+        Some((i, p)) => (i, p.clone()),
+        // Every start was skipped by the deadline: one default start with what is left (at
+        // least a millisecond) still returns a plan.
+        None => {
+            let mut s = settings.clone();
+            s.time_limit = Duration::from_millis(1);
+            report.ran = 1;
+            names.insert(0, FAMILY[0].name());
+            (0, plan::solve(problem, s, None)?)
+        }
+    };
+    report.winner = winner;
+    report.winner_name = names.get(winner).cloned().unwrap_or_default();
+    let mut plan = plan;
+    plan.solver.solve_time = started.elapsed();
+    plan.solver.starts = report;
+    Ok(plan)
+}
