@@ -8,6 +8,12 @@
 //! homotopy does not apply to a pure-time or pure-energy problem, whose plan the weights' size
 //! cannot change), plus the caller's warm start if there is one.
 //!
+//! With more than one start, the winner is then polished: for each factor of [`POLISH_FACTORS`],
+//! the problem with the energy weight scaled by it is solved from the winner and the real problem
+//! re-solved from that (both warm); a better result becomes the winner, for up to
+//! [`POLISH_ROUNDS`] rounds. Escaping a local optimum through a neighbouring problem this way is
+//! what continuation does across a sweep's grid, within one solve.
+//!
 //! The winner is chosen by a total order that does not depend on which start finishes first:
 //! optimal before feasible before anything else, then the lower objective z(N) (or, for plans that
 //! are neither, the lower constraint violation), then the lower start index. Every start is itself
@@ -22,8 +28,13 @@ use rayon::prelude::*;
 use std::cmp::Ordering;
 use std::time::{Duration, Instant};
 
+/// Energy-weight factors of the polishing homotopies.
+pub const POLISH_FACTORS: [f64; 2] = [0.5, 2.0];
+/// Most polishing rounds.
+pub const POLISH_ROUNDS: usize = 2;
+
 /// Default number of starts.
-pub const DEFAULT_STARTS: usize = 8;
+pub const DEFAULT_STARTS: usize = 4;
 /// Largest number of starts a request may ask for.
 pub const MAX_STARTS: usize = 16;
 
@@ -159,6 +170,28 @@ fn run_start(problem: &Problem, settings: &Settings, start: &Start) -> Result<Pl
     }
 }
 
+/// The problem with the energy weight scaled by `factor` solved from `from`, then `problem` from
+/// that plan; `None` when a step fails or the result is not better than `from`.
+fn polish(problem: &Problem, settings: &Settings, from: &Plan, factor: f64) -> Option<Plan> {
+    let mut spec = problem.spec().clone();
+    spec.energy_weight *= factor;
+    let side = Problem::new(spec).ok()?;
+    let a = plan::solve(
+        &side,
+        settings.clone(),
+        Some(&warm_from(&side, from, NEIGHBOUR_MU_INIT)),
+    )
+    .ok()?;
+    let mut b = plan::solve(
+        problem,
+        settings.clone(),
+        Some(&warm_from(problem, &a, NEIGHBOUR_MU_INIT)),
+    )
+    .ok()?;
+    b.solver.iterations += a.solver.iterations;
+    Some(b)
+}
+
 /// A plan of another problem re-evaluated as a plan of `problem` (same controls).
 fn first_as(problem: &Problem, other: &Plan) -> Plan {
     let mut p = plan::from_controls(problem, &other.u, &other.ts, Status::TimeLimit);
@@ -237,6 +270,37 @@ pub fn solve(
     report.winner = winner;
     report.winner_name = names.get(winner).cloned().unwrap_or_default();
     let mut plan = plan;
+    let polishable = {
+        let sp = problem.spec();
+        sp.energy_weight > 0.0 && sp.time_weight > 0.0
+    };
+    if polishable && report.ran > 1 {
+        for _ in 0..POLISH_ROUNDS {
+            let tries: Vec<Option<Plan>> = POLISH_FACTORS
+                .par_iter()
+                .map(|&f| {
+                    let s = remaining(settings, started)?;
+                    polish(problem, &s, &plan, f)
+                })
+                .collect();
+            let mut improved = false;
+            for (f, p) in POLISH_FACTORS.iter().zip(tries) {
+                let Some(mut p) = p else { continue };
+                report.total_iterations += p.solver.iterations;
+                if compare(&p, &plan) == Ordering::Less
+                    && p.objective < plan.objective - 1e-9 * plan.objective.abs().max(1.0)
+                {
+                    report.winner_name = format!("{}+polish-x{f}", report.winner_name);
+                    p.solver.starts = report.clone();
+                    plan = p;
+                    improved = true;
+                }
+            }
+            if !improved {
+                break;
+            }
+        }
+    }
     plan.solver.solve_time = started.elapsed();
     plan.solver.starts = report;
     Ok(plan)

@@ -218,7 +218,7 @@ pub struct SolverDto {
     /// ceiling applies.
     pub time_limit_ms: u64,
     /// How many initial guesses of the multi-start family to run in parallel (1 to 16); the best
-    /// result is returned. Default 8, or 1 (the initial guess alone) when `initial_guess` is
+    /// result is returned. Default 4, or 1 (the initial guess alone) when `initial_guess` is
     /// given; with `initial_guess`, `starts` counts it.
     #[serde(skip_serializing_if = "Option::is_none")]
     #[schema(minimum = 1, maximum = 16)]
