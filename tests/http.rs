@@ -452,3 +452,70 @@ async fn bearer_token_protects_work_but_not_health() {
         StatusCode::OK
     );
 }
+
+#[tokio::test]
+async fn replan_from_a_previous_response_and_multistart_report() {
+    let app = spawn_app(Config::default()).await;
+    let req = example("example1-time-energy.json");
+    let first: Value = app
+        .client
+        .post(app.url("/solve"))
+        .json(&req)
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    let starts = &first["solver"]["starts"];
+    assert_eq!(starts["ran"], 4);
+    assert!(starts["converged"].as_u64().unwrap() >= 1);
+    assert!(starts["winner"].as_u64().unwrap() < 4);
+    assert!(!starts["winner_name"].as_str().unwrap().is_empty());
+
+    // The whole previous response is accepted as the warm start.
+    let mut again = req.clone();
+    again["solver"] = json!({ "initial_guess": first.clone() });
+    let second: Value = app
+        .client
+        .post(app.url("/solve"))
+        .json(&again)
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(second["status"], "optimal");
+    assert_eq!(second["solver"]["starts"]["winner_name"], "warm");
+    assert_eq!(second["solver"]["starts"]["ran"], 1);
+    assert!(second["solver"]["iterations"].as_u64().unwrap() <= 15);
+    let (a, b) = (
+        first["objective"].as_f64().unwrap(),
+        second["objective"].as_f64().unwrap(),
+    );
+    assert!((a - b).abs() <= 1e-5 * a, "{a} vs {b}");
+
+    // Bad warm starts and start counts name their fields.
+    let mut bad = req.clone();
+    bad["solver"] = json!({
+        "starts": 17,
+        "initial_guess": { "u": [[0.0, 0.0]], "ts": [1.0, 1.0, 1.0] }
+    });
+    let resp = app
+        .client
+        .post(app.url("/solve"))
+        .json(&bad)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(resp.status(), StatusCode::UNPROCESSABLE_ENTITY);
+    let text = resp.text().await.unwrap();
+    for field in [
+        "solver.starts",
+        "solver.initial_guess.u",
+        "solver.initial_guess.ts",
+    ] {
+        assert!(text.contains(field), "{field} not named in {text}");
+    }
+}

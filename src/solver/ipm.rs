@@ -48,6 +48,8 @@ const GAMMA_PHI: f64 = 1e-8;
 const DELTA_SW: f64 = 1.0;
 const S_THETA: f64 = 1.1;
 const S_PHI: f64 = 2.3;
+/// δ of the least-squares multiplier estimate of a warm start.
+const LSQ_DELTA: f64 = 1e3;
 /// Above this last regularisation δ the factorisation at δ = 0 is not tried first.
 const DELTA_SKIP_ZERO: f64 = 1e-6;
 /// Smallest step tried by the line search.
@@ -366,6 +368,9 @@ impl<'a, P: Ocp> Solver<'a, P> {
             *l = VecX::zeros();
         }
 
+        if warm.is_some() {
+            ws.estimate_multipliers(problem, mu_init);
+        }
         let mut mu = mu_init;
         let mut filter: Vec<(f64, f64)> = Vec::with_capacity(64);
         let mut filter_mu = mu;
@@ -870,6 +875,40 @@ impl Workspace {
             let idx = xi(n) + i;
             self.H_N[(i, i)] += self.sigma_w[idx];
             self.q_N[i] += barrier_grad(&self.w, &self.wl, &self.wu, idx, mu);
+        }
+    }
+
+    /// Least-squares estimates of the dynamics and constraint multipliers for a warm start: the
+    /// Newton system with a large δI on the Hessian gives a negligible primal step and
+    /// multipliers λ that minimise ‖∇f + Jᵀλ‖ (Δw = −(∇f + Jᵀλ)/δ with J Δw ≈ 0). Starting
+    /// from λ = 0 instead, the first step of a warm start would be driven by a large dual
+    /// infeasibility and leave the solution.
+    fn estimate_multipliers<P: Ocp>(&mut self, problem: &P, mu: f64) {
+        self.hessians(problem);
+        self.fill_rhs();
+        self.build_kkt(mu);
+        if self
+            .riccati
+            .factor(&self.kkt, &self.H_N, LSQ_DELTA)
+            .is_err()
+        {
+            return;
+        }
+        self.riccati.solve(
+            &self.kkt,
+            &self.q_N,
+            &mut self.dx,
+            &mut self.du,
+            &mut self.lam_qp,
+        );
+        self.expand_step(mu);
+        if self.lam_qp.iter().all(|l| l.iter().all(|v| v.is_finite()))
+            && self.dy.iter().all(|v| v.is_finite())
+        {
+            self.lam.copy_from_slice(&self.lam_qp);
+            for (y, dy) in self.y.iter_mut().zip(&self.dy) {
+                *y += dy;
+            }
         }
     }
 

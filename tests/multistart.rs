@@ -1,0 +1,212 @@
+//! The best optimum, not the first one found: multi-start objectives on the paper's cases, warm
+//! starts, sweep continuation trends, determinism and scale invariance.
+use wheelopt::api::bench::PAPER_CASES;
+use wheelopt::api::dto::{SolveRequest, SweepRequest};
+use wheelopt::api::sweep::validate_sweep;
+use wheelopt::config::Config;
+use wheelopt::multistart::{self, Strategy, warm_from};
+use wheelopt::plan::Plan;
+use wheelopt::problem::Problem;
+use wheelopt::solver::ipm::WARM_MU_INIT;
+use wheelopt::solver::{Settings, Status};
+
+/// Best objective of the CasADi starts per paper case: α = β = 20 is the team's best of 15 starts
+/// (issue 5); the others are the best of 6 starts each of CasADi 3.8.2 + IPOPT and + FATROP,
+/// multiple shooting (`bench/casadi_compare.py`, 2026-12-13).
+const CASADI_BEST: &[(&str, f64)] = &[
+    ("ex1 a=b=20", 793.1),
+    ("ex1 a=20 b=0", 72.631),
+    ("ex1 a=0 b=20", 280.918),
+    ("ex2 case1", 505.996),
+    ("ex2 case2", 395.641),
+    ("ex2 case3", 408.103),
+    ("ex3 a=b=10", 462.600),
+];
+
+fn job(text: &str) -> (Problem, Settings) {
+    let req: SolveRequest = serde_json::from_str(text).unwrap();
+    req.to_problem(std::time::Duration::from_secs(60)).unwrap()
+}
+
+fn solve(problem: &Problem, settings: &Settings, strategy: &Strategy) -> Plan {
+    multistart::solve(problem, settings, strategy).unwrap()
+}
+
+#[test]
+fn default_multistart_reaches_the_best_casadi_objective_within_a_tenth_of_a_percent() {
+    for (name, text) in PAPER_CASES {
+        let (problem, settings) = job(text);
+        let plan = solve(&problem, &settings, &Strategy::default());
+        let best = CASADI_BEST.iter().find(|c| c.0 == *name).unwrap().1;
+        assert_eq!(plan.status, Status::Optimal, "{name}");
+        assert!(
+            plan.objective <= best * 1.001,
+            "{name}: objective {} above CasADi's best {best} by more than 0.1%",
+            plan.objective
+        );
+        let st = &plan.solver.starts;
+        assert_eq!(st.ran, multistart::DEFAULT_STARTS, "{name}");
+        assert!(
+            st.converged >= 1 && st.converged <= st.ran,
+            "{name}: {st:?}"
+        );
+        assert!(
+            st.winner < st.ran && !st.winner_name.is_empty(),
+            "{name}: {st:?}"
+        );
+        assert!(plan.solver.constraint_violation <= 1e-8, "{name}");
+    }
+}
+
+#[test]
+fn multistart_is_never_worse_than_its_first_start() {
+    for (name, text) in PAPER_CASES {
+        let (problem, settings) = job(text);
+        let one = solve(&problem, &settings, &Strategy::starts(1));
+        let many = solve(&problem, &settings, &Strategy::default());
+        assert_eq!(one.solver.starts.ran, 1);
+        assert!(many.objective <= one.objective + 1e-9, "{name}");
+    }
+}
+
+#[test]
+fn warm_start_of_an_unchanged_request_converges_in_a_few_iterations() {
+    for (name, text) in PAPER_CASES {
+        let (problem, settings) = job(text);
+        let first = solve(&problem, &settings, &Strategy::default());
+        let again = solve(
+            &problem,
+            &settings,
+            &Strategy {
+                starts: 0,
+                warm: Some(warm_from(&problem, &first, WARM_MU_INIT)),
+            },
+        );
+        assert_eq!(again.status, Status::Optimal, "{name}");
+        assert_eq!(again.solver.starts.ran, 1, "{name}");
+        assert_eq!(again.solver.starts.winner_name, "warm", "{name}");
+        assert!(
+            again.solver.iterations <= 15,
+            "{name}: {} iterations",
+            again.solver.iterations
+        );
+        assert!(
+            (again.objective - first.objective).abs() <= 1e-5 * first.objective,
+            "{name}: {} vs {}",
+            again.objective,
+            first.objective
+        );
+    }
+}
+
+#[test]
+fn same_request_gives_the_same_plan_whatever_the_thread_count() {
+    let (problem, settings) = job(PAPER_CASES[0].1);
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| solve(&problem, &settings, &Strategy::default()))
+    };
+    let a = run(1);
+    let b = run(4);
+    let c = solve(&problem, &settings, &Strategy::default());
+    for other in [&b, &c] {
+        assert_eq!(a.u, other.u);
+        assert_eq!(a.ts, other.ts);
+        assert_eq!(a.objective.to_bits(), other.objective.to_bits());
+        assert_eq!(a.solver.starts.winner, other.solver.starts.winner);
+    }
+}
+
+#[test]
+fn pure_time_and_pure_energy_plans_do_not_depend_on_the_weight_size() {
+    for (energy, time) in [((0.0, 0.0), (5.0, 20.0)), ((5.0, 20.0), (0.0, 0.0))] {
+        let plans: Vec<Plan> = [0, 1]
+            .iter()
+            .map(|&i| {
+                let mut req: SolveRequest = serde_json::from_str(PAPER_CASES[0].1).unwrap();
+                req.weights.energy = [energy.0, energy.1][i];
+                req.weights.time = [time.0, time.1][i];
+                let (p, s) = req.to_problem(std::time::Duration::from_secs(60)).unwrap();
+                solve(&p, &s, &Strategy::default())
+            })
+            .collect();
+        assert_eq!(plans[0].u, plans[1].u);
+        assert_eq!(plans[0].ts, plans[1].ts);
+        assert_eq!(plans[0].t_f.to_bits(), plans[1].t_f.to_bits());
+        let ratio = plans[1].objective / plans[0].objective;
+        assert!((ratio - 4.0).abs() < 1e-12, "objective ratio {ratio}");
+    }
+}
+
+#[test]
+fn example3_sweep_trends_hold_and_continuation_beats_each_neighbour() {
+    let req: SweepRequest =
+        serde_json::from_str(include_str!("../examples/example3-sweep.json")).unwrap();
+    let (tasks, settings, starts) = validate_sweep(&req, &Config::default()).unwrap();
+    let plans: Vec<Plan> = wheelopt::sweep::run(&tasks, &settings, starts, |_, _, _| true)
+        .into_iter()
+        .map(Option::unwrap)
+        .collect();
+    let (na, nb) = (req.energy_weights.len(), req.time_weights.len());
+    let at = |a: usize, b: usize| &plans[a * nb + b];
+    for a in 0..na {
+        for b in 1..nb {
+            assert!(
+                at(a, b).t_f <= at(a, b - 1).t_f + 1e-6,
+                "t_f rises with β at α = {}: {} → {}",
+                req.energy_weights[a],
+                at(a, b - 1).t_f,
+                at(a, b).t_f
+            );
+        }
+    }
+    for b in 0..nb {
+        for a in 1..na {
+            assert!(
+                at(a, b).e_optimal <= at(a - 1, b).e_optimal + 1e-6,
+                "E rises with α at β = {}: {} → {}",
+                req.time_weights[b],
+                at(a - 1, b).e_optimal,
+                at(a, b).e_optimal
+            );
+        }
+    }
+    // Every point is at least as good as a neighbour's plan re-optimised at that point.
+    for (i, task) in tasks.iter().enumerate() {
+        if task.energy_weight == 0.0 && task.time_weight == 0.0 {
+            continue;
+        }
+        for (j, other) in tasks.iter().enumerate() {
+            let d = task.energy_index.abs_diff(other.energy_index)
+                + task.time_index.abs_diff(other.time_index);
+            if d != 1 {
+                continue;
+            }
+            let again = wheelopt::plan::solve(
+                &task.problem,
+                settings.clone(),
+                Some(&warm_from(
+                    &task.problem,
+                    &plans[j],
+                    wheelopt::solver::ipm::NEIGHBOUR_MU_INIT,
+                )),
+            )
+            .unwrap();
+            if again.status == Status::Optimal {
+                assert!(
+                    plans[i].objective <= again.objective * (1.0 + 1e-3),
+                    "point ({}, {}) at {} but its neighbour ({}, {}) re-optimised gives {}",
+                    task.energy_weight,
+                    task.time_weight,
+                    plans[i].objective,
+                    other.energy_weight,
+                    other.time_weight,
+                    again.objective
+                );
+            }
+        }
+    }
+}
