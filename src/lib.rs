@@ -17,6 +17,7 @@ pub mod guess;
 pub mod model;
 pub mod multistart;
 pub mod plan;
+pub mod plot;
 pub mod problem;
 pub mod solver;
 pub mod sweep;

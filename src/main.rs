@@ -11,6 +11,15 @@ fn main() -> ExitCode {
         }
         Command::Solve { file } => cli::solve_file(&file).map(|out| println!("{out}")),
         Command::Sweep { file } => cli::sweep_file(&file).map(|out| println!("{out}")),
+        Command::Plot { file, output } => cli::plot_file(&file).and_then(|svg| match output {
+            Some(path) => {
+                std::fs::write(&path, svg).map_err(|e| cli::CliError::Write(path.clone(), e))
+            }
+            None => {
+                print!("{svg}");
+                Ok(())
+            }
+        }),
         Command::Bench {
             repeat,
             json,

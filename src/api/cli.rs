@@ -35,6 +35,15 @@ pub enum Command {
         /// Request file, or - for standard input.
         file: String,
     },
+    /// Draw a plan or a sweep as SVG: FILE holds a SolveRequest, {"request", "plan"}, a
+    /// SweepRequest or a saved SweepResponse (or - for stdin). Requests are solved first.
+    Plot {
+        /// Input file, or - for standard input.
+        file: String,
+        /// Output SVG file (default: standard output).
+        #[arg(short, long)]
+        output: Option<String>,
+    },
     /// Benchmark the paper's cases: median solve time, iterations and objective.
     Bench {
         /// Solves per case.
@@ -70,6 +79,9 @@ pub enum CliError {
     /// Out-of-range values.
     #[error("invalid request in {0}: {1}")]
     Invalid(String, ValidationError),
+    /// Could not write the output.
+    #[error("cannot write {0}: {1}")]
+    Write(String, std::io::Error),
     /// Server failure.
     #[error("{0}")]
     Serve(String),
@@ -156,6 +168,42 @@ pub fn sweep_file(file: &str) -> Result<String, CliError> {
         .collect();
     let summary = summarize(&tasks, &plans, started);
     Ok(serde_json::to_string_pretty(&SweepResponse { points, summary }).unwrap_or_default())
+}
+
+/// `wheelopt plot`: the SVG text.
+pub fn plot_file(file: &str) -> Result<String, CliError> {
+    use super::dto::PlotInput;
+    use super::plot::{
+        PlotJob, parse_input, plan_svg, solve_plot_job, sweep_response_svg, sweep_svg,
+    };
+    let text = read_input(file)?;
+    let name = input_name(file);
+    let input = parse_input(&text).map_err(|message| CliError::Parse {
+        file: name.clone(),
+        message,
+    })?;
+    let ceiling = Config::default().time_limit_ceiling();
+    let figure = match input {
+        PlotInput::SweepResponse(resp) => sweep_response_svg(&resp),
+        PlotInput::SweepRequest(req) => {
+            let (tasks, settings, starts) = validate_sweep(&req, &Config::default())
+                .map_err(|e| CliError::Invalid(name.clone(), e))?;
+            let plans = crate::sweep::run(&tasks, &settings, starts, |_, _, _| true);
+            sweep_svg(&tasks, &plans)
+        }
+        PlotInput::Solve(req) => {
+            match solve_plot_job(&req, ceiling).map_err(|e| CliError::Invalid(name.clone(), e))? {
+                PlotJob::Draw(problem, plan) => plan_svg(&problem, &plan),
+                PlotJob::Solve(job) => {
+                    let plan = crate::multistart::solve(&job.problem, &job.settings, &job.strategy)
+                        .map_err(|e| CliError::Serve(e.to_string()))?;
+                    plan_svg(&job.problem, &plan)
+                }
+            }
+        }
+    }
+    .map_err(|e| CliError::Serve(e.to_string()))?;
+    Ok(figure.svg)
 }
 
 /// `wheelopt bench`.

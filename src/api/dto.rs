@@ -411,7 +411,7 @@ impl SolveRequest {
             });
         }
         if let Some(g) = &self.solver.initial_guess {
-            check_initial_guess(g, steps, &mut errors);
+            check_initial_guess(g, steps, "solver.initial_guess", &mut errors);
         }
         let settings = Settings {
             max_iterations: usize::try_from(self.solver.max_iterations).unwrap_or(usize::MAX),
@@ -452,11 +452,16 @@ impl SolveRequest {
     }
 }
 
-/// Lengths and values of a warm start.
-fn check_initial_guess(g: &InitialGuessDto, steps: usize, errors: &mut Vec<FieldError>) {
+/// Lengths and values of a warm start or a plan to draw; fields are named under `prefix`.
+pub(crate) fn check_initial_guess(
+    g: &InitialGuessDto,
+    steps: usize,
+    prefix: &str,
+    errors: &mut Vec<FieldError>,
+) {
     let mut fail = |field: &str, message: String| {
         errors.push(FieldError {
-            field: format!("solver.initial_guess.{field}"),
+            field: format!("{prefix}.{field}"),
             message,
         })
     };
@@ -801,4 +806,79 @@ pub struct SweepResponse {
 pub struct SweepSummaryLine {
     /// The summary.
     pub summary: SweepSummary,
+}
+
+/// A problem and an existing plan of it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SolvePlotWithPlan {
+    /// The problem.
+    pub request: SolveRequest,
+    /// The plan to draw: its `u` and `ts` are re-simulated (a whole SolveResponse may be passed).
+    pub plan: InitialGuessDto,
+}
+
+/// POST /solve/plot: a SolveRequest to solve and draw, or `{request, plan}` to draw a plan.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+#[serde(untagged)]
+pub enum SolvePlotRequest {
+    /// A request and an existing plan of it.
+    WithPlan(SolvePlotWithPlan),
+    /// A request to solve and draw.
+    Request(SolveRequest),
+}
+
+/// Which shape a JSON document has, by its keys, with serde's field path in errors.
+fn by_keys<'de, D, T>(v: serde_json::Value) -> Result<T, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: serde::de::DeserializeOwned,
+{
+    serde_path_to_error::deserialize(v).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner();
+        serde::de::Error::custom(if path == "." {
+            inner.to_string()
+        } else {
+            format!("{path}: {inner}")
+        })
+    })
+}
+
+impl<'de> Deserialize<'de> for SolvePlotRequest {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = serde_json::Value::deserialize(d)?;
+        if v.get("request").is_some() || v.get("plan").is_some() {
+            by_keys::<D, _>(v).map(Self::WithPlan)
+        } else {
+            by_keys::<D, _>(v).map(Self::Request)
+        }
+    }
+}
+
+/// A saved plan or sweep for `wheelopt plot`: a SolveRequest, `{request, plan}`, a SweepRequest
+/// or a SweepResponse, told apart by their keys.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PlotInput {
+    /// A sweep's response (its points carry the weights and results).
+    SweepResponse(SweepResponse),
+    /// A sweep to run.
+    SweepRequest(SweepRequest),
+    /// A solve request, with or without a plan.
+    Solve(SolvePlotRequest),
+}
+
+impl<'de> Deserialize<'de> for PlotInput {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = serde_json::Value::deserialize(d)?;
+        if v.get("points").is_some() && v.get("summary").is_some() {
+            by_keys::<D, _>(v).map(Self::SweepResponse)
+        } else if v.get("energy_weights").is_some() || v.get("time_weights").is_some() {
+            by_keys::<D, _>(v).map(Self::SweepRequest)
+        } else {
+            SolvePlotRequest::deserialize(v)
+                .map(Self::Solve)
+                .map_err(serde::de::Error::custom)
+        }
+    }
 }

@@ -1,12 +1,13 @@
 //! The HTTP service: routes, handlers and middleware. `app(state)` builds the router that `main`
 //! serves and the integration tests talk to.
 use super::dto::{
-    SolveRequest, SolveResponse, SweepPoint, SweepRequest, SweepResponse, SweepSummary,
-    SweepSummaryLine,
+    SolvePlotRequest, SolveRequest, SolveResponse, SweepPoint, SweepRequest, SweepResponse,
+    SweepSummary, SweepSummaryLine,
 };
 use super::error::{ApiError, ProblemDetails};
 use super::metrics::{Metrics, ReasonLabels, RequestLabels};
 use super::openapi::ApiDoc;
+use super::plot::{PlotJob, plan_svg, solve_plot_job, sweep_svg};
 use super::sweep::{point_of, summarize, validate_sweep};
 use crate::config::Config;
 use crate::plan::Plan;
@@ -60,6 +61,8 @@ pub fn app(state: AppState) -> Router {
     let protected = Router::new()
         .route("/solve", post(solve))
         .route("/sweep", post(sweep))
+        .route("/solve/plot", post(solve_plot))
+        .route("/sweep/plot", post(sweep_plot))
         .route("/metrics", get(metrics))
         .route_layer(middleware::from_fn_with_state(state.clone(), authenticate));
     Router::new()
@@ -394,6 +397,115 @@ pub async fn sweep(
     guard.armed = false;
     let body = result.map_err(join_error)?;
     Ok(Json(body).into_response())
+}
+
+fn svg_response(svg: String) -> Response {
+    let mut resp = Response::new(Body::from(svg));
+    resp.headers_mut().insert(
+        header::CONTENT_TYPE,
+        HeaderValue::from_static("image/svg+xml"),
+    );
+    resp
+}
+
+/// Draw a plan as SVG: the top view with heading and footprint, the torques and the sampling
+/// periods. The body is a SolveRequest (solved first, exactly as by /solve) or
+/// `{"request", "plan"}` with an existing plan of that request (a SolveResponse will do).
+#[utoipa::path(
+    post, path = "/solve/plot", tag = "planning",
+    request_body(content = SolvePlotRequest, content_type = "application/json"),
+    responses(
+        (status = 200, description = "The figure, 800 px wide", body = String, content_type = "image/svg+xml"),
+        (status = 400, description = "Malformed JSON", body = ProblemDetails, content_type = "application/problem+json"),
+        (status = 401, description = "Missing or wrong bearer token (when WHEELOPT_API_TOKEN is set)", body = ProblemDetails, content_type = "application/problem+json"),
+        (status = 413, description = "Body too large", body = ProblemDetails, content_type = "application/problem+json"),
+        (status = 415, description = "Content-Type is not application/json", body = ProblemDetails, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid values, naming the field", body = ProblemDetails, content_type = "application/problem+json"),
+        (status = 500, description = "Unexpected failure", body = ProblemDetails, content_type = "application/problem+json"),
+        (status = 503, description = "All solve slots busy; see Retry-After", body = ProblemDetails, content_type = "application/problem+json",
+            headers(("Retry-After" = u32, description = "Seconds to wait"))),
+    )
+)]
+pub async fn solve_plot(
+    State(state): State<AppState>,
+    ApiJson(req): ApiJson<SolvePlotRequest>,
+) -> Result<Response, ApiError> {
+    let job = solve_plot_job(&req, state.config.time_limit_ceiling())?;
+    let slot = take_slot(&state)?;
+    let flag = Arc::new(AtomicBool::new(false));
+    let mut guard = CancelOnDrop {
+        flag: flag.clone(),
+        metrics: state.metrics.clone(),
+        armed: true,
+    };
+    let metrics = state.metrics.clone();
+    let abort = state.abort.clone();
+    let result = tokio::task::spawn_blocking(move || {
+        let _slot = slot;
+        match job {
+            PlotJob::Draw(problem, plan) => {
+                plan_svg(&problem, &plan).map_err(|e| ApiError::Internal(e.to_string()))
+            }
+            PlotJob::Solve(job) => {
+                let mut settings = job.settings;
+                settings.cancel = vec![flag, abort];
+                let plan = crate::multistart::solve(&job.problem, &settings, &job.strategy)
+                    .map_err(|e| ApiError::Internal(e.to_string()))?;
+                record(&metrics, &plan);
+                plan_svg(&job.problem, &plan).map_err(|e| ApiError::Internal(e.to_string()))
+            }
+        }
+    })
+    .await;
+    guard.armed = false;
+    let figure = result.map_err(join_error)??;
+    Ok(svg_response(figure.svg))
+}
+
+/// Run a sweep and draw its trade-off figures as SVG (Figs. 8-10 of the paper: t_f against β per
+/// α, E_optimal against α per β, normalised time and energy over the grid) for its first
+/// scenario. Same body, validation and limits as /sweep.
+#[utoipa::path(
+    post, path = "/sweep/plot", tag = "planning",
+    request_body(content = SweepRequest, content_type = "application/json"),
+    responses(
+        (status = 200, description = "The figure, 800 px wide", body = String, content_type = "image/svg+xml"),
+        (status = 400, description = "Malformed JSON", body = ProblemDetails, content_type = "application/problem+json"),
+        (status = 401, description = "Missing or wrong bearer token (when WHEELOPT_API_TOKEN is set)", body = ProblemDetails, content_type = "application/problem+json"),
+        (status = 413, description = "Body too large", body = ProblemDetails, content_type = "application/problem+json"),
+        (status = 415, description = "Content-Type is not application/json", body = ProblemDetails, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid values, naming the field; too many points", body = ProblemDetails, content_type = "application/problem+json"),
+        (status = 500, description = "Unexpected failure", body = ProblemDetails, content_type = "application/problem+json"),
+        (status = 503, description = "All solve slots busy; see Retry-After", body = ProblemDetails, content_type = "application/problem+json",
+            headers(("Retry-After" = u32, description = "Seconds to wait"))),
+    )
+)]
+pub async fn sweep_plot(
+    State(state): State<AppState>,
+    ApiJson(req): ApiJson<SweepRequest>,
+) -> Result<Response, ApiError> {
+    let (tasks, mut settings, starts) = validate_sweep(&req, &state.config)?;
+    let slot = take_slot(&state)?;
+    let flag = Arc::new(AtomicBool::new(false));
+    settings.cancel = vec![flag.clone(), state.abort.clone()];
+    let mut guard = CancelOnDrop {
+        flag,
+        metrics: state.metrics.clone(),
+        armed: true,
+    };
+    let metrics = state.metrics.clone();
+    let result = tokio::task::spawn_blocking(move || {
+        let _slot = slot;
+        let plans = crate::sweep::run(&tasks, &settings, starts, |_, _, plan| {
+            record(&metrics, plan);
+            true
+        });
+        sweep_svg(&tasks, &plans).map_err(|e| ApiError::Internal(e.to_string()))
+    })
+    .await;
+    guard.armed = false;
+    let figure = result.map_err(join_error)??;
+    Ok(svg_response(figure.svg))
 }
 
 /// Liveness: the process answers.

@@ -11,12 +11,13 @@ use utoipa::OpenApi;
         description = "Time-energy optimal motions of a differential-drive robot (direct method: wheel accelerations and sampling periods as decision variables).",
         license(name = "MIT")
     ),
-    paths(super::http::solve, super::http::sweep, super::http::healthz, super::http::readyz, super::http::metrics),
+    paths(super::http::solve, super::http::sweep, super::http::solve_plot, super::http::sweep_plot, super::http::healthz, super::http::readyz, super::http::metrics),
     components(schemas(
         SolveRequest, SolveResponse, SweepRequest, SweepResponse, SweepPoint, SweepSummary, SweepSummaryLine,
         StatusCounts, ScenarioDto, StartDto, PoseDto, WeightsDto, SamplingPeriodDto, TorqueDto, BoundsDto,
         TolerancesDto, KineticEnergyDto, EnergyGainsDto, RobotDto, SolverDto, StatusDto, TrajectorySample,
-        TerminalErrorDto, SolverReportDto, ProblemDetails, FieldProblem
+        TerminalErrorDto, SolverReportDto, ProblemDetails, FieldProblem, InitialGuessDto, StartsDto,
+        SolvePlotRequest, SolvePlotWithPlan
     )),
     tags((name = "planning", description = "Motion planning"), (name = "operations", description = "Health and metrics"))
 )]

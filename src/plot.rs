@@ -1,0 +1,613 @@
+//! The paper's figures as SVG (plotters' SVG backend): for a plan, the top view of the path with
+//! the heading, the robot's footprint and the start and goal poses (Figs. 3, 6), the wheel torques
+//! over time (Fig. 4) and the sampling periods per step (Fig. 5), with the terminal errors
+//! (Fig. 7) in the caption; for a sweep, t_f against the time weight per energy weight (Fig. 8),
+//! E_optimal against the energy weight per time weight (Fig. 9) and the normalised time and energy
+//! over the weight grid as heatmaps (Fig. 10).
+//!
+//! Figures are 800 px wide on a white background. Nothing here knows HTTP.
+use crate::plan::Plan;
+use crate::problem::Problem;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+/// Width of every figure (px).
+pub const WIDTH: u32 = 800;
+
+/// A plotting failure (a drawing backend error; not expected with the SVG backend).
+#[derive(Debug, thiserror::Error)]
+#[error("cannot draw the figure: {0}")]
+pub struct PlotError(String);
+
+fn err<E: std::fmt::Debug>(e: E) -> PlotError {
+    PlotError(format!("{e:?}"))
+}
+
+/// Where the top view's data coordinates land in the SVG: the pixel positions of two data
+/// points, enough to invert the (linear, equal-scale) mapping.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TopViewFrame {
+    /// Data (x, y) of the lower-left corner of the plotting area and its pixel position.
+    pub lower_left: ((f64, f64), (i32, i32)),
+    /// Data (x, y) of the upper-right corner and its pixel position.
+    pub upper_right: ((f64, f64), (i32, i32)),
+}
+
+impl TopViewFrame {
+    /// Data coordinates of pixel `(px, py)`.
+    pub fn to_data(&self, px: f64, py: f64) -> (f64, f64) {
+        let ((x0, y0), (p0, q0)) = self.lower_left;
+        let ((x1, y1), (p1, q1)) = self.upper_right;
+        (
+            x0 + (px - p0 as f64) / (p1 - p0) as f64 * (x1 - x0),
+            y0 + (py - q0 as f64) / (q1 - q0) as f64 * (y1 - y0),
+        )
+    }
+}
+
+/// A drawn figure.
+#[derive(Debug, Clone)]
+pub struct Figure {
+    /// The SVG document.
+    pub svg: String,
+    /// The top view's coordinate frame (plan figures only).
+    pub top_view: Option<TopViewFrame>,
+}
+
+const PATH: RGBColor = RGBColor(31, 119, 180);
+const RIGHT: RGBColor = RGBColor(214, 39, 40);
+const LEFT: RGBColor = RGBColor(44, 160, 44);
+const GREY: RGBColor = RGBColor(120, 120, 120);
+const PALETTE: [RGBColor; 8] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(23, 190, 207),
+];
+
+fn finite_or(v: f64, d: f64) -> f64 {
+    if v.is_finite() { v } else { d }
+}
+
+/// Range of `values` padded by 8% (and at least ±`min_half` around the middle).
+fn padded(values: impl Iterator<Item = f64>, min_half: f64) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in values.filter(|v| v.is_finite()) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if !lo.is_finite() {
+        return (-1.0, 1.0);
+    }
+    let mid = 0.5 * (lo + hi);
+    let half = (0.5 * (hi - lo) * 1.08).max(min_half);
+    (mid - half, mid + half)
+}
+
+/// The figure of a plan of `problem`: top view, torques, sampling periods.
+pub fn plan_figure(problem: &Problem, plan: &Plan) -> Result<Figure, PlotError> {
+    let spec = problem.spec();
+    let robot = problem.robot();
+    let height = 1180;
+    let mut svg = String::new();
+    let frame;
+    {
+        let root = SVGBackend::with_string(&mut svg, (WIDTH, height)).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let (top, rest) = root.split_vertically(640);
+        let (torque_area, ts_area) = rest.split_vertically(280);
+        frame = top_view(&top, problem, plan)?;
+        torques(&torque_area, spec, plan)?;
+        periods(&ts_area, spec, plan)?;
+        let _ = robot;
+        root.present().map_err(err)?;
+    }
+    Ok(Figure {
+        svg,
+        top_view: Some(frame),
+    })
+}
+
+fn top_view(
+    area: &DrawingArea<SVGBackend, Shift>,
+    problem: &Problem,
+    plan: &Plan,
+) -> Result<TopViewFrame, PlotError> {
+    let spec = problem.spec();
+    let b = problem.robot().b();
+    let xs = plan.trajectory.iter().map(|s| s.state[0]);
+    let ys = plan.trajectory.iter().map(|s| s.state[1]);
+    let reach = b * 1.5;
+    let (mut x0, mut x1) = padded(
+        xs.chain([spec.start.x, spec.goal.x])
+            .flat_map(|v| [v - reach, v + reach]),
+        1.0,
+    );
+    let (mut y0, mut y1) = padded(
+        ys.chain([spec.start.y, spec.goal.y])
+            .flat_map(|v| [v - reach, v + reach]),
+        1.0,
+    );
+    // Equal scale on both axes: the plotting area is about 690 × 540 px.
+    let (pw, ph) = (690.0, 540.0);
+    let scale = ((x1 - x0) / pw).max((y1 - y0) / ph);
+    let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+    (x0, x1) = (cx - 0.5 * scale * pw, cx + 0.5 * scale * pw);
+    (y0, y1) = (cy - 0.5 * scale * ph, cy + 0.5 * scale * ph);
+    let e = plan.terminal_error;
+    let caption = format!(
+        "Top view: α = {}, β = {}; t_f = {:.3} s, E = {:.3} J, z = {:.3}; final errors \
+         Δp = ({:.1e}, {:.1e}) m, Δφ = {:.1e} rad",
+        spec.energy_weight,
+        spec.time_weight,
+        plan.t_f,
+        plan.e_optimal,
+        plan.objective,
+        e.x,
+        e.y,
+        e.heading
+    );
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", 15))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(56)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .axis_desc_style(("sans-serif", 15))
+        .label_style(("sans-serif", 13))
+        .x_desc("x (m)")
+        .y_desc("y (m)")
+        .light_line_style(WHITE.mix(0.0))
+        .draw()
+        .map_err(err)?;
+    let label = format!(
+        "path (α = {}, β = {})",
+        spec.energy_weight, spec.time_weight
+    );
+    chart
+        .draw_series(LineSeries::new(
+            plan.trajectory.iter().map(|s| (s.state[0], s.state[1])),
+            PATH.stroke_width(2),
+        ))
+        .map_err(err)?
+        .label(label)
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], PATH.stroke_width(2)));
+    // Heading along the path.
+    let tick = 0.6 * b;
+    chart
+        .draw_series(plan.trajectory.iter().map(|s| {
+            let (x, y, p) = (s.state[0], s.state[1], s.state[2]);
+            PathElement::new(
+                vec![(x, y), (x + tick * p.cos(), y + tick * p.sin())],
+                PATH.mix(0.6),
+            )
+        }))
+        .map_err(err)?
+        .label("heading φ")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 12, y - 6)], PATH.mix(0.6)));
+    // Footprint at a few samples: the axle (2b wide) and a body outline.
+    let n = plan.trajectory.len().saturating_sub(1).max(1);
+    let marks: Vec<usize> = (0..=5).map(|i| i * n / 5).collect();
+    chart
+        .draw_series(marks.iter().map(|&i| {
+            let s = &plan.trajectory[i.min(plan.trajectory.len() - 1)].state;
+            footprint(s[0], s[1], s[2], b)
+        }))
+        .map_err(err)?
+        .label("robot footprint")
+        .legend(|(x, y)| {
+            PathElement::new(
+                vec![
+                    (x, y - 5),
+                    (x + 16, y - 5),
+                    (x + 16, y + 5),
+                    (x, y + 5),
+                    (x, y - 5),
+                ],
+                GREY,
+            )
+        });
+    // Start and goal poses.
+    for (pose, name, color) in [(spec.start, "start", LEFT), (spec.goal, "goal", RIGHT)] {
+        let (x, y, p) = (pose.x, pose.y, pose.heading);
+        chart
+            .draw_series([Circle::new((x, y), 6, color.filled())])
+            .map_err(err)?
+            .label(format!("{name} ({x:.2}, {y:.2}, {p:.2} rad)"))
+            .legend(move |(x, y)| Circle::new((x + 10, y), 5, color.filled()));
+        chart
+            .draw_series([PathElement::new(
+                vec![(x, y), (x + 2.0 * b * p.cos(), y + 2.0 * b * p.sin())],
+                color.stroke_width(3),
+            )])
+            .map_err(err)?;
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 13))
+        .draw()
+        .map_err(err)?;
+    Ok(TopViewFrame {
+        lower_left: ((x0, y0), chart.backend_coord(&(x0, y0))),
+        upper_right: ((x1, y1), chart.backend_coord(&(x1, y1))),
+    })
+}
+
+/// Outline of the robot at (x, y, φ): a box 2b wide across the axle, b long behind to 0.6 b
+/// ahead of it.
+fn footprint(x: f64, y: f64, phi: f64, b: f64) -> PathElement<(f64, f64)> {
+    let (c, s) = (phi.cos(), phi.sin());
+    let corners = [
+        (-0.5 * b, -b),
+        (0.8 * b, -b),
+        (0.8 * b, b),
+        (-0.5 * b, b),
+        (-0.5 * b, -b),
+    ];
+    PathElement::new(
+        corners
+            .iter()
+            .map(|&(f, l)| (x + f * c - l * s, y + f * s + l * c))
+            .collect::<Vec<_>>(),
+        GREY,
+    )
+}
+
+fn torques(
+    area: &DrawingArea<SVGBackend, Shift>,
+    spec: &crate::problem::ProblemSpec,
+    plan: &Plan,
+) -> Result<(), PlotError> {
+    let t_end = finite_or(plan.t_f, 1.0).max(1e-9);
+    let lo = spec.torque.min.min(
+        plan.torque
+            .iter()
+            .map(|t| t[0].min(t[1]))
+            .fold(0.0, f64::min),
+    );
+    let hi = spec.torque.max.max(
+        plan.torque
+            .iter()
+            .map(|t| t[0].max(t[1]))
+            .fold(0.0, f64::max),
+    );
+    let pad = 0.1 * (hi - lo).max(1e-9);
+    let mut chart = ChartBuilder::on(area)
+        .caption(
+            "Wheel torques τ_R, τ_L (held over each step)",
+            ("sans-serif", 15),
+        )
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(56)
+        .build_cartesian_2d(0.0..t_end, (lo - pad)..(hi + pad))
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .axis_desc_style(("sans-serif", 15))
+        .label_style(("sans-serif", 13))
+        .x_desc("t (s)")
+        .y_desc("torque (N m)")
+        .draw()
+        .map_err(err)?;
+    let times: Vec<f64> = plan.trajectory.iter().map(|s| s.t).collect();
+    for (i, (name, color)) in [("τ_R (right)", RIGHT), ("τ_L (left)", LEFT)]
+        .into_iter()
+        .enumerate()
+    {
+        let mut pts = Vec::with_capacity(2 * plan.torque.len());
+        for (k, t) in plan.torque.iter().enumerate() {
+            pts.push((times[k], t[i]));
+            pts.push((times[k + 1], t[i]));
+        }
+        chart
+            .draw_series(LineSeries::new(pts, color.stroke_width(2)))
+            .map_err(err)?
+            .label(name)
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+            });
+    }
+    for limit in [spec.torque.min, spec.torque.max] {
+        chart
+            .draw_series(DashedLineSeries::new(
+                [(0.0, limit), (t_end, limit)],
+                6,
+                4,
+                GREY.into(),
+            ))
+            .map_err(err)?;
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 13))
+        .draw()
+        .map_err(err)?;
+    Ok(())
+}
+
+fn periods(
+    area: &DrawingArea<SVGBackend, Shift>,
+    spec: &crate::problem::ProblemSpec,
+    plan: &Plan,
+) -> Result<(), PlotError> {
+    let n = plan.ts.len().max(1);
+    let top = spec
+        .sampling_period
+        .max
+        .max(plan.ts.iter().copied().fold(0.0, f64::max))
+        * 1.1;
+    let mut chart = ChartBuilder::on(area)
+        .caption("Sampling periods T_s(k)", ("sans-serif", 15))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(56)
+        .build_cartesian_2d(0.0..n as f64, 0.0..finite_or(top, 1.0).max(1e-9))
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .axis_desc_style(("sans-serif", 15))
+        .label_style(("sans-serif", 13))
+        .x_desc("step k")
+        .y_desc("T_s (s)")
+        .draw()
+        .map_err(err)?;
+    chart
+        .draw_series(plan.ts.iter().enumerate().map(|(k, &t)| {
+            Rectangle::new(
+                [(k as f64 + 0.1, 0.0), (k as f64 + 0.9, t)],
+                PATH.mix(0.7).filled(),
+            )
+        }))
+        .map_err(err)?
+        .label("T_s")
+        .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], PATH.mix(0.7).filled()));
+    for limit in [spec.sampling_period.min, spec.sampling_period.max] {
+        chart
+            .draw_series(DashedLineSeries::new(
+                [(0.0, limit), (n as f64, limit)],
+                6,
+                4,
+                GREY.into(),
+            ))
+            .map_err(err)?;
+    }
+    Ok(())
+}
+
+/// One point of a sweep, for plotting.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SweepDatum {
+    /// α.
+    pub energy_weight: f64,
+    /// β.
+    pub time_weight: f64,
+    /// t_f (s).
+    pub t_f: f64,
+    /// E_optimal (J).
+    pub e_optimal: f64,
+}
+
+/// The trade-off figure of one scenario's sweep: Figs. 8-10.
+pub fn sweep_figure(points: &[SweepDatum], title: &str) -> Result<Figure, PlotError> {
+    let mut alphas: Vec<f64> = points.iter().map(|p| p.energy_weight).collect();
+    let mut betas: Vec<f64> = points.iter().map(|p| p.time_weight).collect();
+    for v in [&mut alphas, &mut betas] {
+        v.sort_by(f64::total_cmp);
+        v.dedup();
+    }
+    let at = |a: f64, b: f64| {
+        points
+            .iter()
+            .find(|p| p.energy_weight == a && p.time_weight == b)
+    };
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (WIDTH, 1100)).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let root = root.titled(title, ("sans-serif", 18)).map_err(err)?;
+        let (upper, lower) = root.split_vertically(560);
+        let (fig8, fig9) = upper.split_vertically(280);
+        let (fig10t, fig10e) = lower.split_horizontally(WIDTH / 2);
+        curves(
+            &fig8,
+            "t_f against the time weight β (one line per α)",
+            "time weight β",
+            "t_f (s)",
+            &betas,
+            &alphas,
+            "α",
+            |beta, alpha| at(alpha, beta).map(|p| p.t_f),
+        )?;
+        curves(
+            &fig9,
+            "E_optimal against the energy weight α (one line per β)",
+            "energy weight α",
+            "E_optimal (J)",
+            &alphas,
+            &betas,
+            "β",
+            |alpha, beta| at(alpha, beta).map(|p| p.e_optimal),
+        )?;
+        heatmap(
+            &fig10t,
+            "normalised time t_f / max t_f",
+            &alphas,
+            &betas,
+            |a, b| at(a, b).map(|p| p.t_f),
+        )?;
+        heatmap(
+            &fig10e,
+            "normalised energy E / max E",
+            &alphas,
+            &betas,
+            |a, b| at(a, b).map(|p| p.e_optimal),
+        )?;
+        root.present().map_err(err)?;
+    }
+    Ok(Figure {
+        svg,
+        top_view: None,
+    })
+}
+
+/// Lines of `value(x, line)` over `xs`, one per entry of `lines`.
+#[allow(clippy::too_many_arguments)]
+fn curves(
+    area: &DrawingArea<SVGBackend, Shift>,
+    caption: &str,
+    x_desc: &str,
+    y_desc: &str,
+    xs: &[f64],
+    lines: &[f64],
+    line_name: &str,
+    value: impl Fn(f64, f64) -> Option<f64>,
+) -> Result<(), PlotError> {
+    let (x0, x1) = padded(xs.iter().copied(), 0.5);
+    let mut ys = Vec::new();
+    for &l in lines {
+        for &x in xs {
+            ys.extend(value(x, l));
+        }
+    }
+    let (y0, y1) = padded(ys.into_iter(), 0.5);
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", 15))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(56)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .axis_desc_style(("sans-serif", 15))
+        .label_style(("sans-serif", 13))
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .draw()
+        .map_err(err)?;
+    for (i, &l) in lines.iter().enumerate() {
+        let color = PALETTE[i % PALETTE.len()];
+        let pts: Vec<(f64, f64)> = xs
+            .iter()
+            .filter_map(|&x| value(x, l).filter(|v| v.is_finite()).map(|v| (x, v)))
+            .collect();
+        chart
+            .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
+            .map_err(err)?
+            .label(format!("{line_name} = {l}"))
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+            });
+        chart
+            .draw_series(pts.into_iter().map(|p| Circle::new(p, 3, color.filled())))
+            .map_err(err)?;
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 12))
+        .draw()
+        .map_err(err)?;
+    Ok(())
+}
+
+/// Cells of `value(α, β) / max value` over the grid, white (0) to dark blue (1), values printed.
+fn heatmap(
+    area: &DrawingArea<SVGBackend, Shift>,
+    caption: &str,
+    alphas: &[f64],
+    betas: &[f64],
+    value: impl Fn(f64, f64) -> Option<f64>,
+) -> Result<(), PlotError> {
+    let mut max = 0.0_f64;
+    for &a in alphas {
+        for &b in betas {
+            if let Some(v) = value(a, b).filter(|v| v.is_finite()) {
+                max = max.max(v);
+            }
+        }
+    }
+    let (na, nb) = (alphas.len().max(1), betas.len().max(1));
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", 15))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(50)
+        .build_cartesian_2d(0.0..nb as f64, 0.0..na as f64)
+        .map_err(err)?;
+    let bl = betas.to_vec();
+    let al = alphas.to_vec();
+    chart
+        .configure_mesh()
+        .axis_desc_style(("sans-serif", 15))
+        .label_style(("sans-serif", 13))
+        .disable_mesh()
+        .x_desc("time weight β")
+        .y_desc("energy weight α")
+        .x_labels(nb + 1)
+        .y_labels(na + 1)
+        .x_label_formatter(&move |v: &f64| {
+            let i = (v - 0.5).round();
+            if (v - 0.5 - i).abs() < 0.26 && i >= 0.0 && (i as usize) < bl.len() {
+                format!("{}", bl[i as usize])
+            } else {
+                String::new()
+            }
+        })
+        .y_label_formatter(&move |v: &f64| {
+            let i = (v - 0.5).round();
+            if (v - 0.5 - i).abs() < 0.26 && i >= 0.0 && (i as usize) < al.len() {
+                format!("{}", al[i as usize])
+            } else {
+                String::new()
+            }
+        })
+        .draw()
+        .map_err(err)?;
+    for (i, &a) in alphas.iter().enumerate() {
+        for (j, &b) in betas.iter().enumerate() {
+            let Some(v) = value(a, b).filter(|v| v.is_finite()) else {
+                continue;
+            };
+            let f = if max > 0.0 {
+                (v / max).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let shade = RGBColor(
+                (255.0 - f * 225.0) as u8,
+                (255.0 - f * 170.0) as u8,
+                (255.0 - f * 80.0) as u8,
+            );
+            let (x, y) = (j as f64, i as f64);
+            chart
+                .draw_series([Rectangle::new([(x, y), (x + 1.0, y + 1.0)], shade.filled())])
+                .map_err(err)?;
+            let ink = if f > 0.55 { WHITE } else { BLACK };
+            chart
+                .draw_series([Text::new(
+                    format!("{f:.2}"),
+                    (x + 0.3, y + 0.6),
+                    ("sans-serif", 12).into_font().color(&ink),
+                )])
+                .map_err(err)?;
+        }
+    }
+    Ok(())
+}
