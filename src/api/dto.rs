@@ -15,10 +15,13 @@ use utoipa::ToSchema;
 #[serde(deny_unknown_fields)]
 pub struct PoseDto {
     /// x (m).
+    #[schema(minimum = -1e6, maximum = 1e6)]
     pub x: f64,
     /// y (m).
+    #[schema(minimum = -1e6, maximum = 1e6)]
     pub y: f64,
     /// Heading φ (rad) from the x axis. The goal heading is matched literally (no wrapping).
+    #[schema(minimum = -1e9, maximum = 1e9)]
     pub heading: f64,
 }
 
@@ -27,16 +30,21 @@ pub struct PoseDto {
 #[serde(deny_unknown_fields)]
 pub struct StartDto {
     /// x (m).
+    #[schema(minimum = -1e6, maximum = 1e6)]
     pub x: f64,
     /// y (m).
+    #[schema(minimum = -1e6, maximum = 1e6)]
     pub y: f64,
     /// Heading φ (rad).
+    #[schema(minimum = -1e9, maximum = 1e9)]
     pub heading: f64,
     /// Right wheel speed v_R (rad/s). Default 0.
     #[serde(default)]
+    #[schema(minimum = -1e6, maximum = 1e6)]
     pub v_r: f64,
     /// Left wheel speed v_L (rad/s). Default 0.
     #[serde(default)]
+    #[schema(minimum = -1e6, maximum = 1e6)]
     pub v_l: f64,
 }
 
@@ -45,8 +53,10 @@ pub struct StartDto {
 #[serde(deny_unknown_fields, default)]
 pub struct WeightsDto {
     /// α, weight on input and kinetic energy (R = P = α I). Default 20.
+    #[schema(minimum = 0, maximum = 1e6)]
     pub energy: f64,
     /// β, weight on time. Default 20.
+    #[schema(minimum = 0, maximum = 1e6)]
     pub time: f64,
 }
 
@@ -60,14 +70,16 @@ impl Default for WeightsDto {
 }
 
 macro_rules! interval_dto {
-    ($name:ident, $doc:literal, $min:expr, $max:expr, $unit:literal) => {
+    ($name:ident, $doc:literal, $min:expr, $max:expr, $unit:literal, $($range:tt)*) => {
         #[doc = $doc]
         #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
         #[serde(deny_unknown_fields, default)]
         pub struct $name {
             #[doc = concat!("Lower bound (", $unit, "). Default ", stringify!($min), ".")]
+            #[schema($($range)*)]
             pub min: f64,
             #[doc = concat!("Upper bound (", $unit, "). Default ", stringify!($max), ".")]
+            #[schema($($range)*)]
             pub max: f64,
         }
 
@@ -96,14 +108,16 @@ interval_dto!(
     "Bounds T_min ≤ T_s(k) ≤ T_max (g1, g2).",
     0.01,
     2.0,
-    "s"
+    "s",
+    exclusive_minimum = 0, maximum = 1e4
 );
 interval_dto!(
     TorqueDto,
     "Bounds τ_min ≤ τ(k) ≤ τ_max on both wheels (g3, g4).",
     -1.0,
     1.0,
-    "N m"
+    "N m",
+    minimum = -1e6, maximum = 1e6
 );
 
 /// Optional bounds on a wheel quantity; both ends are required.
@@ -111,8 +125,10 @@ interval_dto!(
 #[serde(deny_unknown_fields)]
 pub struct BoundsDto {
     /// Lower bound.
+    #[schema(minimum = -1e6, maximum = 1e6)]
     pub min: f64,
     /// Upper bound.
+    #[schema(minimum = -1e6, maximum = 1e6)]
     pub max: f64,
 }
 
@@ -121,10 +137,13 @@ pub struct BoundsDto {
 #[serde(deny_unknown_fields, default)]
 pub struct TolerancesDto {
     /// ε on |x(N) − x_F| and |y(N) − y_F| (m). Default 1e-3.
+    #[schema(exclusive_minimum = 0, maximum = 1e6)]
     pub position: f64,
     /// ε_φ on |φ(N) − φ_F| (rad). Default 1e-7.
+    #[schema(exclusive_minimum = 0, maximum = 1e6)]
     pub heading: f64,
     /// ε_v on |v(N)| and |ω(N)|. Default 1e-9.
+    #[schema(exclusive_minimum = 0, maximum = 1e6)]
     pub velocity: f64,
 }
 
@@ -154,8 +173,10 @@ pub enum KineticEnergyDto {
 #[serde(deny_unknown_fields, default)]
 pub struct EnergyGainsDto {
     /// k_τ. Default 1.
+    #[schema(minimum = 0, maximum = 1e6)]
     pub torque: f64,
     /// k_m. Default 1.
+    #[schema(minimum = 0, maximum = 1e6)]
     pub kinetic: f64,
 }
 
@@ -173,20 +194,28 @@ impl Default for EnergyGainsDto {
 #[serde(deny_unknown_fields, default)]
 pub struct RobotDto {
     /// Wheel radius r (m). Default 0.15.
+    #[schema(exclusive_minimum = 0, maximum = 1e6)]
     pub wheel_radius: f64,
     /// Half axle width b (m). Default 0.75.
+    #[schema(exclusive_minimum = 0, maximum = 1e6)]
     pub half_width: f64,
     /// Centre-of-mass offset d from the axle (m). Default 0.3.
+    #[schema(minimum = -1e6, maximum = 1e6)]
     pub mass_offset: f64,
     /// Body mass m_c (kg). Default 30.
+    #[schema(exclusive_minimum = 0, maximum = 1e6)]
     pub body_mass: f64,
     /// Wheel mass m_w (kg). Default 1.
+    #[schema(minimum = 0, maximum = 1e6)]
     pub wheel_mass: f64,
     /// Body inertia I_c (kg m²). Default 15.625.
+    #[schema(minimum = 0, maximum = 1e6)]
     pub body_inertia: f64,
     /// Wheel inertia I_w (kg m²). Default 0.005.
+    #[schema(minimum = 0, maximum = 1e6)]
     pub wheel_inertia: f64,
     /// Motor inertia I_m (kg m²). Default 0.0025.
+    #[schema(minimum = 0, maximum = 1e6)]
     pub motor_inertia: f64,
 }
 
@@ -211,11 +240,14 @@ impl Default for RobotDto {
 #[serde(deny_unknown_fields, default)]
 pub struct SolverDto {
     /// Iteration limit of each start. Default 1000.
+    #[schema(minimum = 1, maximum = 100000)]
     pub max_iterations: u64,
     /// Tolerance on the scaled KKT error and constraint violation. Default 1e-9.
+    #[schema(minimum = 1e-14, maximum = 1e-2)]
     pub tolerance: f64,
     /// Wall-clock limit of the whole solve, all starts together (ms). Default 10000; the server's
     /// ceiling applies.
+    #[schema(minimum = 1, maximum = 60000)]
     pub time_limit_ms: u64,
     /// How many initial guesses of the multi-start family to run in parallel (1 to 16); the best
     /// result is returned. Default 4, or 1 (the initial guess alone) when `initial_guess` is
@@ -278,6 +310,7 @@ pub struct SolveRequest {
     pub weights: WeightsDto,
     /// N, the number of steps. Default 40, at most 2000.
     #[serde(default = "default_steps")]
+    #[schema(minimum = 1, maximum = 2000)]
     pub steps: u64,
     /// Sampling-period bounds.
     #[serde(default)]
@@ -715,11 +748,14 @@ pub struct SweepRequest {
     /// The base problem; its weights are replaced by the grid.
     pub problem: SolveRequest,
     /// Values of α.
+    #[schema(min_items = 1, max_items = 2500)]
     pub energy_weights: Vec<f64>,
     /// Values of β.
+    #[schema(min_items = 1, max_items = 2500)]
     pub time_weights: Vec<f64>,
     /// Start/goal pairs; default the problem's own.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(min_items = 1, max_items = 100)]
     pub scenarios: Option<Vec<ScenarioDto>>,
     /// Include each point's full SolveResponse. Default false.
     #[serde(default)]
