@@ -109,7 +109,8 @@ interval_dto!(
     0.01,
     2.0,
     "s",
-    exclusive_minimum = 0, maximum = 1e4
+    exclusive_minimum = 0,
+    maximum = 1e4
 );
 interval_dto!(
     TorqueDto,
@@ -117,7 +118,8 @@ interval_dto!(
     -1.0,
     1.0,
     "N m",
-    minimum = -1e6, maximum = 1e6
+    minimum = -1e6,
+    maximum = 1e6
 );
 
 /// Optional bounds on a wheel quantity; both ends are required.

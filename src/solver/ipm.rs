@@ -485,7 +485,13 @@ impl<'a, P: Ocp> Solver<'a, P> {
             let mut accepted = None;
             let mut first = true;
             let mut best_theta = (f64::INFINITY, alpha_p);
+            let mut out_of_time = false;
             while alpha >= ALPHA_MIN {
+                if !first && (start.elapsed() >= settings.time_limit || settings.cancelled()) {
+                    // The deadline passed during the search: stop at the current point.
+                    out_of_time = true;
+                    break;
+                }
                 ws.trial(problem, alpha);
                 let (th, ph) = ws.trial_measures(mu);
                 if th < best_theta.0 {
@@ -519,6 +525,10 @@ impl<'a, P: Ocp> Solver<'a, P> {
                 }
                 first = false;
                 alpha *= 0.5;
+            }
+            if out_of_time {
+                status = Some(Status::TimeLimit);
+                break;
             }
             let alpha_d = ws.max_dual_step(tau);
             match accepted {

@@ -1,0 +1,221 @@
+//! Load and deadlines against the real binary on 127.0.0.1: 4× more clients than solve slots for
+//! a bounded time, health latency, memory, time limits and sweep cancellation.
+mod common;
+
+use common::example;
+use reqwest::StatusCode;
+use serde_json::{Value, json};
+use std::process::{Child, Command, Stdio};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// The server binary on a free port, killed on drop.
+struct Server {
+    child: Child,
+    base: String,
+}
+
+impl Server {
+    async fn start(args: &[&str]) -> Self {
+        let port = std::net::TcpListener::bind("127.0.0.1:0")
+            .unwrap()
+            .local_addr()
+            .unwrap()
+            .port();
+        let addr = format!("127.0.0.1:{port}");
+        let child = Command::new(env!("CARGO_BIN_EXE_wheelopt"))
+            .args(["serve", "--addr", &addr])
+            .args(args)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let base = format!("http://{addr}");
+        let client = reqwest::Client::new();
+        for _ in 0..100 {
+            if client
+                .get(format!("{base}/healthz"))
+                .send()
+                .await
+                .is_ok_and(|r| r.status().is_success())
+            {
+                break;
+            }
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+        Self { child, base }
+    }
+
+    /// Resident memory of the server process (KiB).
+    fn rss_kib(&self) -> u64 {
+        let status = std::fs::read_to_string(format!("/proc/{}/status", self.child.id())).unwrap();
+        status
+            .lines()
+            .find_map(|l| l.strip_prefix("VmRSS:"))
+            .and_then(|v| v.split_whitespace().next())
+            .and_then(|v| v.parse().ok())
+            .unwrap()
+    }
+
+    /// CPU time used by the server process so far (clock ticks).
+    fn cpu_ticks(&self) -> u64 {
+        let stat = std::fs::read_to_string(format!("/proc/{}/stat", self.child.id())).unwrap();
+        let after = stat.rsplit_once(')').unwrap().1;
+        let f: Vec<&str> = after.split_whitespace().collect();
+        // Fields 14 and 15 of /proc/PID/stat (utime, stime); `after` starts at field 3.
+        f[11].parse::<u64>().unwrap() + f[12].parse::<u64>().unwrap()
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn percentile(sorted: &[Duration], p: f64) -> Duration {
+    sorted[((sorted.len() as f64 - 1.0) * p).round() as usize]
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn four_times_more_clients_than_slots_get_200_or_503_and_health_stays_fast() {
+    let slots = 2;
+    let server = Server::start(&["--max-in-flight", &slots.to_string()]).await;
+    let client = reqwest::Client::new();
+    let url = format!("{}/solve", server.base);
+    let body = example("example1-time-energy.json");
+    // Warm-up, then the memory baseline.
+    for _ in 0..20 {
+        client.post(&url).json(&body).send().await.unwrap();
+    }
+    let rss_before = server.rss_kib();
+    let stop = Arc::new(AtomicBool::new(false));
+    let mut workers = Vec::new();
+    for _ in 0..4 * slots {
+        let (client, url, body, stop) = (client.clone(), url.clone(), body.clone(), stop.clone());
+        workers.push(tokio::spawn(async move {
+            let (mut ok, mut busy, mut other) = (0u64, 0u64, Vec::new());
+            while !stop.load(Ordering::Relaxed) {
+                let resp = client.post(&url).json(&body).send().await.unwrap();
+                match resp.status() {
+                    StatusCode::OK => ok += 1,
+                    StatusCode::SERVICE_UNAVAILABLE => {
+                        assert!(
+                            resp.headers().contains_key("retry-after"),
+                            "503 without Retry-After"
+                        );
+                        busy += 1;
+                        // A well-behaved client backs off a little.
+                        tokio::time::sleep(Duration::from_millis(5)).await;
+                    }
+                    s => other.push(s),
+                }
+            }
+            (ok, busy, other)
+        }));
+    }
+    let health = {
+        let (client, base, stop) = (client.clone(), server.base.clone(), stop.clone());
+        tokio::spawn(async move {
+            let mut lat = Vec::new();
+            while !stop.load(Ordering::Relaxed) {
+                let t0 = Instant::now();
+                let r = client.get(format!("{base}/healthz")).send().await.unwrap();
+                assert_eq!(r.status(), StatusCode::OK);
+                lat.push(t0.elapsed());
+                tokio::time::sleep(Duration::from_millis(20)).await;
+            }
+            lat
+        })
+    };
+    tokio::time::sleep(Duration::from_secs(8)).await;
+    stop.store(true, Ordering::Relaxed);
+    let (mut ok, mut busy) = (0, 0);
+    for w in workers {
+        let (o, b, other) = w.await.unwrap();
+        assert!(other.is_empty(), "unexpected statuses {other:?}");
+        ok += o;
+        busy += b;
+    }
+    let mut lat = health.await.unwrap();
+    lat.sort();
+    let rss_after = server.rss_kib();
+    let (p50, p99) = (percentile(&lat, 0.5), percentile(&lat, 0.99));
+    println!(
+        "load: {} responses, {ok} × 200, {busy} × 503; /healthz p50 {p50:?} p99 {p99:?} over {} probes; RSS {rss_before} KiB → {rss_after} KiB",
+        ok + busy,
+        lat.len()
+    );
+    assert!(
+        ok > 0 && busy > 0,
+        "{ok} ok, {busy} busy: the load did not saturate the slots"
+    );
+    assert!(p99 < Duration::from_millis(50), "/healthz p99 {p99:?}");
+    assert!(
+        rss_after <= rss_before + 16 * 1024,
+        "memory grew from {rss_before} KiB to {rss_after} KiB"
+    );
+}
+
+#[tokio::test]
+async fn a_20_ms_time_limit_returns_within_40_ms_with_the_best_iterate() {
+    let server = Server::start(&[]).await;
+    let client = reqwest::Client::new();
+    // Example 1 with N = 2000: hundreds of iterations of a few ms each.
+    let mut req = example("example1-time-energy.json");
+    req["steps"] = json!(2000);
+    req["solver"] = json!({ "time_limit_ms": 20 });
+    // Connection set up outside the measurement.
+    client
+        .get(format!("{}/healthz", server.base))
+        .send()
+        .await
+        .unwrap();
+    let mut worst = Duration::ZERO;
+    for _ in 0..5 {
+        let t0 = Instant::now();
+        let resp = client
+            .post(format!("{}/solve", server.base))
+            .json(&req)
+            .send()
+            .await
+            .unwrap();
+        let bytes = resp.bytes().await.unwrap();
+        let took = t0.elapsed();
+        let body: Value = serde_json::from_slice(&bytes).unwrap();
+        worst = worst.max(took);
+        assert_eq!(body["status"], "time_limit", "{}", body["status"]);
+        assert_eq!(body["u"].as_array().unwrap().len(), 2000);
+        assert!(body["objective"].as_f64().unwrap().is_finite());
+    }
+    println!("time limit 20 ms: slowest response {worst:?}");
+    assert!(worst <= Duration::from_millis(40), "took {worst:?}");
+}
+
+#[tokio::test]
+async fn a_sweep_whose_client_disconnects_stops_using_cpu_within_100_ms() {
+    let server = Server::start(&[]).await;
+    let client = reqwest::Client::new();
+    let mut req = example("example3-sweep.json");
+    req["problem"]["steps"] = json!(400);
+    req["energy_weights"] = json!([1, 2, 3, 4, 5, 6, 7, 8, 9, 10]);
+    req["time_weights"] = json!([1, 2, 3, 4, 5, 6, 7, 8, 9, 10]);
+    let url = format!("{}/sweep", server.base);
+    let send = client.post(&url).json(&req).send();
+    // Give up on the response after half a second: the connection closes.
+    assert!(
+        tokio::time::timeout(Duration::from_millis(500), send)
+            .await
+            .is_err()
+    );
+    drop(client);
+    tokio::time::sleep(Duration::from_millis(100)).await;
+    let t0 = server.cpu_ticks();
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let used = server.cpu_ticks() - t0;
+    // Clock ticks are 10 ms: at most a couple of ticks of housekeeping in half a second.
+    println!("after disconnect: {used} ticks of CPU in 500 ms");
+    assert!(used <= 3, "the sweep kept running: {used} ticks in 500 ms");
+}
