@@ -1,0 +1,141 @@
+//! Property tests of the validation and the core: valid requests solve or return a status,
+//! invalid ones name their field, extreme but valid ones neither crash nor outlive the time limit.
+use proptest::prelude::*;
+use std::time::Duration;
+use wheelopt::api::dto::SolveRequest;
+use wheelopt::multistart::{self, Strategy};
+
+const CEILING: Duration = Duration::from_secs(60);
+
+fn request(
+    start: (f64, f64, f64),
+    goal: (f64, f64, f64),
+    weights: (f64, f64),
+    steps: u64,
+    time_limit_ms: u64,
+) -> SolveRequest {
+    serde_json::from_value(serde_json::json!({
+        "start": {"x": start.0, "y": start.1, "heading": start.2},
+        "goal": {"x": goal.0, "y": goal.1, "heading": goal.2},
+        "weights": {"energy": weights.0, "time": weights.1},
+        "steps": steps,
+        "solver": {"time_limit_ms": time_limit_ms, "starts": 1},
+    }))
+    .unwrap()
+}
+
+/// Solves and checks the plan's shape and that the time limit held.
+fn solves_within_limit(req: &SolveRequest) -> Result<(), TestCaseError> {
+    let job = req
+        .to_job(CEILING)
+        .map_err(|e| TestCaseError::fail(e.to_string()))?;
+    let limit = job.settings.time_limit;
+    let plan = multistart::solve(&job.problem, &job.settings, &job.strategy)
+        .map_err(|e| TestCaseError::fail(e.to_string()))?;
+    let n = req.steps as usize;
+    prop_assert_eq!(plan.u.len(), n);
+    prop_assert_eq!(plan.ts.len(), n);
+    prop_assert_eq!(plan.trajectory.len(), n + 1);
+    // The limit is checked between iterations and line-search trials; one of either is far
+    // shorter than a second even at N = 2000.
+    prop_assert!(
+        plan.solver.solve_time <= limit + Duration::from_secs(1),
+        "solve took {:?} for a limit of {:?}",
+        plan.solver.solve_time,
+        limit
+    );
+    let json = serde_json::to_string(&wheelopt::api::dto::SolveResponse::from(&plan));
+    prop_assert!(json.is_ok());
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 32, ..ProptestConfig::default() })]
+
+    #[test]
+    fn any_valid_request_solves_or_returns_a_status(
+        sx in -20.0..20.0f64, sy in -20.0..20.0f64, sh in -7.0..7.0f64,
+        gx in -20.0..20.0f64, gy in -20.0..20.0f64, gh in -7.0..7.0f64,
+        alpha in 0.0..50.0f64, beta in 0.0..50.0f64,
+        steps in 1u64..60,
+    ) {
+        solves_within_limit(&request((sx, sy, sh), (gx, gy, gh), (alpha, beta), steps, 2000))?;
+    }
+
+    #[test]
+    fn any_invalid_field_is_rejected_by_name(
+        which in 0usize..8,
+        bad in prop_oneof![Just(f64::NAN), Just(f64::INFINITY), Just(-1.0), Just(1e7), Just(0.0)],
+    ) {
+        let mut req = request((0.0, 0.0, 0.0), (3.0, 1.0, 0.5), (10.0, 10.0), 40, 1000);
+        let field = match which {
+            0 => { req.weights.energy = if bad >= 0.0 && bad <= 1e6 { -1.0 } else { bad }; "weights.energy" }
+            1 => { req.weights.time = if bad >= 0.0 && bad <= 1e6 { -2.0 } else { bad }; "weights.time" }
+            2 => { req.tolerances.position = if bad > 0.0 && bad <= 1e6 { 0.0 } else { bad }; "tolerances.position" }
+            3 => { req.solver.tolerance = if (1e-14..=1e-2).contains(&bad) { 1.0 } else { bad }; "solver.tolerance" }
+            4 => { req.start.x = if bad.abs() <= 1e6 { 2e6 } else { bad }; "start.x" }
+            5 => { req.goal.heading = if bad.abs() <= 1e9 { 2e9 } else { bad }; "goal.heading" }
+            6 => { req.robot.wheel_radius = if bad > 0.0 && bad <= 1e6 { 0.0 } else { bad }; "robot.wheel_radius" }
+            _ => { req.steps = if bad.is_nan() { 0 } else { 2001 }; "steps" }
+        };
+        let err = req.to_job(CEILING).expect_err("must be rejected");
+        prop_assert!(
+            err.0.iter().any(|e| e.field == field),
+            "{} not named in {}", field, err
+        );
+    }
+}
+
+#[test]
+fn extreme_but_valid_requests_neither_crash_nor_hang() {
+    let cases = [
+        (
+            "tiny distance",
+            request((0.0, 0.0, 0.0), (1e-6, 0.0, 0.0), (20.0, 20.0), 40, 3000),
+        ),
+        (
+            "huge distance",
+            request((0.0, 0.0, 0.0), (1e5, -1e5, 0.0), (20.0, 20.0), 40, 3000),
+        ),
+        (
+            "coincident start and goal",
+            request((2.0, 3.0, 1.0), (2.0, 3.0, 1.0), (20.0, 20.0), 40, 3000),
+        ),
+        (
+            "spin in place",
+            request((2.0, 3.0, 0.0), (2.0, 3.0, 3.0), (20.0, 20.0), 40, 3000),
+        ),
+        (
+            "headings of ±1e6 rad",
+            request((0.0, 0.0, 1e6), (5.0, 0.0, -1e6), (20.0, 20.0), 40, 3000),
+        ),
+        (
+            "N = 1",
+            request((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (20.0, 20.0), 1, 3000),
+        ),
+        (
+            "N = 2000",
+            request(
+                (7.0, 1.0, 1.5707963267948966),
+                (-7.0, -1.0, -1.5707963267948966),
+                (20.0, 20.0),
+                2000,
+                3000,
+            ),
+        ),
+    ];
+    for (name, req) in &cases {
+        solves_within_limit(req).unwrap_or_else(|e| panic!("{name}: {e}"));
+    }
+    // The tightest tolerance, with the default multi-start.
+    let mut req = request(
+        (7.0, 1.0, 1.5707963267948966),
+        (-7.0, -1.0, -1.5707963267948966),
+        (20.0, 20.0),
+        40,
+        3000,
+    );
+    req.solver.tolerance = 1e-14;
+    req.solver.starts = None;
+    solves_within_limit(&req).unwrap();
+}
