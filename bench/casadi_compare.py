@@ -6,8 +6,10 @@ state (x, y, phi, v_R, v_L), controls (u_R, u_L, T_s), the 2nd-order Taylor mode
 as path constraints, terminal pose as bounds and terminal body velocities within tolerance, exact
 Hessian, tolerance 1e-9, objective scaled by 1/max(alpha, beta) as wheelopt does.
 
-Each CasADi solver runs from several initial guesses (straight line between the poses at rest,
-uniform periods); the median wall time over the converged ones is reported, with the best objective.
+Each CasADi solver runs from six initial guesses (straight line between the poses, wheel speeds 0 or
+±0.1 rad/s, uniform periods of 0.3, 0.5 or 0.8 s); the median wall time (CasADi's t_wall_total) over
+the converged starts is reported, with their median iterations and best objective. wheelopt is
+measured by `wheelopt bench` twice: one start from its default guess, and the default multi-start.
 
     python3 -m venv /tmp/cas && /tmp/cas/bin/pip install casadi numpy
     cargo build --release
@@ -170,19 +172,26 @@ def main():
     ap.add_argument("--repeat", type=int, default=5, help="solves per guess and solver")
     ap.add_argument("--wheelopt", default=str(ROOT / "target/release/wheelopt"))
     args = ap.parse_args()
-    ours = json.loads(subprocess.check_output([args.wheelopt, "bench", "--json", "--repeat", "21"]))
-    ours = {r["case"]: r for r in ours}
-    print(f"{'case':<14} {'wheelopt ms':>11} {'it':>4} {'z':>9} | {'IPOPT ms':>9} {'it':>4} {'z':>9} | "
-          f"{'FATROP ms':>9} {'it':>4} {'z':>9} | {'vs IPOPT':>8} {'vs FATROP':>9}")
+    def bench(starts):
+        out = subprocess.check_output(
+            [args.wheelopt, "bench", "--json", "--repeat", "21", "--starts", str(starts)])
+        return {r["case"]: r for r in json.loads(out)}
+    one, ours = bench(1), bench(0)
+    print("wheelopt: 1 = one start from the default guess (one thread); "
+          "default = the default multi-start (4 starts + polishing, all cores)")
+    print(f"{'case':<14} {'1: ms':>7} {'it':>4} {'z':>9} | {'default: ms':>11} {'z':>9} | "
+          f"{'IPOPT ms':>9} {'it':>4} {'z':>9} | {'FATROP ms':>9} {'it':>4} {'z':>9} | "
+          f"{'FATROP/1':>8} {'FATROP/default':>14}")
     for name, file in CASES:
         spec = spec_of(json.loads((ROOT / "examples" / file).read_text()))
         ip = run_casadi(spec, "ipopt", args.repeat)
         fa = run_casadi(spec, "fatrop", args.repeat)
-        o = ours[name]
-        print(f"{name:<14} {o['median_ms']:>11.3f} {o['iterations']:>4} {o['objective']:>9.3f} | "
+        o, d = one[name], ours[name]
+        print(f"{name:<14} {o['median_ms']:>7.2f} {o['iterations']:>4} {o['objective']:>9.3f} | "
+              f"{d['median_ms']:>11.2f} {d['objective']:>9.3f} | "
               f"{ip['ms']:>9.2f} {ip['iters']:>4} {ip['obj']:>9.3f} | "
               f"{fa['ms']:>9.2f} {fa['iters']:>4} {fa['obj']:>9.3f} | "
-              f"{ip['ms'] / o['median_ms']:>7.1f}x {fa['ms'] / o['median_ms']:>8.1f}x", flush=True)
+              f"{fa['ms'] / o['median_ms']:>7.1f}x {fa['ms'] / d['median_ms']:>13.1f}x", flush=True)
         print(f"{'':<14} converged starts: IPOPT {ip['converged']}/{ip['starts']}, "
               f"FATROP {fa['converged']}/{fa['starts']}", file=sys.stderr)
 
