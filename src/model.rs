@@ -142,6 +142,26 @@ impl Robot {
         ]
     }
 
+    /// The continuous dynamics of eq. (3) integrated over `duration` under constant `u` by the
+    /// classical Runge-Kutta method with `substeps` equal substeps (accurate to O(h⁴)).
+    pub fn integrate(&self, x: &State, u: [f64; 2], duration: f64, substeps: usize) -> State {
+        let n = substeps.max(1);
+        let h = duration / n as f64;
+        let mut x = *x;
+        let axpy =
+            |x: &State, k: &State, a: f64| -> State { std::array::from_fn(|i| x[i] + a * k[i]) };
+        for _ in 0..n {
+            let k1 = self.flow(&x, u);
+            let k2 = self.flow(&axpy(&x, &k1, h / 2.0), u);
+            let k3 = self.flow(&axpy(&x, &k2, h / 2.0), u);
+            let k4 = self.flow(&axpy(&x, &k3, h), u);
+            x = std::array::from_fn(|i| {
+                x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            });
+        }
+        x
+    }
+
     /// The discrete model f_D(x, u, T_s) of eq. (7): the 2nd-order Taylor step, written out.
     pub fn step(&self, x: &State, u: [f64; 2], ts: f64) -> State {
         let (r, b) = (self.r(), self.b());

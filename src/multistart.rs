@@ -212,8 +212,55 @@ pub fn warm_from(problem: &Problem, plan: &Plan, mu: f64) -> Guess {
 }
 
 /// Solves `problem` by `strategy` and returns the best plan; its `solver.starts` says which
-/// starts ran and which won.
+/// starts ran and which won. With `goal_heading_wrap`, the goal headings φ_F + 2πk for the three k
+/// nearest the start heading are each solved so, and the best plan wins (ties: the smaller turn).
 pub fn solve(
+    problem: &Problem,
+    settings: &Settings,
+    strategy: &Strategy,
+) -> Result<Plan, SettingsError> {
+    if !problem.spec().goal_heading_wrap {
+        return solve_fixed(problem, settings, strategy);
+    }
+    let spec = problem.spec();
+    let two_pi = 2.0 * std::f64::consts::PI;
+    let k0 = ((spec.start.heading - spec.goal.heading) / two_pi).round();
+    let started = Instant::now();
+    let mut best: Option<Plan> = None;
+    for dk in [0.0, -1.0, 1.0] {
+        let mut s = spec.clone();
+        s.goal.heading = spec.goal.heading + (k0 + dk) * two_pi;
+        s.goal_heading_wrap = false;
+        let Ok(candidate) = Problem::new(s) else {
+            continue;
+        };
+        let Some(left) = remaining(settings, started) else {
+            break;
+        };
+        let p = solve_fixed(&candidate, &left, strategy)?;
+        if best
+            .as_ref()
+            .is_none_or(|b| compare(&p, b) == Ordering::Less)
+        {
+            best = Some(p);
+        }
+    }
+    match best {
+        Some(mut p) => {
+            p.solver.solve_time = started.elapsed();
+            Ok(p)
+        }
+        None => solve_fixed(problem, settings, strategy),
+    }
+}
+
+/// The fidelity of the winner only (each start's plan skips it).
+fn finished(problem: &Problem, plan: Plan) -> Plan {
+    plan::with_fidelity(problem, plan)
+}
+
+/// [`solve`] for the goal heading as given.
+fn solve_fixed(
     problem: &Problem,
     settings: &Settings,
     strategy: &Strategy,
@@ -303,5 +350,5 @@ pub fn solve(
     }
     plan.solver.solve_time = started.elapsed();
     plan.solver.starts = report;
-    Ok(plan)
+    Ok(finished(problem, plan))
 }

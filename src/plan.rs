@@ -50,6 +50,47 @@ pub struct StartsReport {
     pub total_iterations: usize,
 }
 
+/// How far the continuous dynamics (eq. 3, integrated accurately under the same piecewise-constant
+/// inputs) end from the plan's final pose, which the discrete model f_D predicts.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Fidelity {
+    /// Distance between the two final positions (m).
+    pub position_error: f64,
+    /// |φ_continuous(t_f) − φ_plan(N)| (rad).
+    pub heading_error: f64,
+}
+
+/// RK4 substeps per step of the fidelity check (with T_s ≤ 2 s, substeps of at most 0.125 s keep
+/// the integration error orders of magnitude below the Taylor model's).
+pub const FIDELITY_SUBSTEPS: usize = 16;
+
+/// The fidelity of controls `u`, `ts` from `x0` against the discrete final state `planned`.
+pub fn fidelity(
+    problem: &Problem,
+    x0: &State,
+    u: &[[f64; 2]],
+    ts: &[f64],
+    planned: &State,
+) -> Fidelity {
+    let robot = problem.robot();
+    let mut x = *x0;
+    for (uk, &tk) in u.iter().zip(ts) {
+        x = robot.integrate(&x, *uk, tk, FIDELITY_SUBSTEPS);
+    }
+    let f = Fidelity {
+        position_error: (x[0] - planned[0]).hypot(x[1] - planned[1]),
+        heading_error: (x[2] - planned[2]).abs(),
+    };
+    if f.position_error.is_finite() && f.heading_error.is_finite() {
+        f
+    } else {
+        Fidelity {
+            position_error: f64::INFINITY,
+            heading_error: f64::INFINITY,
+        }
+    }
+}
+
 /// How the solver got there.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct SolverReport {
@@ -86,6 +127,10 @@ pub struct Plan {
     pub trajectory: Vec<Sample>,
     /// Final errors.
     pub terminal_error: TerminalError,
+    /// The goal heading this plan ends at (φ_F + 2πk when the heading wraps).
+    pub goal_heading: f64,
+    /// The discrete model's accuracy over this plan.
+    pub fidelity: Fidelity,
     /// Solver report.
     pub solver: SolverReport,
 }
@@ -107,6 +152,17 @@ pub struct Evaluation {
     pub terminal_error: TerminalError,
     /// Largest constraint violation (torque, period bounds, optional bounds, terminal tolerances).
     pub constraint_violation: f64,
+    /// The discrete model's accuracy over these controls (not computed by [`evaluate`]; see
+    /// [`with_fidelity`]).
+    pub fidelity: Fidelity,
+}
+
+/// `plan` with its [`Fidelity`] computed (an RK4 integration of the whole plan).
+pub fn with_fidelity(problem: &Problem, mut plan: Plan) -> Plan {
+    if let (Some(first), Some(last)) = (plan.trajectory.first(), plan.trajectory.last()) {
+        plan.fidelity = fidelity(problem, &first.state, &plan.u, &plan.ts, &last.state);
+    }
+    plan
 }
 
 /// Runs f_D from x(0) under `u`, `ts` and evaluates cost, energy and constraints.
@@ -177,6 +233,7 @@ pub fn evaluate(problem: &Problem, u: &[[f64; 2]], ts: &[f64]) -> Evaluation {
         viol = f64::INFINITY;
     }
     Evaluation {
+        fidelity: Fidelity::default(),
         t_f: t,
         e_optimal: energy,
         objective,
@@ -192,10 +249,11 @@ pub fn converged(problem: &Problem, status: Status) -> bool {
     status == Status::Optimal || (status == Status::Feasible && !problem.has_objective())
 }
 
-/// The plan of given controls and periods, re-simulated, with `status` and no solver report.
+/// The plan of given controls and periods, re-simulated (fidelity included), with `status` and no
+/// solver report.
 pub fn from_controls(problem: &Problem, u: &[[f64; 2]], ts: &[f64], status: Status) -> Plan {
     let ev = evaluate(problem, u, ts);
-    Plan {
+    let plan = Plan {
         status,
         t_f: ev.t_f,
         e_optimal: ev.e_optimal,
@@ -205,11 +263,14 @@ pub fn from_controls(problem: &Problem, u: &[[f64; 2]], ts: &[f64], status: Stat
         torque: ev.torque,
         trajectory: ev.trajectory,
         terminal_error: ev.terminal_error,
+        fidelity: ev.fidelity,
+        goal_heading: problem.spec().goal.heading,
         solver: SolverReport {
             constraint_violation: ev.constraint_violation,
             ..SolverReport::default()
         },
-    }
+    };
+    with_fidelity(problem, plan)
 }
 
 /// Solves `problem` from one guess, `guess` or the default guess when `None` (see
@@ -264,6 +325,8 @@ pub fn finish(problem: &Problem, sol: crate::solver::Solution) -> Plan {
         torque: ev.torque,
         trajectory: ev.trajectory,
         terminal_error: ev.terminal_error,
+        fidelity: ev.fidelity,
+        goal_heading: problem.spec().goal.heading,
         solver: SolverReport {
             iterations: sol.iterations,
             solve_time: sol.solve_time,

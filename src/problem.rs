@@ -68,6 +68,9 @@ pub struct ProblemSpec {
     pub start_wheel_speeds: [f64; 2],
     /// Desired final pose (x_F, y_F, φ_F).
     pub goal: Pose,
+    /// Accept any goal heading φ_F + 2πk and return the best (see [`crate::multistart`]).
+    /// Default false: the final heading is φ_F literally.
+    pub goal_heading_wrap: bool,
     /// α: weight on energy (eq. 26). Default 20.
     pub energy_weight: f64,
     /// β: weight on time. Default 20.
@@ -124,6 +127,7 @@ impl Default for ProblemSpec {
             robot: RobotParams::default(),
             wheel_acceleration: None,
             wheel_speed: None,
+            goal_heading_wrap: false,
         }
     }
 }

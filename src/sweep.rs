@@ -173,7 +173,7 @@ fn solve_group(
         .map(|i| {
             let rep = current[class[i]].as_ref()?;
             if class[i] == i {
-                return Some(rep.clone());
+                return Some(plan::with_fidelity(&group[i].problem, rep.clone()));
             }
             // Same NLP: the same controls, evaluated with this point's weights.
             let mut p = plan::from_controls(&group[i].problem, &rep.u, &rep.ts, rep.status);

@@ -75,12 +75,16 @@ impl Drop for Server {
     }
 }
 
+/// The tests here measure time and load the machine: one at a time.
+static SERIAL: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
+
 fn percentile(sorted: &[Duration], p: f64) -> Duration {
     sorted[((sorted.len() as f64 - 1.0) * p).round() as usize]
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn four_times_more_clients_than_slots_get_200_or_503_and_health_stays_fast() {
+    let _serial = SERIAL.lock().await;
     let slots = 2;
     let server = Server::start(&["--max-in-flight", &slots.to_string()]).await;
     let client = reqwest::Client::new();
@@ -161,6 +165,7 @@ async fn four_times_more_clients_than_slots_get_200_or_503_and_health_stays_fast
 
 #[tokio::test]
 async fn a_20_ms_time_limit_returns_within_40_ms_with_the_best_iterate() {
+    let _serial = SERIAL.lock().await;
     let server = Server::start(&[]).await;
     let client = reqwest::Client::new();
     // Example 1 with N = 2000: hundreds of iterations of a few ms each.
@@ -196,6 +201,7 @@ async fn a_20_ms_time_limit_returns_within_40_ms_with_the_best_iterate() {
 
 #[tokio::test]
 async fn a_sweep_whose_client_disconnects_stops_using_cpu_within_100_ms() {
+    let _serial = SERIAL.lock().await;
     let server = Server::start(&[]).await;
     let client = reqwest::Client::new();
     let mut req = example("example3-sweep.json");

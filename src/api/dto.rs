@@ -23,6 +23,10 @@ pub struct PoseDto {
     /// Heading φ (rad) from the x axis. The goal heading is matched literally (no wrapping).
     #[schema(minimum = -1e9, maximum = 1e9)]
     pub heading: f64,
+    /// Goals only: accept any final heading φ_F + 2πk and return the best (the shorter turn, as a
+    /// rule). Default false: the plan ends at `heading` literally.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub heading_wrap: bool,
 }
 
 /// The start pose, optionally with wheel speeds (rad/s); at rest by default.
@@ -394,6 +398,7 @@ impl SolveRequest {
                 y: self.goal.y,
                 heading: self.goal.heading,
             },
+            goal_heading_wrap: self.goal.heading_wrap,
             energy_weight: self.weights.energy,
             time_weight: self.weights.time,
             steps,
@@ -627,6 +632,16 @@ pub struct StartsDto {
     pub total_iterations: u64,
 }
 
+/// How far the continuous dynamics (eq. 3, integrated by RK4 with 64 substeps per step under the
+/// same piecewise-constant inputs) end from the plan's final pose predicted by the discrete model.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct FidelityDto {
+    /// Distance between the final positions (m).
+    pub position_error: f64,
+    /// Difference of the final headings (rad).
+    pub heading_error: f64,
+}
+
 /// Solver report.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct SolverReportDto {
@@ -663,6 +678,10 @@ pub struct SolveResponse {
     pub trajectory: Vec<TrajectorySample>,
     /// Final errors.
     pub terminal_error: TerminalErrorDto,
+    /// The goal heading the plan ends at (φ_F, or φ_F + 2πk with `goal.heading_wrap`), rad.
+    pub goal_heading: f64,
+    /// The discrete model's accuracy over this plan.
+    pub fidelity: FidelityDto,
     /// Solver report.
     pub solver: SolverReportDto,
 }
@@ -715,6 +734,11 @@ impl From<&Plan> for SolveResponse {
                 heading: finite(p.terminal_error.heading),
                 v: finite(p.terminal_error.v),
                 omega: finite(p.terminal_error.omega),
+            },
+            goal_heading: finite(p.goal_heading),
+            fidelity: FidelityDto {
+                position_error: finite(p.fidelity.position_error),
+                heading_error: finite(p.fidelity.heading_error),
             },
             solver: SolverReportDto {
                 iterations: p.solver.iterations as u64,

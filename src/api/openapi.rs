@@ -17,7 +17,7 @@ use utoipa::OpenApi;
         StatusCounts, ScenarioDto, StartDto, PoseDto, WeightsDto, SamplingPeriodDto, TorqueDto, BoundsDto,
         TolerancesDto, KineticEnergyDto, EnergyGainsDto, RobotDto, SolverDto, StatusDto, TrajectorySample,
         TerminalErrorDto, SolverReportDto, ProblemDetails, FieldProblem, InitialGuessDto, StartsDto,
-        SolvePlotRequest, SolvePlotWithPlan
+        SolvePlotRequest, SolvePlotWithPlan, FidelityDto
     )),
     tags((name = "planning", description = "Motion planning"), (name = "operations", description = "Health and metrics"))
 )]
