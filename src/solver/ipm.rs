@@ -398,8 +398,17 @@ impl<'a, P: Ocp> Solver<'a, P> {
             if iterations >= settings.max_iterations {
                 break;
             }
+            // Stop at the limit, or earlier when the next iteration, at the average pace so far,
+            // would end past it: the answer then comes within the limit rather than one
+            // iteration after it.
             let cancelled = settings.cancelled();
-            if cancelled || start.elapsed() >= settings.time_limit {
+            let elapsed = start.elapsed();
+            let pace = if iterations > 0 {
+                elapsed / iterations as u32
+            } else {
+                Duration::ZERO
+            };
+            if cancelled || elapsed + pace >= settings.time_limit {
                 status = Some(Status::TimeLimit);
                 break;
             }
