@@ -252,25 +252,40 @@ pub fn converged(problem: &Problem, status: Status) -> bool {
 /// The plan of given controls and periods, re-simulated (fidelity included), with `status` and no
 /// solver report.
 pub fn from_controls(problem: &Problem, u: &[[f64; 2]], ts: &[f64], status: Status) -> Plan {
-    let ev = evaluate(problem, u, ts);
-    let plan = Plan {
+    let plan = assemble(problem, u.to_vec(), ts.to_vec(), status, |ev| {
+        SolverReport {
+            constraint_violation: ev.constraint_violation,
+            ..SolverReport::default()
+        }
+    });
+    with_fidelity(problem, plan)
+}
+
+/// The plan of `u`, `ts` re-simulated, with `status` and the solver report `report` makes from
+/// the evaluation (fidelity left for [`with_fidelity`]).
+fn assemble(
+    problem: &Problem,
+    u: Vec<[f64; 2]>,
+    ts: Vec<f64>,
+    status: Status,
+    report: impl FnOnce(&Evaluation) -> SolverReport,
+) -> Plan {
+    let ev = evaluate(problem, &u, &ts);
+    let solver = report(&ev);
+    Plan {
         status,
         t_f: ev.t_f,
         e_optimal: ev.e_optimal,
         objective: ev.objective,
-        u: u.to_vec(),
-        ts: ts.to_vec(),
+        u,
+        ts,
         torque: ev.torque,
         trajectory: ev.trajectory,
         terminal_error: ev.terminal_error,
         fidelity: ev.fidelity,
         goal_heading: problem.spec().goal.heading,
-        solver: SolverReport {
-            constraint_violation: ev.constraint_violation,
-            ..SolverReport::default()
-        },
-    };
-    with_fidelity(problem, plan)
+        solver,
+    }
 }
 
 /// Solves `problem` from one guess, `guess` or the default guess when `None` (see
@@ -310,29 +325,15 @@ pub fn solve(
 pub fn finish(problem: &Problem, sol: crate::solver::Solution) -> Plan {
     let u: Vec<[f64; 2]> = sol.u.iter().map(|c| [c[0], c[1]]).collect();
     let ts: Vec<f64> = sol.u.iter().map(|c| c[2]).collect();
-    let ev = evaluate(problem, &u, &ts);
     let mut status = sol.status;
     if status == Status::Optimal && !problem.has_objective() {
         status = Status::Feasible;
     }
-    Plan {
-        status,
-        t_f: ev.t_f,
-        e_optimal: ev.e_optimal,
-        objective: ev.objective,
-        u,
-        ts,
-        torque: ev.torque,
-        trajectory: ev.trajectory,
-        terminal_error: ev.terminal_error,
-        fidelity: ev.fidelity,
-        goal_heading: problem.spec().goal.heading,
-        solver: SolverReport {
-            iterations: sol.iterations,
-            solve_time: sol.solve_time,
-            constraint_violation: ev.constraint_violation,
-            kkt_residual: sol.kkt_residual,
-            starts: StartsReport::default(),
-        },
-    }
+    assemble(problem, u, ts, status, |ev| SolverReport {
+        iterations: sol.iterations,
+        solve_time: sol.solve_time,
+        constraint_violation: ev.constraint_violation,
+        kkt_residual: sol.kkt_residual,
+        starts: StartsReport::default(),
+    })
 }

@@ -9,6 +9,7 @@
 use crate::plan::Plan;
 use crate::problem::Problem;
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 /// Width of every figure (px).
@@ -86,6 +87,22 @@ fn padded(values: impl Iterator<Item = f64>, min_half: f64) -> (f64, f64) {
     let mid = 0.5 * (lo + hi);
     let half = (0.5 * (hi - lo) * 1.08).max(min_half);
     (mid - half, mid + half)
+}
+
+/// Draws the legend box of `chart`'s labelled series.
+fn legend<'a, 'b: 'a>(
+    chart: &mut ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    position: SeriesLabelPosition,
+    font_size: u32,
+) -> Result<(), PlotError> {
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", font_size))
+        .draw()
+        .map_err(err)
 }
 
 /// The figure of a plan of `problem`: top view, torques, sampling periods.
@@ -229,14 +246,7 @@ fn top_view(
             )])
             .map_err(err)?;
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 13))
-        .draw()
-        .map_err(err)?;
+    legend(&mut chart, SeriesLabelPosition::UpperRight, 13)?;
     Ok(TopViewFrame {
         lower_left: ((x0, y0), chart.backend_coord(&(x0, y0))),
         upper_right: ((x1, y1), chart.backend_coord(&(x1, y1))),
@@ -328,14 +338,7 @@ fn torques(
             ))
             .map_err(err)?;
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 13))
-        .draw()
-        .map_err(err)?;
+    legend(&mut chart, SeriesLabelPosition::LowerRight, 13)?;
     Ok(())
 }
 
@@ -516,14 +519,7 @@ fn curves(
             .draw_series(pts.into_iter().map(|p| Circle::new(p, 3, color.filled())))
             .map_err(err)?;
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 12))
-        .draw()
-        .map_err(err)?;
+    legend(&mut chart, SeriesLabelPosition::UpperRight, 12)?;
     Ok(())
 }
 
