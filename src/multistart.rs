@@ -254,11 +254,6 @@ pub fn solve(
     }
 }
 
-/// The fidelity of the winner only (each start's plan skips it).
-fn finished(problem: &Problem, plan: Plan) -> Plan {
-    plan::with_fidelity(problem, plan)
-}
-
 /// [`solve`] for the goal heading as given.
 fn solve_fixed(
     problem: &Problem,
@@ -266,7 +261,10 @@ fn solve_fixed(
     strategy: &Strategy,
 ) -> Result<Plan, SettingsError> {
     // Bad settings fail before any work.
-    crate::solver::Solver::new(problem, settings.clone())?;
+    let issues = settings.problems();
+    if !issues.is_empty() {
+        return Err(SettingsError(issues));
+    }
     let started = Instant::now();
     let family: Vec<Start> = FAMILY
         .iter()
@@ -350,5 +348,6 @@ fn solve_fixed(
     }
     plan.solver.solve_time = started.elapsed();
     plan.solver.starts = report;
-    Ok(finished(problem, plan))
+    // Fidelity for the winner only (each start's plan skips it).
+    Ok(plan::with_fidelity(problem, plan))
 }

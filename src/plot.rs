@@ -108,7 +108,6 @@ fn legend<'a, 'b: 'a>(
 /// The figure of a plan of `problem`: top view, torques, sampling periods.
 pub fn plan_figure(problem: &Problem, plan: &Plan) -> Result<Figure, PlotError> {
     let spec = problem.spec();
-    let robot = problem.robot();
     let height = 1180;
     let mut svg = String::new();
     let frame;
@@ -120,7 +119,6 @@ pub fn plan_figure(problem: &Problem, plan: &Plan) -> Result<Figure, PlotError> 
         frame = top_view(&top, problem, plan)?;
         torques(&torque_area, spec, plan)?;
         periods(&ts_area, spec, plan)?;
-        let _ = robot;
         root.present().map_err(err)?;
     }
     Ok(Figure {

@@ -125,8 +125,8 @@ fn solve_group(
             if class[r] != r {
                 return out;
             }
-            for (m, tm) in group.iter().enumerate().filter(|&(m, _)| class[m] == r) {
-                let _ = m;
+            let members = group.iter().enumerate().filter(|&(m, _)| class[m] == r);
+            for tm in members.map(|(_, t)| t) {
                 for (j, tj) in group.iter().enumerate() {
                     let d = tj.energy_index.abs_diff(tm.energy_index)
                         + tj.time_index.abs_diff(tm.time_index);

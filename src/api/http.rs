@@ -186,6 +186,30 @@ impl Drop for CancelOnDrop {
     }
 }
 
+/// Runs `work` on the blocking pool holding a solve slot (503 when none is free). `work` gets the
+/// cancellation flags for its solver settings: a per-request flag, set if the client goes away
+/// before the work ends, and the server's shutdown flag.
+async fn on_blocking_pool<T: Send + 'static>(
+    state: &AppState,
+    work: impl FnOnce(Vec<Arc<AtomicBool>>) -> T + Send + 'static,
+) -> Result<T, ApiError> {
+    let slot = take_slot(state)?;
+    let flag = Arc::new(AtomicBool::new(false));
+    let cancel = vec![flag.clone(), state.abort.clone()];
+    let mut guard = CancelOnDrop {
+        flag,
+        metrics: state.metrics.clone(),
+        armed: true,
+    };
+    let result = tokio::task::spawn_blocking(move || {
+        let _slot = slot;
+        work(cancel)
+    })
+    .await;
+    guard.disarm();
+    result.map_err(join_error)
+}
+
 /// Keeps the in-flight gauge and a slot for the life of a blocking solve.
 struct SolveSlot {
     metrics: Arc<Metrics>,
@@ -263,29 +287,18 @@ pub async fn solve(
     ApiJson(req): ApiJson<SolveRequest>,
 ) -> Result<Json<SolveResponse>, ApiError> {
     let job = req.to_job(state.config.time_limit_ceiling())?;
-    let (problem, mut settings, strategy) = (job.problem, job.settings, job.strategy);
-    let slot = take_slot(&state)?;
-    let flag = Arc::new(AtomicBool::new(false));
-    settings.cancel = vec![flag.clone(), state.abort.clone()];
-    let mut guard = CancelOnDrop {
-        flag,
-        metrics: state.metrics.clone(),
-        armed: true,
-    };
     let metrics = state.metrics.clone();
-    let result = tokio::task::spawn_blocking(move || {
-        let _slot = slot;
-        let plan = crate::multistart::solve(&problem, &settings, &strategy);
+    let plan = on_blocking_pool(&state, move |cancel| {
+        let mut settings = job.settings;
+        settings.cancel = cancel;
+        let plan = crate::multistart::solve(&job.problem, &settings, &job.strategy);
         if let Ok(p) = &plan {
             record(&metrics, p);
         }
         plan
     })
-    .await;
-    guard.armed = false;
-    let plan = result
-        .map_err(join_error)?
-        .map_err(|e| ApiError::Internal(e.to_string()))?;
+    .await?
+    .map_err(|e| ApiError::Internal(e.to_string()))?;
     Ok(Json(SolveResponse::from(&plan)))
 }
 
@@ -431,34 +444,21 @@ pub async fn solve_plot(
     ApiJson(req): ApiJson<SolvePlotRequest>,
 ) -> Result<Response, ApiError> {
     let job = solve_plot_job(&req, state.config.time_limit_ceiling())?;
-    let slot = take_slot(&state)?;
-    let flag = Arc::new(AtomicBool::new(false));
-    let mut guard = CancelOnDrop {
-        flag: flag.clone(),
-        metrics: state.metrics.clone(),
-        armed: true,
-    };
     let metrics = state.metrics.clone();
-    let abort = state.abort.clone();
-    let result = tokio::task::spawn_blocking(move || {
-        let _slot = slot;
-        match job {
-            PlotJob::Draw(problem, plan) => {
-                plan_svg(&problem, &plan).map_err(|e| ApiError::Internal(e.to_string()))
-            }
-            PlotJob::Solve(job) => {
-                let mut settings = job.settings;
-                settings.cancel = vec![flag, abort];
-                let plan = crate::multistart::solve(&job.problem, &settings, &job.strategy)
-                    .map_err(|e| ApiError::Internal(e.to_string()))?;
-                record(&metrics, &plan);
-                plan_svg(&job.problem, &plan).map_err(|e| ApiError::Internal(e.to_string()))
-            }
+    let figure = on_blocking_pool(&state, move |cancel| match job {
+        PlotJob::Draw(problem, plan) => {
+            plan_svg(&problem, &plan).map_err(|e| ApiError::Internal(e.to_string()))
+        }
+        PlotJob::Solve(job) => {
+            let mut settings = job.settings;
+            settings.cancel = cancel;
+            let plan = crate::multistart::solve(&job.problem, &settings, &job.strategy)
+                .map_err(|e| ApiError::Internal(e.to_string()))?;
+            record(&metrics, &plan);
+            plan_svg(&job.problem, &plan).map_err(|e| ApiError::Internal(e.to_string()))
         }
     })
-    .await;
-    guard.armed = false;
-    let figure = result.map_err(join_error)??;
+    .await??;
     Ok(svg_response(figure.svg))
 }
 
@@ -485,26 +485,16 @@ pub async fn sweep_plot(
     ApiJson(req): ApiJson<SweepRequest>,
 ) -> Result<Response, ApiError> {
     let (tasks, mut settings, starts) = validate_sweep(&req, &state.config)?;
-    let slot = take_slot(&state)?;
-    let flag = Arc::new(AtomicBool::new(false));
-    settings.cancel = vec![flag.clone(), state.abort.clone()];
-    let mut guard = CancelOnDrop {
-        flag,
-        metrics: state.metrics.clone(),
-        armed: true,
-    };
     let metrics = state.metrics.clone();
-    let result = tokio::task::spawn_blocking(move || {
-        let _slot = slot;
+    let figure = on_blocking_pool(&state, move |cancel| {
+        settings.cancel = cancel;
         let plans = crate::sweep::run(&tasks, &settings, starts, |_, _, plan| {
             record(&metrics, plan);
             true
         });
         sweep_svg(&tasks, &plans).map_err(|e| ApiError::Internal(e.to_string()))
     })
-    .await;
-    guard.armed = false;
-    let figure = result.map_err(join_error)??;
+    .await??;
     Ok(svg_response(figure.svg))
 }
 
