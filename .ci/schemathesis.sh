@@ -6,6 +6,10 @@
 # min must be below its max, a warm start needs `steps` rows, a sweep at most 2500 points) and
 # JSON Schema cannot express them, so schema-valid requests that break them are rightly answered
 # 422. The check that invalid data is rejected (negative_data_rejection) still runs.
+#
+# `--checks all` includes max_response_time with a 10 s limit. The server is started with a
+# 10 s ceiling on `solver.time_limit_ms` (a solve answers within its limit) and an 8 s budget per
+# sweep (the points not reached answer `time_limit`), so every answer is due within 10 s.
 set -euo pipefail
 bin=${1:?usage: schemathesis.sh BINARY [SECONDS]}
 budget=${2:-180}
@@ -19,7 +23,8 @@ if [ ! -x "$venv/bin/schemathesis" ]; then
   "$venv/bin/pip" install -q 'schemathesis>=4,<5'
 fi
 port=18091
-"$bin" serve --addr "127.0.0.1:$port" --max-in-flight 4 >/tmp/wheelopt-schemathesis.log 2>&1 &
+"$bin" serve --addr "127.0.0.1:$port" --max-in-flight 4 \
+  --max-time-limit-ms 10000 --max-sweep-time-ms 8000 >/tmp/wheelopt-schemathesis.log 2>&1 &
 pid=$!
 trap 'kill $pid 2>/dev/null || true' EXIT
 for _ in $(seq 50); do

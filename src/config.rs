@@ -36,6 +36,15 @@ pub struct Config {
         default_value_t = 60_000
     )]
     pub max_time_limit_ms: u64,
+    /// Wall-clock budget of one whole sweep (ms): points not reached by then are answered
+    /// `time_limit` with their initial guess, so a sweep's answer is due within this budget.
+    #[arg(
+        long,
+        global = true,
+        env = "WHEELOPT_MAX_SWEEP_TIME_MS",
+        default_value_t = 300_000
+    )]
+    pub max_sweep_time_ms: u64,
     /// Largest request body accepted (bytes).
     #[arg(long, global = true, env = "WHEELOPT_MAX_BODY_BYTES", default_value_t = 1 << 20)]
     pub max_body_bytes: usize,
@@ -82,6 +91,7 @@ impl Default for Config {
             addr: "127.0.0.1:8080".parse().expect("valid literal address"),
             max_in_flight: None,
             max_time_limit_ms: 60_000,
+            max_sweep_time_ms: 300_000,
             max_body_bytes: 1 << 20,
             max_sweep_points: 2_500,
             max_scenarios: 100,
@@ -102,6 +112,11 @@ impl Config {
                     .unwrap_or(1)
             })
             .max(1)
+    }
+
+    /// Budget of one whole sweep.
+    pub fn sweep_budget(&self) -> Duration {
+        Duration::from_millis(self.max_sweep_time_ms.max(1))
     }
 
     /// Ceiling on a solve's time limit.

@@ -136,9 +136,17 @@ pub fn compare(a: &Plan, b: &Plan) -> Ordering {
     })
 }
 
+/// The share of a time limit kept for the work after the last iteration: 2%, at most 200 ms.
+/// A 10 s limit leaves 9.8 s of iterations; a 20 ms one 19.6 ms.
+pub fn post_solve_reserve(limit: Duration) -> Duration {
+    (limit / 50).min(Duration::from_millis(200))
+}
+
 /// Settings for a start beginning `elapsed` into the solve: the same deadline for all.
 fn remaining(settings: &Settings, started: Instant) -> Option<Settings> {
-    let left = settings.time_limit.checked_sub(started.elapsed())?;
+    let left = settings
+        .limit_from(started)
+        .checked_sub(started.elapsed())?;
     (left > Duration::ZERO).then(|| Settings {
         time_limit: left,
         ..settings.clone()
@@ -219,13 +227,20 @@ pub fn solve(
     settings: &Settings,
     strategy: &Strategy,
 ) -> Result<Plan, SettingsError> {
+    // The time limit bounds the answer, not only the iterations: keep a reserve for what follows
+    // the last iteration (assembling plans, the fidelity check, a figure, the response).
+    let started = Instant::now();
+    let limit = settings.limit_from(started);
+    let settings = &Settings {
+        time_limit: (limit - post_solve_reserve(limit)).max(Duration::from_micros(1)),
+        ..settings.clone()
+    };
     if !problem.spec().goal_heading_wrap {
         return solve_fixed(problem, settings, strategy);
     }
     let spec = problem.spec();
     let two_pi = 2.0 * std::f64::consts::PI;
     let k0 = ((spec.start.heading - spec.goal.heading) / two_pi).round();
-    let started = Instant::now();
     let mut best: Option<Plan> = None;
     for dk in [0.0, -1.0, 1.0] {
         let mut s = spec.clone();

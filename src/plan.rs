@@ -261,6 +261,20 @@ pub fn from_controls(problem: &Problem, u: &[[f64; 2]], ts: &[f64], status: Stat
     with_fidelity(problem, plan)
 }
 
+/// `plan` (of a problem differing from `problem` at most in its weights) as a plan of `problem`:
+/// the same controls, status, solver report and fidelity, with the objective of these weights.
+pub fn reweighted(problem: &Problem, plan: &Plan) -> Plan {
+    let mut p = assemble(
+        problem,
+        plan.u.clone(),
+        plan.ts.clone(),
+        plan.status,
+        |_| plan.solver.clone(),
+    );
+    p.fidelity = plan.fidelity;
+    p
+}
+
 /// The plan of `u`, `ts` re-simulated, with `status` and the solver report `report` makes from
 /// the evaluation (fidelity left for [`with_fidelity`]).
 fn assemble(

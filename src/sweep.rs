@@ -8,14 +8,16 @@
 //! plans, so the result does not depend on scheduling; rounds stop when nothing improves (at most
 //! [`CONTINUATION_ROUNDS`]). At the end every point is at least as good as each neighbour's plan
 //! re-optimised from there, which keeps the trade-off curves free of jumps between local optima.
+use crate::guess::default_guess;
 use crate::multistart::{self, Strategy, compare, warm_from};
 use crate::plan::{self, Plan};
 use crate::problem::Problem;
-use crate::solver::Settings;
 use crate::solver::ipm::NEIGHBOUR_MU_INIT;
+use crate::solver::{Settings, Status};
 use rayon::prelude::*;
 use std::cmp::Ordering;
 use std::sync::atomic::{AtomicBool, Ordering as AtomicOrdering};
+use std::time::Instant;
 
 /// Most continuation rounds per scenario.
 pub const CONTINUATION_ROUNDS: usize = 4;
@@ -51,7 +53,9 @@ where
     F: Fn(usize, &SweepTask, &Plan) -> bool + Sync,
 {
     let stop = AtomicBool::new(false);
-    let halted = || stop.load(AtomicOrdering::Relaxed) || settings.cancelled();
+    let stopped = || stop.load(AtomicOrdering::Relaxed) || settings.cancelled();
+    let expired = || settings.deadline.is_some_and(|d| Instant::now() >= d);
+    let halted = || stopped() || expired();
     let mut plans: Vec<Option<Plan>> = vec![None; tasks.len()];
     let mut begin = 0;
     while begin < tasks.len() {
@@ -64,7 +68,7 @@ where
         let solved = solve_group(group, settings, starts, &halted);
         for (i, p) in solved.into_iter().enumerate() {
             if let Some(p) = p {
-                if !halted() && !on_point(begin + i, &group[i], &p) {
+                if !stopped() && !on_point(begin + i, &group[i], &p) {
                     stop.store(true, AtomicOrdering::Relaxed);
                 }
                 plans[begin + i] = Some(p);
@@ -74,6 +78,34 @@ where
             break;
         }
         begin = end;
+    }
+    // Past the sweep's deadline (and not stopped), the points never reached are still answered:
+    // `time_limit`, with the plan of their default initial guess.
+    // The guess does not depend on the weights: one per scenario.
+    if !stopped() {
+        let mut guess: Option<(usize, Plan)> = None;
+        for (i, task) in tasks.iter().enumerate() {
+            if plans[i].is_some() {
+                continue;
+            }
+            let p = match &guess {
+                Some((scenario, g)) if *scenario == task.scenario => {
+                    plan::reweighted(&task.problem, g)
+                }
+                _ => {
+                    let g = default_guess(&task.problem);
+                    let u: Vec<[f64; 2]> = g.u.iter().map(|c| [c[0], c[1]]).collect();
+                    let ts: Vec<f64> = g.u.iter().map(|c| c[2]).collect();
+                    let p = plan::from_controls(&task.problem, &u, &ts, Status::TimeLimit);
+                    guess = Some((task.scenario, p.clone()));
+                    p
+                }
+            };
+            if !on_point(i, task, &p) {
+                break;
+            }
+            plans[i] = Some(p);
+        }
     }
     plans
 }
@@ -176,9 +208,7 @@ fn solve_group(
                 return Some(plan::with_fidelity(&group[i].problem, rep.clone()));
             }
             // Same NLP: the same controls, evaluated with this point's weights.
-            let mut p = plan::from_controls(&group[i].problem, &rep.u, &rep.ts, rep.status);
-            p.solver = rep.solver.clone();
-            Some(p)
+            Some(plan::reweighted(&group[i].problem, rep))
         })
         .collect()
 }

@@ -172,3 +172,51 @@ async fn deep_nesting_and_unrepresentable_numbers_are_rejected_cleanly() {
         assert_eq!(status, StatusCode::BAD_REQUEST, "{literal}");
     }
 }
+
+#[tokio::test]
+async fn a_sweep_past_its_budget_answers_every_point() {
+    // A budget far below what the grid needs: the points reached are solved, the rest answer
+    // `time_limit` with their initial guess, and none is lost, as JSON and as NDJSON.
+    let app = spawn_app(Config {
+        max_sweep_time_ms: 30,
+        ..Config::default()
+    })
+    .await;
+    let mut req = example("example3-sweep.json");
+    req["problem"]["steps"] = json!(400);
+    let (status, body) = post(&app, "/sweep", req.to_string()).await;
+    assert_eq!(status, StatusCode::OK, "{body}");
+    let points = body["points"].as_array().unwrap();
+    assert_eq!(points.len(), 25);
+    let timed_out = points
+        .iter()
+        .filter(|p| p["status"] == "time_limit")
+        .count();
+    assert!(timed_out > 0, "{body}");
+    assert_eq!(body["summary"]["statuses"]["time_limit"], json!(timed_out));
+    for (i, p) in points.iter().enumerate() {
+        assert!(
+            p["t_f"].as_f64().is_some_and(f64::is_finite),
+            "point {i}: {p}"
+        );
+    }
+
+    let text = app
+        .client
+        .post(app.url("/sweep"))
+        .header("content-type", "application/json")
+        .header("accept", "application/x-ndjson")
+        .body(req.to_string())
+        .send()
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap();
+    let lines: Vec<Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 26, "25 points and the summary");
+    assert!(lines[..25].iter().any(|p| p["status"] == "time_limit"));
+}

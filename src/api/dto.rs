@@ -252,7 +252,8 @@ pub struct SolverDto {
     #[schema(minimum = 1e-14, maximum = 1e-2)]
     pub tolerance: f64,
     /// Wall-clock limit of the whole solve, all starts together (ms). Default 10000; the server's
-    /// ceiling applies.
+    /// ceiling applies. The iterations stop 2% (at most 200 ms) early so that the answer,
+    /// figure included, is due within the limit.
     #[schema(minimum = 1, maximum = 60000)]
     pub time_limit_ms: u64,
     /// How many initial guesses of the multi-start family to run in parallel (1 to 16); the best
@@ -457,6 +458,7 @@ impl SolveRequest {
             max_iterations: usize::try_from(self.solver.max_iterations).unwrap_or(usize::MAX),
             tolerance: self.solver.tolerance,
             time_limit: Duration::from_millis(self.solver.time_limit_ms.max(1)),
+            deadline: None,
             cancel: Vec::new(),
         };
         for (field, message) in settings.problems() {

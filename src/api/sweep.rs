@@ -11,7 +11,7 @@ use std::time::Instant;
 
 /// Checks a sweep request against the limits and builds one task per point, in
 /// (scenario, energy weight, time weight) order, with the settings and multi-start count of every
-/// point (0 = the default).
+/// point (0 = the default). The settings carry the sweep's deadline, `max_sweep_time_ms` from now.
 pub fn validate_sweep(
     req: &SweepRequest,
     config: &Config,
@@ -120,7 +120,9 @@ pub fn validate_sweep(
         return Err(ValidationError(errors));
     }
     let starts = req.problem.solver.starts.map_or(0, |n| n as usize);
-    Ok((tasks, settings.unwrap_or_default(), starts))
+    let mut settings = settings.unwrap_or_default();
+    settings.deadline = Some(Instant::now() + config.sweep_budget());
+    Ok((tasks, settings, starts))
 }
 
 /// The response point of one task.

@@ -310,6 +310,7 @@ impl<'a, P: Ocp> Solver<'a, P> {
         let start = Instant::now();
         let problem = self.problem;
         let settings = &self.settings;
+        let time_limit = settings.limit_from(start);
         let tol = settings.tolerance;
         let ws = &mut self.ws;
         let n = ws.n;
@@ -408,7 +409,7 @@ impl<'a, P: Ocp> Solver<'a, P> {
             } else {
                 Duration::ZERO
             };
-            if cancelled || elapsed + pace >= settings.time_limit {
+            if cancelled || elapsed + pace >= time_limit {
                 status = Some(Status::TimeLimit);
                 break;
             }
@@ -496,7 +497,7 @@ impl<'a, P: Ocp> Solver<'a, P> {
             let mut best_theta = (f64::INFINITY, alpha_p);
             let mut out_of_time = false;
             while alpha >= ALPHA_MIN {
-                if !first && (start.elapsed() >= settings.time_limit || settings.cancelled()) {
+                if !first && (start.elapsed() >= time_limit || settings.cancelled()) {
                     // The deadline passed during the search: stop at the current point.
                     out_of_time = true;
                     break;

@@ -15,7 +15,7 @@ pub mod riccati;
 
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 pub use ipm::{Guess, Solution, Solver};
 
@@ -28,6 +28,9 @@ pub struct Settings {
     pub tolerance: f64,
     /// Wall-clock limit of one solve. Default 10 s.
     pub time_limit: Duration,
+    /// An absolute deadline shared by several solves (a sweep's budget): a solve stops at
+    /// whichever of it and `time_limit` comes first. Default none.
+    pub deadline: Option<Instant>,
     /// Cancellation flags: when any is set by another thread, the solve stops at its next
     /// iteration with [`Status::TimeLimit`] (or `feasible` if its best iterate is). Default none.
     pub cancel: Vec<Arc<AtomicBool>>,
@@ -39,6 +42,7 @@ impl Default for Settings {
             max_iterations: 1000,
             tolerance: 1e-9,
             time_limit: Duration::from_secs(10),
+            deadline: None,
             cancel: Vec::new(),
         }
     }
@@ -47,6 +51,14 @@ impl Default for Settings {
 impl Settings {
     /// Largest accepted iteration limit.
     pub const MAX_ITERATIONS: usize = 100_000;
+
+    /// The time limit of a solve that begins at `start`: `time_limit`, cut short by `deadline`.
+    pub fn limit_from(&self, start: Instant) -> Duration {
+        match self.deadline {
+            Some(d) => self.time_limit.min(d.saturating_duration_since(start)),
+            None => self.time_limit,
+        }
+    }
 
     /// Whether any cancellation flag is set.
     pub fn cancelled(&self) -> bool {
