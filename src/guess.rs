@@ -65,69 +65,155 @@ const SAMPLES: usize = 400;
 /// The Hermite path driven forwards (`reverse` false) or backwards, heading corrected to end at φ_F.
 fn hermite(problem: &Problem, reverse: bool, tangent: f64) -> (Path, f64) {
     let s = problem.spec();
-    let (p0, p1) = ([s.start.x, s.start.y], [s.goal.x, s.goal.y]);
-    let dist = ((p1[0] - p0[0]).powi(2) + (p1[1] - p0[1]).powi(2)).sqrt();
+    spline(
+        problem,
+        &[[s.start.x, s.start.y], [s.goal.x, s.goal.y]],
+        reverse,
+        tangent,
+    )
+}
+
+/// A piecewise cubic Hermite path through `points` (start first, goal last), driven forwards
+/// (`reverse` false) or backwards: tangents along the start and goal headings at the ends
+/// (`tangent` times the adjacent segment's length), Catmull-Rom tangents between. The heading
+/// follows the curve and is corrected linearly along it so that it ends at φ_F; the correction's
+/// size is returned with the path.
+fn spline(problem: &Problem, points: &[[f64; 2]], reverse: bool, tangent: f64) -> (Path, f64) {
+    let s = problem.spec();
+    let segments = points.len().saturating_sub(1).max(1);
+    let seg_len = |i: usize| {
+        let (a, b) = (points[i], points[(i + 1).min(points.len() - 1)]);
+        (b[0] - a[0]).hypot(b[1] - a[1])
+    };
     let sign = if reverse { -1.0 } else { 1.0 };
-    let m0 = [
-        sign * tangent * dist * s.start.heading.cos(),
-        sign * tangent * dist * s.start.heading.sin(),
-    ];
-    let m1 = [
-        sign * tangent * dist * s.goal.heading.cos(),
-        sign * tangent * dist * s.goal.heading.sin(),
-    ];
-    let mut pts = Vec::with_capacity(SAMPLES + 1);
-    let mut arc = Vec::with_capacity(SAMPLES + 1);
+    let last = points.len() - 1;
+    let tangents: Vec<[f64; 2]> = (0..points.len())
+        .map(|i| {
+            if i == 0 || i == last {
+                let (h, len) = if i == 0 {
+                    (s.start.heading, seg_len(0))
+                } else {
+                    (s.goal.heading, seg_len(last.saturating_sub(1)))
+                };
+                [
+                    sign * tangent * len * h.cos(),
+                    sign * tangent * len * h.sin(),
+                ]
+            } else {
+                [
+                    (points[i + 1][0] - points[i - 1][0]) / 2.0,
+                    (points[i + 1][1] - points[i - 1][1]) / 2.0,
+                ]
+            }
+        })
+        .collect();
+    let per = (SAMPLES / segments).max(1);
+    let mut pts = Vec::with_capacity(per * segments + 1);
+    let mut arc = Vec::with_capacity(per * segments + 1);
     let mut heading = s.start.heading;
     let mut prev: Option<[f64; 2]> = None;
     let mut length = 0.0;
-    for i in 0..=SAMPLES {
-        let t = i as f64 / SAMPLES as f64;
-        let (t2, t3) = (t * t, t * t * t);
-        let (h00, h10, h01, h11) = (
-            2.0 * t3 - 3.0 * t2 + 1.0,
-            t3 - 2.0 * t2 + t,
-            -2.0 * t3 + 3.0 * t2,
-            t3 - t2,
-        );
-        let (d00, d10, d01, d11) = (
-            6.0 * t2 - 6.0 * t,
-            3.0 * t2 - 4.0 * t + 1.0,
-            -6.0 * t2 + 6.0 * t,
-            3.0 * t2 - 2.0 * t,
-        );
-        let p = [
-            h00 * p0[0] + h10 * m0[0] + h01 * p1[0] + h11 * m1[0],
-            h00 * p0[1] + h10 * m0[1] + h01 * p1[1] + h11 * m1[1],
-        ];
-        let dp = [
-            d00 * p0[0] + d10 * m0[0] + d01 * p1[0] + d11 * m1[0],
-            d00 * p0[1] + d10 * m0[1] + d01 * p1[1] + d11 * m1[1],
-        ];
-        if dp[0].hypot(dp[1]) > 1e-12 * dist.max(1e-300) {
-            let dir = (sign * dp[1]).atan2(sign * dp[0]);
-            // Unwrap relative to the previous heading.
-            let mut d = dir - heading;
-            d -= (2.0 * PI) * ((d + PI) / (2.0 * PI)).floor();
-            heading += d;
+    for seg in 0..segments {
+        let (p0, p1) = (points[seg], points[(seg + 1).min(last)]);
+        let (m0, m1) = (tangents[seg], tangents[(seg + 1).min(last)]);
+        let scale = seg_len(seg).max(1e-300);
+        for i in usize::from(seg > 0)..=per {
+            let t = i as f64 / per as f64;
+            let (t2, t3) = (t * t, t * t * t);
+            let (h00, h10, h01, h11) = (
+                2.0 * t3 - 3.0 * t2 + 1.0,
+                t3 - 2.0 * t2 + t,
+                -2.0 * t3 + 3.0 * t2,
+                t3 - t2,
+            );
+            let (d00, d10, d01, d11) = (
+                6.0 * t2 - 6.0 * t,
+                3.0 * t2 - 4.0 * t + 1.0,
+                -6.0 * t2 + 6.0 * t,
+                3.0 * t2 - 2.0 * t,
+            );
+            let p = [
+                h00 * p0[0] + h10 * m0[0] + h01 * p1[0] + h11 * m1[0],
+                h00 * p0[1] + h10 * m0[1] + h01 * p1[1] + h11 * m1[1],
+            ];
+            let dp = [
+                d00 * p0[0] + d10 * m0[0] + d01 * p1[0] + d11 * m1[0],
+                d00 * p0[1] + d10 * m0[1] + d01 * p1[1] + d11 * m1[1],
+            ];
+            if dp[0].hypot(dp[1]) > 1e-12 * scale {
+                let dir = (sign * dp[1]).atan2(sign * dp[0]);
+                // Unwrap relative to the previous heading.
+                let mut d = dir - heading;
+                d -= (2.0 * PI) * ((d + PI) / (2.0 * PI)).floor();
+                heading += d;
+            }
+            if let Some(q) = prev {
+                length += (p[0] - q[0]).hypot(p[1] - q[1]);
+            }
+            prev = Some(p);
+            pts.push([p[0], p[1], heading]);
+            arc.push(length);
         }
-        if let Some(q) = prev {
-            length += (p[0] - q[0]).hypot(p[1] - q[1]);
-        }
-        prev = Some(p);
-        pts.push([p[0], p[1], heading]);
-        arc.push(length);
     }
     let extra = s.goal.heading - heading;
+    let count = pts.len().max(2) - 1;
     for (i, pt) in pts.iter_mut().enumerate() {
         let frac = if length > 0.0 {
             arc[i] / length
         } else {
-            i as f64 / SAMPLES as f64
+            i as f64 / count as f64
         };
         pt[2] += extra * frac;
     }
     (Path { pts, arc }, extra.abs())
+}
+
+/// Waypoints that pass each obstacle lying near the straight start–goal segment on one side:
+/// `side` +1 to the left of the direction of travel, −1 to the right. The start and the goal
+/// are the first and last; empty when no obstacle is near the segment.
+fn detour_waypoints(problem: &Problem, side: f64) -> Vec<[f64; 2]> {
+    let s = problem.spec();
+    let (p0, p1) = ([s.start.x, s.start.y], [s.goal.x, s.goal.y]);
+    let len = (p1[0] - p0[0]).hypot(p1[1] - p0[1]);
+    if len <= 0.0 {
+        return Vec::new();
+    }
+    let d = [(p1[0] - p0[0]) / len, (p1[1] - p0[1]) / len];
+    let n = [-d[1], d[0]];
+    let mut vias: Vec<(f64, [f64; 2])> = s
+        .obstacles
+        .iter()
+        .filter_map(|o| {
+            let r = problem.inflated_radius(o);
+            let rel = [o.x - p0[0], o.y - p0[1]];
+            let along = rel[0] * d[0] + rel[1] * d[1];
+            let across = rel[0] * n[0] + rel[1] * n[1];
+            let near = across.abs() < DETOUR_REACH * r && along > -r && along < len + r;
+            near.then(|| {
+                let off = side * DETOUR_OFFSET * r;
+                (along, [o.x + off * n[0], o.y + off * n[1]])
+            })
+        })
+        .collect();
+    if vias.is_empty() {
+        return Vec::new();
+    }
+    vias.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut pts = vec![p0];
+    pts.extend(vias.into_iter().map(|v| v.1));
+    pts.push(p1);
+    pts
+}
+
+/// An obstacle counts as near the segment when its centre is within this many inflated radii.
+const DETOUR_REACH: f64 = 1.5;
+/// Detour waypoints lie this many inflated radii from the obstacle's centre.
+const DETOUR_OFFSET: f64 = 1.4;
+
+/// Whether `problem` has obstacles near the straight start–goal segment, so that the
+/// [`DETOURS`] apply.
+pub fn detours_apply(problem: &Problem) -> bool {
+    !detour_waypoints(problem, 1.0).is_empty()
 }
 
 /// Turning on the spot from the start heading to the goal heading.
@@ -171,6 +257,8 @@ enum Shape {
     /// The straight segment with the wheels turning against each other at ±this speed (rad/s)
     /// in the states (not consistent with the dynamics).
     StraightSpin(f64),
+    /// A spline passing the obstacles near the straight segment on the left (+1) or right (−1).
+    Detour(f64),
 }
 
 /// How a guess is timed.
@@ -224,6 +312,13 @@ pub const RECIPES: &[Recipe] = &[
     recipe("hermite-moderate", Shape::Preferred, Timing::Pace(0.35)),
 ];
 
+/// Guesses passing the obstacles on either side, which the multi-start runs first when
+/// [`detours_apply`].
+pub const DETOURS: [Recipe; 2] = [
+    recipe("detour-left", Shape::Detour(1.0), Timing::Pace(0.5)),
+    recipe("detour-right", Shape::Detour(-1.0), Timing::Pace(0.5)),
+];
+
 /// The default initial guess for `problem`.
 pub fn default_guess(problem: &Problem) -> Guess {
     guess_from(problem, &RECIPES[0])
@@ -261,6 +356,14 @@ pub fn guess_from(problem: &Problem, recipe: &Recipe) -> Guess {
         Shape::Tangent(t) => {
             let reverse = preferred().1;
             guess_along(problem, &hermite(problem, reverse, t).0, pace)
+        }
+        Shape::Detour(side) => {
+            let points = detour_waypoints(problem, side);
+            if points.is_empty() {
+                return guess_along(problem, &preferred().0, pace);
+            }
+            let reverse = preferred().1;
+            guess_along(problem, &spline(problem, &points, reverse, TANGENT).0, pace)
         }
         Shape::Straight => at_rest(problem, &straight(problem), recipe.timing, 0.0),
         Shape::StraightSpin(w) => at_rest(problem, &straight(problem), recipe.timing, w),

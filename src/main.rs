@@ -9,7 +9,9 @@ fn main() -> ExitCode {
             print!("{}", wheelopt::api::openapi::document());
             Ok(())
         }
-        Command::Solve { file } => cli::solve_file(&file).map(|out| println!("{out}")),
+        Command::Solve { file, overrides } => {
+            cli::solve_file(&file, &overrides).map(|out| println!("{out}"))
+        }
         Command::Sweep { file } => cli::sweep_file(&file).map(|out| println!("{out}")),
         Command::Plot { file, output } => cli::plot_file(&file).and_then(|svg| match output {
             Some(path) => {

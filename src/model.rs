@@ -11,7 +11,29 @@
 //! V = [[0, c φ̇], [−c φ̇, 0]] with c = r² m_c d / (2b) and φ̇ = r (v_R − v_L) / (2b).
 #![allow(non_snake_case)]
 
+use crate::jet::Scalar;
 use nalgebra::{Matrix2, SMatrix, Vector2};
+
+/// How one sampling period of the dynamics is discretized, in the NLP and in its re-simulation.
+/// The heading and wheel speeds are exact under constant u with either (they are polynomials in
+/// time); the methods differ in the position.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Discretization {
+    /// The paper's 2nd-order Taylor step f_D (eq. 7), the default.
+    #[default]
+    Taylor2,
+    /// The classical Runge-Kutta method on ẋ = f(x) + g u with this many equal substeps per
+    /// period (1 to [`MAX_SUBSTEPS`]).
+    Rk4 {
+        /// Substeps per sampling period.
+        substeps: usize,
+    },
+}
+
+/// Most RK4 substeps per period.
+pub const MAX_SUBSTEPS: usize = 32;
+/// Default RK4 substeps per period.
+pub const DEFAULT_SUBSTEPS: usize = 4;
 
 /// Full robot state (x, y, φ, θ_R, θ_L, v_R, v_L) of eq. (2).
 pub type State = [f64; 7];
@@ -181,6 +203,102 @@ impl Robot {
         ]
     }
 
+    /// One step of `disc` from `x` under `u` for `ts`: [`Robot::step`] for Taylor2; for RK4 the
+    /// position of [`Robot::offsets`] and the exact heading, wheel angles and speeds.
+    pub fn advance(&self, x: &State, u: [f64; 2], ts: f64, disc: Discretization) -> State {
+        let mut next = self.step(x, u, ts);
+        if let Discretization::Rk4 { .. } = disc {
+            let d = self.offsets(disc, x[2], x[5], x[6], u[0], u[1], ts, &mut []);
+            next[0] = x[0] + d[0];
+            next[1] = x[1] + d[1];
+        }
+        next
+    }
+
+    /// The change of position over `tau` from heading φ and wheel speeds (v_R, v_L) under constant
+    /// (u_R, u_L), by the 2nd-order Taylor formula of f_D.
+    #[allow(clippy::too_many_arguments)]
+    pub fn taylor2_offset<S: Scalar>(&self, phi: S, vr: S, vl: S, ur: S, ul: S, tau: S) -> [S; 2] {
+        let (r, b) = (self.r(), self.b());
+        let (s, c) = phi.sin_cos();
+        let t2 = tau * tau;
+        let along = (tau * (vr + vl)).scale(r / 2.0) + (t2 * (ur + ul)).scale(r / 4.0);
+        let lateral = (t2 * (vr + vl) * (vr - vl)).scale(r * r / (8.0 * b));
+        [along * c - lateral * s, along * s + lateral * c]
+    }
+
+    /// One RK4 substep of length `h` of the reduced state (x, y, φ, v_R, v_L).
+    fn rk4_substep<S: Scalar>(&self, z: [S; 5], ur: S, ul: S, h: S) -> [S; 5] {
+        let (r, b) = (self.r(), self.b());
+        let flow = |z: &[S; 5]| -> [S; 5] {
+            let (s, c) = z[2].sin_cos();
+            let v = (z[3] + z[4]).scale(r / 2.0);
+            [v * c, v * s, (z[3] - z[4]).scale(r / (2.0 * b)), ur, ul]
+        };
+        let axpy =
+            |z: &[S; 5], k: &[S; 5], a: S| -> [S; 5] { std::array::from_fn(|i| z[i] + a * k[i]) };
+        let half = h.scale(0.5);
+        let k1 = flow(&z);
+        let k2 = flow(&axpy(&z, &k1, half));
+        let k3 = flow(&axpy(&z, &k2, half));
+        let k4 = flow(&axpy(&z, &k3, h));
+        let sixth = h.scale(1.0 / 6.0);
+        std::array::from_fn(|i| z[i] + sixth * (k1[i] + (k2[i] + k3[i]).scale(2.0) + k4[i]))
+    }
+
+    /// The change of position over one period `ts` by `disc`, from heading φ and wheel speeds
+    /// (v_R, v_L) under constant (u_R, u_L). When `checks` is not empty it also receives the
+    /// change of position at the fractions j/m of the period, j = 0..m with m = `checks.len()`:
+    /// for Taylor2 the Taylor step of that length; for RK4 one RK4 step from the last substep
+    /// boundary before it (shorter than a substep).
+    #[allow(clippy::too_many_arguments)]
+    pub fn offsets<S: Scalar>(
+        &self,
+        disc: Discretization,
+        phi: S,
+        vr: S,
+        vl: S,
+        ur: S,
+        ul: S,
+        ts: S,
+        checks: &mut [[S; 2]],
+    ) -> [S; 2] {
+        let m = checks.len();
+        match disc {
+            Discretization::Taylor2 => {
+                for (j, c) in checks.iter_mut().enumerate() {
+                    *c = if j == 0 {
+                        [S::cst(0.0), S::cst(0.0)]
+                    } else {
+                        self.taylor2_offset(phi, vr, vl, ur, ul, ts.scale(j as f64 / m as f64))
+                    };
+                }
+                self.taylor2_offset(phi, vr, vl, ur, ul, ts)
+            }
+            Discretization::Rk4 { substeps } => {
+                let n = substeps.max(1);
+                let h = ts.scale(1.0 / n as f64);
+                let mut z = [S::cst(0.0), S::cst(0.0), phi, vr, vl];
+                let mut j = 0;
+                for i in 0..n {
+                    // Checkpoints j/m in [i/n, (i+1)/n).
+                    while j < m && j * n < (i + 1) * m {
+                        let frac = j as f64 / m as f64 - i as f64 / n as f64;
+                        checks[j] = if frac == 0.0 {
+                            [z[0], z[1]]
+                        } else {
+                            let d = self.rk4_substep(z, ur, ul, ts.scale(frac));
+                            [d[0], d[1]]
+                        };
+                        j += 1;
+                    }
+                    z = self.rk4_substep(z, ur, ul, h);
+                }
+                [z[0], z[1]]
+            }
+        }
+    }
+
     /// The paper's A(x, T_s) of eq. (7), literally.
     pub fn paper_A(&self, x: &State, ts: f64) -> SMatrix<f64, 7, 7> {
         let (r, b) = (self.r(), self.b());
@@ -325,6 +443,30 @@ mod tests {
             let d2 = (fp[i] - fm[i]) / (2.0 * h);
             let taylor = x[i] + ts * f[i] + ts * ts / 2.0 * d2;
             assert!((taylor - step[i]).abs() < 1e-8, "row {i}");
+        }
+    }
+
+    #[test]
+    fn rk4_discretization_is_the_classical_method_on_the_flow() {
+        let robot = Robot::new(RobotParams::default());
+        let x = [1.0, -2.0, 0.7, 0.3, -0.1, 1.3, 0.4];
+        let (u, ts) = ([0.5, -0.8], 1.7);
+        for n in [1, 3, 4, 10] {
+            let disc = Discretization::Rk4 { substeps: n };
+            let ours = robot.advance(&x, u, ts, disc);
+            let classic = robot.integrate(&x, u, ts, n);
+            for i in 0..7 {
+                assert!((ours[i] - classic[i]).abs() < 1e-12, "n = {n}, entry {i}");
+            }
+            // Checkpoints: the motion at fractions j/10 of the period, each within one RK4 step
+            // of length below a substep from the last substep boundary.
+            let mut checks = [[0.0; 2]; 10];
+            robot.offsets(disc, x[2], x[5], x[6], u[0], u[1], ts, &mut checks);
+            for (j, c) in checks.iter().enumerate() {
+                let exact = robot.integrate(&x, u, ts * j as f64 / 10.0, 64);
+                let err = (x[0] + c[0] - exact[0]).hypot(x[1] + c[1] - exact[1]);
+                assert!(err < 1e-3 / (n * n) as f64, "n = {n}, j = {j}: {err}");
+            }
         }
     }
 

@@ -19,7 +19,7 @@
 //! are neither, the lower constraint violation), then the lower start index. Every start is itself
 //! deterministic, so the same request gives the same plan bit for bit, whatever the thread count
 //! or the load — unless the time limit or a cancellation cuts a start short.
-use crate::guess::{RECIPES, Recipe, guess_from};
+use crate::guess::{DETOURS, RECIPES, Recipe, detours_apply, guess_from};
 use crate::plan::{self, Plan, StartsReport};
 use crate::problem::Problem;
 use crate::solver::ipm::{NEIGHBOUR_MU_INIT, SettingsError};
@@ -235,6 +235,19 @@ pub fn solve(
         time_limit: (limit - post_solve_reserve(limit)).max(Duration::from_micros(1)),
         ..settings.clone()
     };
+    if problem.blocked().is_some() {
+        // The start or the goal lies inside an inflated obstacle: no plan can exist.
+        let issues = settings.problems();
+        if !issues.is_empty() {
+            return Err(SettingsError(issues));
+        }
+        let g = crate::guess::default_guess(problem);
+        let u: Vec<[f64; 2]> = g.u.iter().map(|c| [c[0], c[1]]).collect();
+        let ts: Vec<f64> = g.u.iter().map(|c| c[2]).collect();
+        let mut p = plan::from_controls(problem, &u, &ts, Status::Infeasible);
+        p.solver.solve_time = started.elapsed();
+        return Ok(p);
+    }
     if !problem.spec().goal_heading_wrap {
         return solve_fixed(problem, settings, strategy);
     }
@@ -281,11 +294,18 @@ fn solve_fixed(
         return Err(SettingsError(issues));
     }
     let started = Instant::now();
-    let family: Vec<Start> = FAMILY
+    // With obstacles across the way, the guesses passing them on either side come first.
+    let detours: &[Recipe] = if detours_apply(problem) {
+        &DETOURS
+    } else {
+        &[]
+    };
+    let family: Vec<Start> = detours
         .iter()
+        .map(Start::Recipe)
+        .chain(FAMILY.iter().copied())
         .filter(|s| s.applies(problem))
         .take(strategy.family_count())
-        .copied()
         .collect();
     let mut names: Vec<String> = Vec::new();
     let mut results: Vec<Option<Plan>> = Vec::new();

@@ -4,8 +4,8 @@
 //! Everything reported is computed from `u` and `ts` alone, by running the discrete model, so the
 //! numbers describe the plan a robot would execute, not the solver's multiple-shooting iterate.
 use crate::guess::default_guess;
-use crate::model::State;
-use crate::problem::{KineticEnergy, Problem};
+use crate::model::{Discretization, State};
+use crate::problem::{CHECKS_PER_STEP, KineticEnergy, Problem};
 use crate::solver::ipm::SettingsError;
 use crate::solver::{Guess, Settings, Solver, Status};
 use std::time::Duration;
@@ -60,34 +60,59 @@ pub struct Fidelity {
     pub heading_error: f64,
 }
 
-/// RK4 substeps per step of the fidelity check (with T_s ≤ 2 s, substeps of at most 0.125 s keep
-/// the integration error orders of magnitude below the Taylor model's).
-pub const FIDELITY_SUBSTEPS: usize = 16;
+/// RK4 substeps per step of the fidelity check with the Taylor model: 20, as 2 in each tenth of
+/// the period (with T_s ≤ 2 s, substeps of at most 0.1 s keep the integration error orders of
+/// magnitude below the Taylor model's). With the RK4 model of n substeps, 8n rounded up to tenths.
+pub const FIDELITY_SUBSTEPS: usize = 20;
 
-/// The fidelity of controls `u`, `ts` from `x0` against the discrete final state `planned`.
+/// Substeps per tenth of a period of the accurate integration behind [`Fidelity`].
+fn fidelity_substeps(problem: &Problem) -> usize {
+    let per_step = match problem.spec().discretization {
+        Discretization::Taylor2 => FIDELITY_SUBSTEPS,
+        Discretization::Rk4 { substeps } => FIDELITY_SUBSTEPS.max(8 * substeps),
+    };
+    per_step.div_ceil(CHECKS_PER_STEP)
+}
+
+/// The fidelity of controls `u`, `ts` from `x0` against the discrete final state `planned`, and
+/// the smallest obstacle margin (distance from the robot's centre to each obstacle's centre less
+/// radius and clearance) of that accurately integrated motion, sampled ten times a period (`None`
+/// without obstacles).
 pub fn fidelity(
     problem: &Problem,
     x0: &State,
     u: &[[f64; 2]],
     ts: &[f64],
     planned: &State,
-) -> Fidelity {
+) -> (Fidelity, Option<f64>) {
     let robot = problem.robot();
+    let spec = problem.spec();
+    let sub = fidelity_substeps(problem);
     let mut x = *x0;
+    let mut margin = (!spec.obstacles.is_empty()).then_some(f64::INFINITY);
     for (uk, &tk) in u.iter().zip(ts) {
-        x = robot.integrate(&x, *uk, tk, FIDELITY_SUBSTEPS);
+        for _ in 0..CHECKS_PER_STEP {
+            x = robot.integrate(&x, *uk, tk / CHECKS_PER_STEP as f64, sub);
+            if let Some(m) = margin.as_mut() {
+                *m = m.min(problem.obstacle_margin(x[0], x[1]));
+            }
+        }
     }
     let f = Fidelity {
         position_error: (x[0] - planned[0]).hypot(x[1] - planned[1]),
         heading_error: (x[2] - planned[2]).abs(),
     };
+    let margin = margin.map(|m| if m.is_nan() { f64::NEG_INFINITY } else { m });
     if f.position_error.is_finite() && f.heading_error.is_finite() {
-        f
+        (f, margin)
     } else {
-        Fidelity {
-            position_error: f64::INFINITY,
-            heading_error: f64::INFINITY,
-        }
+        (
+            Fidelity {
+                position_error: f64::INFINITY,
+                heading_error: f64::INFINITY,
+            },
+            margin,
+        )
     }
 }
 
@@ -131,6 +156,9 @@ pub struct Plan {
     pub goal_heading: f64,
     /// The discrete model's accuracy over this plan.
     pub fidelity: Fidelity,
+    /// With obstacles, the smallest margin of the accurately integrated motion (see
+    /// [`fidelity`]), m: negative when it enters an inflated obstacle.
+    pub obstacle_margin: Option<f64>,
     /// Solver report.
     pub solver: SolverReport,
 }
@@ -160,7 +188,8 @@ pub struct Evaluation {
 /// `plan` with its [`Fidelity`] computed (an RK4 integration of the whole plan).
 pub fn with_fidelity(problem: &Problem, mut plan: Plan) -> Plan {
     if let (Some(first), Some(last)) = (plan.trajectory.first(), plan.trajectory.last()) {
-        plan.fidelity = fidelity(problem, &first.state, &plan.u, &plan.ts, &last.state);
+        (plan.fidelity, plan.obstacle_margin) =
+            fidelity(problem, &first.state, &plan.u, &plan.ts, &last.state);
     }
     plan
 }
@@ -205,7 +234,25 @@ pub fn evaluate(problem: &Problem, u: &[[f64; 2]], ts: &[f64]) -> Evaluation {
                 .max(over(uk[1], a.min, a.max));
         }
         torque.push(tau);
-        x = robot.step(&x, *uk, tk);
+        if !spec.obstacles.is_empty() {
+            // The planning model's motion at the checkpoints (the sample itself but at k = 0).
+            let mut checks = [[0.0; 2]; CHECKS_PER_STEP];
+            robot.offsets(
+                spec.discretization,
+                x[2],
+                x[5],
+                x[6],
+                uk[0],
+                uk[1],
+                tk,
+                &mut checks,
+            );
+            let first = usize::from(trajectory.len() == 1);
+            for c in &checks[first..] {
+                viol = viol.max(-problem.obstacle_margin(x[0] + c[0], x[1] + c[1]));
+            }
+        }
+        x = robot.advance(&x, *uk, tk, spec.discretization);
         t += tk;
         if let Some(s) = spec.wheel_speed {
             viol = viol
@@ -222,6 +269,9 @@ pub fn evaluate(problem: &Problem, u: &[[f64; 2]], ts: &[f64]) -> Evaluation {
         v,
         omega: w,
     };
+    if !spec.obstacles.is_empty() {
+        viol = viol.max(-problem.obstacle_margin(x[0], x[1]));
+    }
     viol = viol
         .max(terminal_error.x.abs() - spec.tol_position)
         .max(terminal_error.y.abs() - spec.tol_position)
@@ -272,6 +322,7 @@ pub fn reweighted(problem: &Problem, plan: &Plan) -> Plan {
         |_| plan.solver.clone(),
     );
     p.fidelity = plan.fidelity;
+    p.obstacle_margin = plan.obstacle_margin;
     p
 }
 
@@ -297,6 +348,7 @@ fn assemble(
         trajectory: ev.trajectory,
         terminal_error: ev.terminal_error,
         fidelity: ev.fidelity,
+        obstacle_margin: None,
         goal_heading: problem.spec().goal.heading,
         solver,
     }

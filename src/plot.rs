@@ -137,14 +137,25 @@ fn top_view(
     let xs = plan.trajectory.iter().map(|s| s.state[0]);
     let ys = plan.trajectory.iter().map(|s| s.state[1]);
     let reach = b * 1.5;
+    // Obstacles count by their inflated extent.
+    let ox = spec.obstacles.iter().flat_map(|o| {
+        let r = problem.inflated_radius(o);
+        [o.x - r, o.x + r]
+    });
+    let oy = spec.obstacles.iter().flat_map(|o| {
+        let r = problem.inflated_radius(o);
+        [o.y - r, o.y + r]
+    });
     let (mut x0, mut x1) = padded(
         xs.chain([spec.start.x, spec.goal.x])
-            .flat_map(|v| [v - reach, v + reach]),
+            .flat_map(|v| [v - reach, v + reach])
+            .chain(ox),
         1.0,
     );
     let (mut y0, mut y1) = padded(
         ys.chain([spec.start.y, spec.goal.y])
-            .flat_map(|v| [v - reach, v + reach]),
+            .flat_map(|v| [v - reach, v + reach])
+            .chain(oy),
         1.0,
     );
     // Equal scale on both axes: the plotting area is about 690 × 540 px.
@@ -182,6 +193,37 @@ fn top_view(
         .light_line_style(WHITE.mix(0.0))
         .draw()
         .map_err(err)?;
+    // Obstacles (filled) and their radius plus clearance (outline).
+    let circle = |x: f64, y: f64, r: f64| -> Vec<(f64, f64)> {
+        (0..=64)
+            .map(|i| {
+                let a = i as f64 / 64.0 * std::f64::consts::TAU;
+                (x + r * a.cos(), y + r * a.sin())
+            })
+            .collect()
+    };
+    if !spec.obstacles.is_empty() {
+        chart
+            .draw_series(
+                spec.obstacles
+                    .iter()
+                    .map(|o| Polygon::new(circle(o.x, o.y, o.radius), GREY.mix(0.5).filled())),
+            )
+            .map_err(err)?
+            .label("obstacle")
+            .legend(|(x, y)| Circle::new((x + 10, y), 5, GREY.mix(0.5).filled()));
+        if spec.clearance > 0.0 {
+            chart
+                .draw_series(
+                    spec.obstacles.iter().map(|o| {
+                        PathElement::new(circle(o.x, o.y, problem.inflated_radius(o)), GREY)
+                    }),
+                )
+                .map_err(err)?
+                .label(format!("obstacle + clearance {} m", spec.clearance))
+                .legend(|(x, y)| Circle::new((x + 10, y), 5, GREY));
+        }
+    }
     let label = format!(
         "path (α = {}, β = {})",
         spec.energy_weight, spec.time_weight

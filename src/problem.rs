@@ -18,7 +18,8 @@
 //! recovered when the plan is re-simulated with the full f_D (see [`crate::plan`]).
 #![allow(non_snake_case)]
 
-use crate::model::{Robot, RobotParams};
+use crate::jet::{Dual, Jet, NV, Scalar};
+use crate::model::{Discretization, MAX_SUBSTEPS, Robot, RobotParams};
 use crate::solver::ocp::{HessZ, NX, Ocp, StageEval, TerminalEval, VecU, VecX, VecZ};
 use nalgebra::SMatrix;
 
@@ -28,6 +29,24 @@ pub const MAX_STEPS: usize = 2000;
 pub const MAX_MAGNITUDE: f64 = 1e6;
 /// Largest magnitude accepted for headings (rad).
 pub const MAX_HEADING: f64 = 1e9;
+/// Most obstacles in one problem.
+pub const MAX_OBSTACLES: usize = 32;
+/// Largest obstacles × steps: each obstacle adds [`CHECKS_PER_STEP`] constraints per step.
+pub const MAX_OBSTACLE_STEPS: usize = 4000;
+/// Points per step at which the motion must clear every obstacle: the sample itself and the
+/// positions at fractions 1/10, …, 9/10 of the period (the motion between samples).
+pub const CHECKS_PER_STEP: usize = 10;
+
+/// A circular obstacle; the robot's centre must stay `radius + clearance` away from its centre.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Obstacle {
+    /// Centre x (m).
+    pub x: f64,
+    /// Centre y (m).
+    pub y: f64,
+    /// Radius (m), > 0.
+    pub radius: f64,
+}
 
 /// A planar pose.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -99,6 +118,13 @@ pub struct ProblemSpec {
     pub wheel_acceleration: Option<Interval>,
     /// Optional bounds on each wheel speed ν (rad/s). Default none.
     pub wheel_speed: Option<Interval>,
+    /// Circular obstacles to keep clear of, at every sample and between samples (see
+    /// [`CHECKS_PER_STEP`]). Default none.
+    pub obstacles: Vec<Obstacle>,
+    /// The robot's own radius (m), added to every obstacle's. Default 0.
+    pub clearance: f64,
+    /// How the dynamics are discretized over a period. Default the paper's Taylor step.
+    pub discretization: Discretization,
 }
 
 impl Default for ProblemSpec {
@@ -128,6 +154,9 @@ impl Default for ProblemSpec {
             wheel_acceleration: None,
             wheel_speed: None,
             goal_heading_wrap: false,
+            obstacles: Vec::new(),
+            clearance: 0.0,
+            discretization: Discretization::Taylor2,
         }
     }
 }
@@ -273,6 +302,38 @@ impl Problem {
                 }
             }
         }
+        if spec.obstacles.len() > MAX_OBSTACLES {
+            c.fail(
+                "obstacles",
+                format!(
+                    "at most {MAX_OBSTACLES} obstacles, got {}",
+                    spec.obstacles.len()
+                ),
+            );
+        } else if spec.obstacles.len() * spec.steps > MAX_OBSTACLE_STEPS {
+            c.fail(
+                "obstacles",
+                format!(
+                    "obstacles × steps must be at most {MAX_OBSTACLE_STEPS}, got {} × {}",
+                    spec.obstacles.len(),
+                    spec.steps
+                ),
+            );
+        }
+        for (i, o) in spec.obstacles.iter().enumerate().take(MAX_OBSTACLES) {
+            c.range(&format!("obstacles[{i}].x"), o.x, -m, m);
+            c.range(&format!("obstacles[{i}].y"), o.y, -m, m);
+            c.positive(&format!("obstacles[{i}].radius"), o.radius, m);
+        }
+        c.range("clearance", spec.clearance, 0.0, m);
+        if let Discretization::Rk4 { substeps } = spec.discretization
+            && !(1..=MAX_SUBSTEPS).contains(&substeps)
+        {
+            c.fail(
+                "discretization.substeps",
+                format!("must be between 1 and {MAX_SUBSTEPS}, got {substeps}"),
+            );
+        }
         c.finish()?;
         let robot = Robot::new(spec.robot);
         let peak = spec.energy_weight.max(spec.time_weight);
@@ -307,6 +368,70 @@ impl Problem {
     /// settings and equal solver weights are the same NLP.
     pub fn solver_weights(&self) -> (f64, f64) {
         self.weights
+    }
+
+    /// The radius the robot's centre must keep from obstacle `o`'s centre: its radius plus the
+    /// clearance.
+    pub fn inflated_radius(&self, o: &Obstacle) -> f64 {
+        o.radius + self.spec.clearance
+    }
+
+    /// The smallest margin of position (x, y) over the obstacles: distance to the centre less
+    /// radius and clearance (m); +∞ without obstacles.
+    pub fn obstacle_margin(&self, x: f64, y: f64) -> f64 {
+        self.spec
+            .obstacles
+            .iter()
+            .map(|o| (x - o.x).hypot(y - o.y) - self.inflated_radius(o))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Why no plan can clear the obstacles, when that is plain from the geometry: the start
+    /// inside an inflated obstacle, or every final position the tolerance allows inside one.
+    pub fn blocked(&self) -> Option<String> {
+        let s = &self.spec;
+        for (i, o) in s.obstacles.iter().enumerate() {
+            let r = self.inflated_radius(o);
+            if (s.start.x - o.x).hypot(s.start.y - o.y) < r {
+                return Some(format!(
+                    "the start lies within obstacles[{i}] (radius plus clearance {r} m)"
+                ));
+            }
+            if (s.goal.x - o.x).hypot(s.goal.y - o.y) + s.tol_position * 2f64.sqrt() < r {
+                return Some(format!(
+                    "the goal lies within obstacles[{i}] (radius plus clearance {r} m)"
+                ));
+            }
+        }
+        None
+    }
+
+    /// Obstacle checkpoints of stage k: the sample itself is not one at k = 0 (it is the start).
+    fn checks_at(&self, k: usize) -> usize {
+        CHECKS_PER_STEP - usize::from(k == 0)
+    }
+
+    /// The change of position over the step from (x, u), and at the checkpoints j/10 of the
+    /// period when `checks` is not empty, by the problem's discretization, as jets or duals
+    /// (`var(value, index)` makes variable `index` of (φ, v_R, v_L, u_R, u_L, T_s)).
+    fn offset_jets<S: Scalar>(
+        &self,
+        x: &VecX,
+        u: &VecU,
+        var: impl Fn(f64, usize) -> S,
+        checks: &mut [[S; 2]],
+    ) -> [S; 2] {
+        let v = |i: usize, val: f64| var(val, i);
+        self.robot.offsets(
+            self.spec.discretization,
+            v(0, x[2]),
+            v(1, x[3]),
+            v(2, x[4]),
+            v(3, u[0]),
+            v(4, u[1]),
+            v(5, u[2]),
+            checks,
+        )
     }
 
     /// Factor by which the solver's objective differs from z(N): 1/max(α, β) (1 when both are 0).
@@ -458,26 +583,29 @@ impl Ocp for Problem {
         (lo, hi)
     }
 
-    fn stage_constraint_count(&self, _k: usize) -> usize {
-        2
+    fn stage_constraint_count(&self, k: usize) -> usize {
+        2 + self.spec.obstacles.len() * self.checks_at(k)
     }
 
     fn terminal_constraint_count(&self) -> usize {
-        2
+        2 + self.spec.obstacles.len()
     }
 
     fn constraint_bounds(&self, k: usize, lo: &mut [f64], hi: &mut [f64]) {
         let s = &self.spec;
         if k == s.steps {
-            lo.fill(-s.tol_velocity);
-            hi.fill(s.tol_velocity);
+            lo[..2].fill(-s.tol_velocity);
+            hi[..2].fill(s.tol_velocity);
         } else {
-            lo.fill(s.torque.min);
-            hi.fill(s.torque.max);
+            lo[..2].fill(s.torque.min);
+            hi[..2].fill(s.torque.max);
         }
+        // Obstacles: squared distance over squared inflated radius at least 1.
+        lo[2..].fill(1.0);
+        hi[2..].fill(f64::INFINITY);
     }
 
-    fn eval_stage(&self, _k: usize, x: &VecX, u: &VecU, out: &mut StageEval) {
+    fn eval_stage(&self, k: usize, x: &VecX, u: &VecU, out: &mut StageEval) {
         let (r, b) = (self.robot.r(), self.robot.b());
         let (phi, vr, vl) = (x[2], x[3], x[4]);
         let (ur, ul, ts) = (u[0], u[1], u[2]);
@@ -533,6 +661,40 @@ impl Ocp for Problem {
         out.g[1] = tau[1];
         out.jg[0] = dtau[0];
         out.jg[1] = dtau[1];
+
+        let rk4 = self.spec.discretization != Discretization::Taylor2;
+        let obstacles = !self.spec.obstacles.is_empty();
+        if !(rk4 || obstacles) {
+            return;
+        }
+        let mut checks = [[Dual::cst(0.0); 2]; CHECKS_PER_STEP];
+        let m = if obstacles { CHECKS_PER_STEP } else { 0 };
+        let d = self.offset_jets(x, u, Dual::var, &mut checks[..m]);
+        if rk4 {
+            for row in 0..2 {
+                f[row] = x[row] + d[row].v;
+                for i in 0..NV {
+                    jf[(row, 2 + i)] = d[row].g[i];
+                }
+            }
+        }
+        let first = CHECKS_PER_STEP - self.checks_at(k);
+        let mut idx = 2;
+        for o in &self.spec.obstacles {
+            let r2 = self.inflated_radius(o).powi(2);
+            for c in &checks[first..] {
+                let (dx, dy) = (x[0] + c[0].v - o.x, x[1] + c[1].v - o.y);
+                out.g[idx] = (dx * dx + dy * dy) / r2;
+                let jg = &mut out.jg[idx];
+                jg.fill(0.0);
+                jg[0] = 2.0 * dx / r2;
+                jg[1] = 2.0 * dy / r2;
+                for i in 0..NV {
+                    jg[2 + i] = 2.0 * (dx * c[0].g[i] + dy * c[1].g[i]) / r2;
+                }
+                idx += 1;
+            }
+        }
     }
 
     fn eval_terminal(&self, x: &VecX, out: &mut TerminalEval) {
@@ -542,11 +704,17 @@ impl Ocp for Problem {
         out.g[1] = w;
         out.jg[0] = VecX::new(0.0, 0.0, 0.0, r / 2.0, r / 2.0);
         out.jg[1] = VecX::new(0.0, 0.0, 0.0, r / (2.0 * b), -r / (2.0 * b));
+        for (i, o) in self.spec.obstacles.iter().enumerate() {
+            let r2 = self.inflated_radius(o).powi(2);
+            let (dx, dy) = (x[0] - o.x, x[1] - o.y);
+            out.g[2 + i] = (dx * dx + dy * dy) / r2;
+            out.jg[2 + i] = VecX::new(2.0 * dx / r2, 2.0 * dy / r2, 0.0, 0.0, 0.0);
+        }
     }
 
     fn stage_hessian(
         &self,
-        _k: usize,
+        k: usize,
         x: &VecX,
         u: &VecU,
         sigma: f64,
@@ -563,17 +731,6 @@ impl Ocp for Problem {
         let t2 = ts * ts;
         h.fill(0.0);
 
-        // λ_x f_x + λ_y f_y = λ·p + a1 P + a2 Q with P = λ_x cos φ + λ_y sin φ, Q = −λ_x sin φ + λ_y cos φ.
-        let p = lambda[0] * cs + lambda[1] * sn;
-        let q = -lambda[0] * sn + lambda[1] * cs;
-        let (a1, a2, da1, da2) = self.displacement(x, u);
-        h[(2, 2)] = -(a1 * p + a2 * q);
-        for j in 3..8 {
-            let v = da1[j] * q - da2[j] * p;
-            h[(2, j)] = v;
-            h[(j, 2)] = v;
-        }
-        // Second derivatives of a1 (times P) and a2 (times Q) over (v_R, v_L, u_R, u_L, T_s).
         fn sym_add(h: &mut HessZ, i: usize, j: usize, v: f64) {
             h[(i, j)] += v;
             if i != j {
@@ -585,17 +742,71 @@ impl Ocp for Problem {
                 sym_add(h, $i, $j, $v)
             };
         }
-        add!(
-            7,
-            7,
-            p * r / 2.0 * usum + q * 2.0 * k2 * (vr * vr - vl * vl)
-        );
-        add!(7, 3, p * r / 2.0 + q * 4.0 * k2 * ts * vr);
-        add!(7, 4, p * r / 2.0 - q * 4.0 * k2 * ts * vl);
-        add!(7, 5, p * r / 2.0 * ts);
-        add!(7, 6, p * r / 2.0 * ts);
-        add!(3, 3, q * 2.0 * k2 * t2);
-        add!(4, 4, -q * 2.0 * k2 * t2);
+        let rk4 = self.spec.discretization != Discretization::Taylor2;
+        let obstacles = !self.spec.obstacles.is_empty();
+        if rk4 || obstacles {
+            let mut checks = [[Jet::cst(0.0); 2]; CHECKS_PER_STEP];
+            let m = if obstacles { CHECKS_PER_STEP } else { 0 };
+            let d = self.offset_jets(x, u, Jet::var, &mut checks[..m]);
+            if rk4 {
+                // λ_x Δx + λ_y Δy over (φ, v_R, v_L, u_R, u_L, T_s).
+                for i in 0..NV {
+                    for c in 0..NV {
+                        h[(2 + i, 2 + c)] +=
+                            lambda[0] * d[0].hess(i, c) + lambda[1] * d[1].hess(i, c);
+                    }
+                }
+            }
+            let first = CHECKS_PER_STEP - self.checks_at(k);
+            let mut idx = 2;
+            for o in &self.spec.obstacles {
+                let r2 = self.inflated_radius(o).powi(2);
+                for c in &checks[first..] {
+                    let w = 2.0 * y[idx] / r2;
+                    idx += 1;
+                    if w == 0.0 {
+                        continue;
+                    }
+                    let (dx, dy) = (x[0] + c[0].v - o.x, x[1] + c[1].v - o.y);
+                    h[(0, 0)] += w;
+                    h[(1, 1)] += w;
+                    for i in 0..NV {
+                        add!(0, 2 + i, w * c[0].g[i]);
+                        add!(1, 2 + i, w * c[1].g[i]);
+                        for q in 0..NV {
+                            h[(2 + i, 2 + q)] += w
+                                * (c[0].g[i] * c[0].g[q]
+                                    + c[1].g[i] * c[1].g[q]
+                                    + dx * c[0].hess(i, q)
+                                    + dy * c[1].hess(i, q));
+                        }
+                    }
+                }
+            }
+        }
+
+        // λ_x f_x + λ_y f_y = λ·p + a1 P + a2 Q with P = λ_x cos φ + λ_y sin φ, Q = −λ_x sin φ + λ_y cos φ.
+        let p = lambda[0] * cs + lambda[1] * sn;
+        let q = -lambda[0] * sn + lambda[1] * cs;
+        if !rk4 {
+            let (a1, a2, da1, da2) = self.displacement(x, u);
+            h[(2, 2)] += -(a1 * p + a2 * q);
+            for j in 3..8 {
+                add!(2, j, da1[j] * q - da2[j] * p);
+            }
+            // Second derivatives of a1 (times P) and a2 (times Q) over (v_R, v_L, u_R, u_L, T_s).
+            add!(
+                7,
+                7,
+                p * r / 2.0 * usum + q * 2.0 * k2 * (vr * vr - vl * vl)
+            );
+            add!(7, 3, p * r / 2.0 + q * 4.0 * k2 * ts * vr);
+            add!(7, 4, p * r / 2.0 - q * 4.0 * k2 * ts * vl);
+            add!(7, 5, p * r / 2.0 * ts);
+            add!(7, 6, p * r / 2.0 * ts);
+            add!(3, 3, q * 2.0 * k2 * t2);
+            add!(4, 4, -q * 2.0 * k2 * t2);
+        }
         // Heading row: φ + rb T_s (v_R − v_L) + rb/2 T_s² (u_R − u_L).
         let rb = r / (2.0 * b);
         let lp = lambda[2];
@@ -641,8 +852,13 @@ impl Ocp for Problem {
         }
     }
 
-    fn terminal_hessian(&self, _x: &VecX, _y: &[f64], out: &mut SMatrix<f64, NX, NX>) {
+    fn terminal_hessian(&self, _x: &VecX, y: &[f64], out: &mut SMatrix<f64, NX, NX>) {
         out.fill(0.0);
+        for (i, o) in self.spec.obstacles.iter().enumerate() {
+            let w = 2.0 * y[2 + i] / self.inflated_radius(o).powi(2);
+            out[(0, 0)] += w;
+            out[(1, 1)] += w;
+        }
     }
 }
 
@@ -675,8 +891,37 @@ mod tests {
                 out.push(Problem::new(spec).unwrap());
             }
         }
+        // The RK4 discretization and obstacles (with either discretization).
+        for (disc, obstacles) in [
+            (Discretization::Rk4 { substeps: 3 }, 0),
+            (Discretization::Taylor2, 2),
+            (Discretization::Rk4 { substeps: 4 }, 1),
+        ] {
+            let spec = ProblemSpec {
+                discretization: disc,
+                obstacles: [
+                    Obstacle {
+                        x: 0.5,
+                        y: -0.3,
+                        radius: 0.8,
+                    },
+                    Obstacle {
+                        x: -1.0,
+                        y: 2.0,
+                        radius: 0.4,
+                    },
+                ][..obstacles]
+                    .to_vec(),
+                clearance: 0.1,
+                ..Default::default()
+            };
+            out.push(Problem::new(spec).unwrap());
+        }
         out
     }
+
+    /// The stage the derivative tests evaluate: its checkpoints include the sample itself.
+    const K: usize = 1;
 
     fn random_point(seed: &mut u64) -> (VecX, VecU) {
         let x = VecX::from_fn(|_, _| 6.0 * lcg(seed) - 3.0);
@@ -714,8 +959,9 @@ mod tests {
             for _ in 0..50 {
                 let (x, u) = random_point(&mut seed);
                 let z = join(&x, &u);
-                let mut e = StageEval::new(2);
-                p.eval_stage(0, &x, &u, &mut e);
+                let m = p.stage_constraint_count(K);
+                let mut e = StageEval::new(m);
+                p.eval_stage(K, &x, &u, &mut e);
                 let h = 1e-6;
                 for j in 0..8 {
                     let mut zp = z;
@@ -724,10 +970,10 @@ mod tests {
                     zm[j] -= h;
                     let (xp, up) = split(&zp);
                     let (xm, um) = split(&zm);
-                    let mut ep = StageEval::new(2);
-                    let mut em = StageEval::new(2);
-                    p.eval_stage(0, &xp, &up, &mut ep);
-                    p.eval_stage(0, &xm, &um, &mut em);
+                    let mut ep = StageEval::new(m);
+                    let mut em = StageEval::new(m);
+                    p.eval_stage(K, &xp, &up, &mut ep);
+                    p.eval_stage(K, &xm, &um, &mut em);
                     for i in 0..5 {
                         close(
                             e.jf[(i, j)],
@@ -740,7 +986,7 @@ mod tests {
                         (ep.cost - em.cost) / (2.0 * h),
                         &format!("dl/dz{j}"),
                     );
-                    for i in 0..2 {
+                    for i in 0..m {
                         close(
                             e.jg[i][j],
                             (ep.g[i] - em.g[i]) / (2.0 * h),
@@ -748,11 +994,12 @@ mod tests {
                         );
                     }
                 }
-                // The dynamics agree with the model's full f_D.
-                let full = p.robot().step(
+                // The dynamics agree with the model's full step.
+                let full = p.robot().advance(
                     &[x[0], x[1], x[2], 0.0, 0.0, x[3], x[4]],
                     [u[0], u[1]],
                     u[2],
+                    p.spec().discretization,
                 );
                 for (i, fi) in [0, 1, 2, 5, 6].into_iter().enumerate() {
                     close(e.f[i], full[fi], "f vs model");
@@ -768,15 +1015,20 @@ mod tests {
             for _ in 0..50 {
                 let (x, u) = random_point(&mut seed);
                 let lambda = VecX::from_fn(|_, _| 2.0 * lcg(&mut seed) - 1.0);
-                let y = [2.0 * lcg(&mut seed) - 1.0, 2.0 * lcg(&mut seed) - 1.0];
+                let m = p.stage_constraint_count(K);
+                let y: Vec<f64> = (0..m).map(|_| 2.0 * lcg(&mut seed) - 1.0).collect();
                 let sigma = 0.5 + lcg(&mut seed);
                 let mut hess = HessZ::zeros();
-                p.stage_hessian(0, &x, &u, sigma, &lambda, &y, &mut hess);
+                p.stage_hessian(K, &x, &u, sigma, &lambda, &y, &mut hess);
                 let grad = |z: &VecZ| {
                     let (x, u) = split(z);
-                    let mut e = StageEval::new(2);
-                    p.eval_stage(0, &x, &u, &mut e);
-                    e.grad * sigma + e.jf.transpose() * lambda + e.jg[0] * y[0] + e.jg[1] * y[1]
+                    let mut e = StageEval::new(m);
+                    p.eval_stage(K, &x, &u, &mut e);
+                    let mut g = e.grad * sigma + e.jf.transpose() * lambda;
+                    for (row, yi) in e.jg.iter().zip(&y) {
+                        g += row * *yi;
+                    }
+                    g
                 };
                 let z = join(&x, &u);
                 let h = 1e-5;

@@ -1,4 +1,5 @@
-//! Beyond the paper: replanning from a moving start, heading wrap, and the model's fidelity.
+//! Beyond the paper: replanning from a moving start, heading wrap, the model's fidelity and the
+//! RK4 discretization, and obstacles.
 use std::time::Duration;
 use wheelopt::api::dto::SolveRequest;
 use wheelopt::multistart::{self, Strategy};
@@ -103,4 +104,124 @@ fn fidelity_of_example_1_is_reported() {
         "solver": {"starts": 1},
     }));
     assert!(fine.fidelity.position_error < f.position_error);
+}
+
+fn example1() -> serde_json::Value {
+    serde_json::json!({
+        "start": {"x": 7, "y": 1, "heading": 1.5707963267948966},
+        "goal": {"x": -7, "y": -1, "heading": -1.5707963267948966},
+    })
+}
+
+#[test]
+fn rk4_planning_cuts_the_fidelity_error_tenfold() {
+    let (_, taylor) = solve(example1());
+    let mut req = example1();
+    req["discretization"] = serde_json::json!({"method": "rk4", "substeps": 4});
+    let (_, rk4) = solve(req);
+    println!(
+        "Example 1 position error: taylor2 {:.4e} m, rk4/4 {:.4e} m; z {:.3} vs {:.3}",
+        taylor.fidelity.position_error,
+        rk4.fidelity.position_error,
+        taylor.objective,
+        rk4.objective
+    );
+    assert_eq!(rk4.status, Status::Optimal);
+    assert!(rk4.fidelity.position_error * 10.0 <= taylor.fidelity.position_error);
+    assert!(rk4.solver.constraint_violation <= 1e-8);
+    // The trajectory reported is the RK4 model's: its last sample meets the goal.
+    let last = rk4.trajectory.last().unwrap().state;
+    assert!((last[0] + 7.0).abs() <= 1e-3 + 1e-9 && (last[1] + 1.0).abs() <= 1e-3 + 1e-9);
+}
+
+/// A straight run from (0, 0) to (10, 0) with an obstacle across the straight line.
+fn blocked_run(method: &str) -> serde_json::Value {
+    serde_json::json!({
+        "start": {"x": 0, "y": 0, "heading": 0},
+        "goal": {"x": 10, "y": 0, "heading": 0},
+        "obstacles": [{"x": 5, "y": 0.2, "radius": 1.0}],
+        "clearance": 0.3,
+        "discretization": {"method": method},
+    })
+}
+
+/// The smallest margin over the obstacle (distance less radius and clearance) of the plan's
+/// motion re-simulated ten times finer than its samples: the planning model (`Robot::advance`)
+/// from each sample over j/10 of its period.
+fn fine_margin(j: &wheelopt::api::dto::SolveJob, p: &Plan) -> f64 {
+    let spec = j.problem.spec();
+    let robot = j.problem.robot();
+    let mut worst = f64::INFINITY;
+    for (k, (uk, &tk)) in p.u.iter().zip(&p.ts).enumerate() {
+        let x = p.trajectory[k].state;
+        for f in 1..=10 {
+            let y = robot.advance(&x, *uk, tk * f as f64 / 10.0, spec.discretization);
+            worst = worst.min(j.problem.obstacle_margin(y[0], y[1]));
+        }
+    }
+    worst
+}
+
+#[test]
+fn an_obstacle_on_the_straight_line_is_passed_with_its_clearance() {
+    for method in ["taylor2", "rk4"] {
+        let (j, p) = solve(blocked_run(method));
+        let fine = fine_margin(&j, &p);
+        let accurate = p.obstacle_margin.unwrap();
+        println!(
+            "{method}: {:?}, z = {:.3}, t_f = {:.3} s, winner {}, margin on the 10x finer \
+             re-simulation {fine:.3e} m, on the accurate motion {accurate:.3e} m",
+            p.status, p.objective, p.t_f, p.solver.starts.winner_name
+        );
+        assert_eq!(p.status, Status::Optimal, "{method}");
+        assert!(p.solver.constraint_violation <= 1e-8, "{method}");
+        // Every sample and the motion between samples stay out of the inflated circle.
+        assert!(fine >= -1e-9, "{method}: margin {fine}");
+        // The plan goes around: some sample is off the straight line by more than the radius.
+        let widest = p
+            .trajectory
+            .iter()
+            .map(|s| s.state[1].abs())
+            .fold(0.0, f64::max);
+        assert!(widest > 1.0, "{method}: widest {widest}");
+        if method == "rk4" {
+            // With RK4 the accurately integrated motion keeps the clearance too.
+            assert!(accurate >= -1e-6, "accurate margin {accurate}");
+        }
+    }
+}
+
+#[test]
+fn an_unreachable_goal_is_reported_infeasible() {
+    // The goal inside the inflated obstacle, and the start inside it.
+    let mut inside_goal = blocked_run("taylor2");
+    inside_goal["obstacles"] = serde_json::json!([{"x": 10.5, "y": 0, "radius": 0.5}]);
+    let mut inside_start = blocked_run("taylor2");
+    inside_start["obstacles"] = serde_json::json!([{"x": 0.1, "y": 0.1, "radius": 0.2}]);
+    for req in [inside_goal, inside_start] {
+        let (_, p) = solve(req);
+        assert_eq!(p.status, Status::Infeasible);
+        assert!(p.obstacle_margin.unwrap() < 0.0);
+    }
+}
+
+#[test]
+fn obstacle_and_discretization_fields_are_validated() {
+    let mut req = blocked_run("rk4");
+    req["obstacles"][0]["radius"] = serde_json::json!(0);
+    req["clearance"] = serde_json::json!(-1);
+    req["discretization"]["substeps"] = serde_json::json!(0);
+    let req: SolveRequest = serde_json::from_value(req).unwrap();
+    let err = req.to_job(Duration::from_secs(60)).unwrap_err();
+    let fields: Vec<&str> = err.0.iter().map(|e| e.field.as_str()).collect();
+    for f in [
+        "obstacles[0].radius",
+        "clearance",
+        "discretization.substeps",
+    ] {
+        assert!(fields.contains(&f), "{f} missing from {fields:?}");
+    }
+    let mut req = blocked_run("taylor2");
+    req["discretization"]["method"] = serde_json::json!("euler");
+    assert!(serde_json::from_value::<SolveRequest>(req).is_err());
 }

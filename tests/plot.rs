@@ -311,6 +311,7 @@ fn readme_figures_are_up_to_date() {
         "example2-case2",
         "example2-case3",
         "example3-sweep",
+        "beyond-obstacle",
     ];
     for name in names {
         let committed = std::fs::read_to_string(format!("{root}/docs/figures/{name}.svg"))

@@ -1,5 +1,8 @@
 //! The command line: `serve` (default), `solve FILE|-`, `sweep FILE|-`, `openapi`.
-use super::dto::{SolveRequest, SolveResponse, SweepRequest, SweepResponse, ValidationError};
+use super::dto::{
+    DiscretizationMethod, ObstacleDto, SolveRequest, SolveResponse, SweepRequest, SweepResponse,
+    ValidationError,
+};
 use super::http::{AppState, app};
 use super::sweep::{point_of, summarize, validate_sweep};
 use crate::config::{Config, LogFormat};
@@ -25,10 +28,14 @@ pub struct Cli {
 pub enum Command {
     /// Serve the HTTP API (the default).
     Serve,
-    /// Solve a SolveRequest (a file, or - for stdin) and print the SolveResponse.
+    /// Solve a SolveRequest (a file, or - for stdin) and print the SolveResponse. The options
+    /// override the request's fields of the same names.
     Solve {
         /// Request file, or - for standard input.
         file: String,
+        /// Request fields to override.
+        #[command(flatten)]
+        overrides: SolveOverrides,
     },
     /// Run a SweepRequest (a file, or - for stdin) and print the SweepResponse.
     Sweep {
@@ -60,6 +67,93 @@ pub enum Command {
     Openapi,
     /// Exit 0 when the server at --addr answers GET /healthz (for container health checks).
     Healthcheck,
+}
+
+/// `wheelopt solve` options that override fields of the request.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct SolveOverrides {
+    /// `discretization.method`: taylor2 (the paper's) or rk4.
+    #[arg(long, value_enum)]
+    pub discretization: Option<MethodArg>,
+    /// `discretization.substeps`: RK4 substeps per period (1 to 32).
+    #[arg(long)]
+    pub substeps: Option<u64>,
+    /// An obstacle X,Y,RADIUS (m); repeat for several. Replaces the request's obstacles.
+    #[arg(long = "obstacle", value_name = "X,Y,RADIUS", value_parser = parse_obstacle)]
+    pub obstacles: Vec<ObstacleDto>,
+    /// `clearance`: the robot's own radius (m).
+    #[arg(long)]
+    pub clearance: Option<f64>,
+    /// `goal.heading_wrap`: accept any goal heading φ_F + 2πk.
+    #[arg(long)]
+    pub heading_wrap: bool,
+    /// `start.v_r` and `start.v_l`: start wheel speeds V_R,V_L (rad/s).
+    #[arg(long, value_name = "V_R,V_L", value_parser = parse_pair)]
+    pub start_speeds: Option<[f64; 2]>,
+}
+
+/// `--discretization` values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum MethodArg {
+    /// The paper's 2nd-order Taylor step.
+    Taylor2,
+    /// Classical Runge-Kutta with `--substeps` per period.
+    Rk4,
+}
+
+fn numbers(text: &str, count: usize) -> Result<Vec<f64>, String> {
+    let v: Vec<f64> = text
+        .split(',')
+        .map(|p| p.trim().parse::<f64>().map_err(|e| format!("{p:?}: {e}")))
+        .collect::<Result<_, _>>()?;
+    if v.len() == count {
+        Ok(v)
+    } else {
+        Err(format!("expected {count} comma-separated numbers"))
+    }
+}
+
+fn parse_obstacle(text: &str) -> Result<ObstacleDto, String> {
+    let v = numbers(text, 3)?;
+    Ok(ObstacleDto {
+        x: v[0],
+        y: v[1],
+        radius: v[2],
+    })
+}
+
+fn parse_pair(text: &str) -> Result<[f64; 2], String> {
+    let v = numbers(text, 2)?;
+    Ok([v[0], v[1]])
+}
+
+impl SolveOverrides {
+    /// `req` with these overrides applied.
+    pub fn apply(&self, mut req: SolveRequest) -> SolveRequest {
+        if let Some(m) = self.discretization {
+            req.discretization.method = match m {
+                MethodArg::Taylor2 => DiscretizationMethod::Taylor2,
+                MethodArg::Rk4 => DiscretizationMethod::Rk4,
+            };
+        }
+        if let Some(n) = self.substeps {
+            req.discretization.substeps = n;
+        }
+        if !self.obstacles.is_empty() {
+            req.obstacles.clone_from(&self.obstacles);
+        }
+        if let Some(c) = self.clearance {
+            req.clearance = c;
+        }
+        if self.heading_wrap {
+            req.goal.heading_wrap = true;
+        }
+        if let Some([vr, vl]) = self.start_speeds {
+            req.start.v_r = vr;
+            req.start.v_l = vl;
+        }
+        req
+    }
 }
 
 /// A command-line failure: message for stderr and exit code.
@@ -126,9 +220,9 @@ fn input_name(file: &str) -> String {
 }
 
 /// `wheelopt solve`.
-pub fn solve_file(file: &str) -> Result<String, CliError> {
+pub fn solve_file(file: &str, overrides: &SolveOverrides) -> Result<String, CliError> {
     let text = read_input(file)?;
-    let req: SolveRequest = parse(&input_name(file), &text)?;
+    let req: SolveRequest = overrides.apply(parse(&input_name(file), &text)?);
     let job = req
         .to_job(Config::default().time_limit_ceiling())
         .map_err(|e| CliError::Invalid(input_name(file), e))?;

@@ -1,10 +1,10 @@
 //! The JSON contract (SPEC.md "HTTP/JSON contract (v1)"): request and response types, their
 //! defaults, and the conversion to and from the numerical core. One validation serves the command
 //! line and the HTTP service.
-use crate::model::RobotParams;
+use crate::model::{Discretization, RobotParams};
 use crate::multistart::{MAX_STARTS, Strategy};
 use crate::plan::Plan;
-use crate::problem::{self, FieldError, Interval, KineticEnergy, Pose, ProblemSpec};
+use crate::problem::{self, FieldError, Interval, KineticEnergy, Obstacle, Pose, ProblemSpec};
 use crate::solver::{Settings, Status};
 use serde::{Deserialize, Serialize};
 use std::time::Duration;
@@ -241,6 +241,63 @@ impl Default for RobotDto {
     }
 }
 
+/// A circular obstacle the motion must keep clear of.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ObstacleDto {
+    /// Centre x (m).
+    #[schema(minimum = -1e6, maximum = 1e6)]
+    pub x: f64,
+    /// Centre y (m).
+    #[schema(minimum = -1e6, maximum = 1e6)]
+    pub y: f64,
+    /// Radius (m).
+    #[schema(exclusive_minimum = 0, maximum = 1e6)]
+    pub radius: f64,
+}
+
+/// How the dynamics are discretized over one sampling period.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum DiscretizationMethod {
+    /// The paper's 2nd-order Taylor step f_D (eq. 7). The default.
+    #[default]
+    Taylor2,
+    /// The classical Runge-Kutta method on the continuous dynamics, `substeps` per period.
+    Rk4,
+}
+
+/// The discretization the plan is optimised on (the heading and wheel speeds are exact with
+/// either; the position differs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields, default)]
+pub struct DiscretizationDto {
+    /// "taylor2" (default) or "rk4".
+    pub method: DiscretizationMethod,
+    /// RK4 substeps per sampling period, 1 to 32. Default 4. Ignored by taylor2.
+    #[schema(minimum = 1, maximum = 32)]
+    pub substeps: u64,
+}
+
+impl Default for DiscretizationDto {
+    fn default() -> Self {
+        Self {
+            method: DiscretizationMethod::Taylor2,
+            substeps: crate::model::DEFAULT_SUBSTEPS as u64,
+        }
+    }
+}
+
+impl DiscretizationDto {
+    fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
 /// Solver settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields, default)]
@@ -343,6 +400,20 @@ pub struct SolveRequest {
     /// Optional bounds on each wheel speed ν (rad/s).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub wheel_speed: Option<BoundsDto>,
+    /// Circular obstacles (at most 32, and obstacles × steps at most 4000). The robot's centre
+    /// keeps `radius + clearance` from each centre at every sample and at nine points between
+    /// consecutive samples. Default none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    #[schema(max_items = 32)]
+    pub obstacles: Vec<ObstacleDto>,
+    /// The robot's own radius (m), added to every obstacle's. Default 0.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    #[schema(minimum = 0, maximum = 1e6)]
+    pub clearance: f64,
+    /// The discretization of the dynamics the plan is optimised (and re-simulated) on. Default
+    /// taylor2, the paper's.
+    #[serde(default, skip_serializing_if = "DiscretizationDto::is_default")]
+    pub discretization: DiscretizationDto,
     /// Solver settings.
     #[serde(default)]
     pub solver: SolverDto,
@@ -432,6 +503,22 @@ impl SolveRequest {
                 min: b.min,
                 max: b.max,
             }),
+            obstacles: self
+                .obstacles
+                .iter()
+                .map(|o| Obstacle {
+                    x: o.x,
+                    y: o.y,
+                    radius: o.radius,
+                })
+                .collect(),
+            clearance: self.clearance,
+            discretization: match self.discretization.method {
+                DiscretizationMethod::Taylor2 => Discretization::Taylor2,
+                DiscretizationMethod::Rk4 => Discretization::Rk4 {
+                    substeps: usize::try_from(self.discretization.substeps).unwrap_or(usize::MAX),
+                },
+            },
         };
         let problem = problem::Problem::new(spec)
             .map_err(|e| errors.extend(e.errors))
@@ -684,6 +771,11 @@ pub struct SolveResponse {
     pub goal_heading: f64,
     /// The discrete model's accuracy over this plan.
     pub fidelity: FidelityDto,
+    /// With obstacles: the smallest distance, less radius and clearance, between the robot's
+    /// centre and any obstacle's along the accurately integrated motion sampled ten times per
+    /// period (m). Negative when the motion enters an inflated obstacle.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub obstacle_margin: Option<f64>,
     /// Solver report.
     pub solver: SolverReportDto,
 }
@@ -742,6 +834,7 @@ impl From<&Plan> for SolveResponse {
                 position_error: finite(p.fidelity.position_error),
                 heading_error: finite(p.fidelity.heading_error),
             },
+            obstacle_margin: p.obstacle_margin.map(finite),
             solver: SolverReportDto {
                 iterations: p.solver.iterations as u64,
                 solve_time_ms: p.solver.solve_time.as_secs_f64() * 1e3,
