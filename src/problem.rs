@@ -310,7 +310,7 @@ impl Problem {
                     spec.obstacles.len()
                 ),
             );
-        } else if spec.obstacles.len() * spec.steps > MAX_OBSTACLE_STEPS {
+        } else if spec.obstacles.len().saturating_mul(spec.steps) > MAX_OBSTACLE_STEPS {
             c.fail(
                 "obstacles",
                 format!(

@@ -91,3 +91,65 @@ fn bad_input_names_the_field_and_exits_nonzero() {
     assert_eq!(code, 2);
     assert!(err.contains("no/such/file.json"));
 }
+
+#[test]
+fn solve_flags_override_the_request() {
+    // RK4, two obstacles and a clearance given as flags over Example 1.
+    let (code, out, err) = run(
+        &[
+            "solve",
+            "examples/example1-time-energy.json",
+            "--discretization",
+            "rk4",
+            "--substeps",
+            "4",
+            "--obstacle",
+            "0,0,1.5",
+            "--obstacle",
+            "3,2,0.5",
+            "--clearance",
+            "0.2",
+        ],
+        "",
+    );
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["status"], "optimal");
+    let margin = v["obstacle_margin"].as_f64().unwrap();
+    assert!(margin >= -1e-6, "margin {margin}");
+    assert!(v["fidelity"]["position_error"].as_f64().unwrap() < 1e-4);
+
+    // Heading wrap and a moving start as flags.
+    let (code, out, err) = run(
+        &["solve", "-", "--heading-wrap", "--start-speeds", "1.0,0.8"],
+        r#"{"start": {"x": 0, "y": 0, "heading": 0}, "goal": {"x": 4, "y": 1, "heading": 6.2}}"#,
+    );
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["status"], "optimal");
+    let heading = v["goal_heading"].as_f64().unwrap();
+    assert!(
+        (heading - (6.2 - std::f64::consts::TAU)).abs() < 1e-9,
+        "{heading}"
+    );
+    assert_eq!(v["trajectory"][0]["v_r"], 1.0);
+
+    // A malformed flag and an invalid value fail cleanly, naming them.
+    let (code, _, err) = run(
+        &["solve", "examples/example1-time.json", "--obstacle", "1,2"],
+        "",
+    );
+    assert_eq!(code, 2);
+    assert!(err.contains("--obstacle"), "{err}");
+    let (code, _, err) = run(
+        &[
+            "solve",
+            "examples/example1-time.json",
+            "--obstacle",
+            "1,2,-1",
+        ],
+        "",
+    );
+    assert_eq!(code, 2);
+    assert!(err.contains("obstacles[0].radius"), "{err}");
+}
