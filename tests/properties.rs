@@ -63,6 +63,33 @@ proptest! {
     }
 
     #[test]
+    fn any_valid_request_with_obstacles_solves_or_returns_a_status(
+        gx in -10.0..10.0f64, gy in -10.0..10.0f64, gh in -4.0..4.0f64,
+        obstacles in proptest::collection::vec((-10.0..10.0f64, -10.0..10.0f64, 0.05..3.0f64), 0..4),
+        clearance in 0.0..1.0f64,
+        rk4 in proptest::option::of(1u64..6),
+        steps in 1u64..40,
+    ) {
+        let mut req = request((0.0, 0.0, 0.0), (gx, gy, gh), (20.0, 20.0), steps, 2000);
+        req.obstacles = obstacles
+            .iter()
+            .map(|&(x, y, radius)| wheelopt::api::dto::ObstacleDto { x, y, radius })
+            .collect();
+        req.clearance = clearance;
+        if let Some(n) = rk4 {
+            req.discretization.method = wheelopt::api::dto::DiscretizationMethod::Rk4;
+            req.discretization.substeps = n;
+        }
+        solves_within_limit(&req)?;
+        // A plan reported optimal clears every obstacle on its own model.
+        let job = req.to_job(CEILING).unwrap();
+        let plan = multistart::solve(&job.problem, &job.settings, &job.strategy).unwrap();
+        if plan.status == wheelopt::solver::Status::Optimal {
+            prop_assert!(plan.solver.constraint_violation <= 1e-6, "{}", plan.solver.constraint_violation);
+        }
+    }
+
+    #[test]
     fn any_invalid_field_is_rejected_by_name(
         which in 0usize..8,
         bad in prop_oneof![Just(f64::NAN), Just(f64::INFINITY), Just(-1.0), Just(1e7), Just(0.0)],
