@@ -221,6 +221,12 @@ fn obstacle_and_discretization_fields_are_validated() {
     ] {
         assert!(fields.contains(&f), "{f} missing from {fields:?}");
     }
+    // The range of substeps holds whatever the method.
+    let mut req = blocked_run("taylor2");
+    req["discretization"]["substeps"] = serde_json::json!(0);
+    let req: SolveRequest = serde_json::from_value(req).unwrap();
+    let err = req.to_job(Duration::from_secs(60)).unwrap_err();
+    assert_eq!(err.0[0].field, "discretization.substeps");
     let mut req = blocked_run("taylor2");
     req["discretization"]["method"] = serde_json::json!("euler");
     assert!(serde_json::from_value::<SolveRequest>(req).is_err());

@@ -274,7 +274,7 @@ pub enum DiscretizationMethod {
 pub struct DiscretizationDto {
     /// "taylor2" (default) or "rk4".
     pub method: DiscretizationMethod,
-    /// RK4 substeps per sampling period, 1 to 32. Default 4. Ignored by taylor2.
+    /// RK4 substeps per sampling period, 1 to 32. Default 4. Not used by taylor2 (but checked).
     #[schema(minimum = 1, maximum = 32)]
     pub substeps: u64,
 }
@@ -540,6 +540,19 @@ impl SolveRequest {
         }
         if let Some(g) = &self.solver.initial_guess {
             check_initial_guess(g, steps, "solver.initial_guess", &mut errors);
+        }
+        // The core checks substeps for rk4; the contract's range holds for either method.
+        let substeps = self.discretization.substeps;
+        if self.discretization.method == DiscretizationMethod::Taylor2
+            && !(1..=crate::model::MAX_SUBSTEPS as u64).contains(&substeps)
+        {
+            errors.push(FieldError {
+                field: "discretization.substeps".into(),
+                message: format!(
+                    "must be between 1 and {}, got {substeps}",
+                    crate::model::MAX_SUBSTEPS
+                ),
+            });
         }
         let settings = Settings {
             max_iterations: usize::try_from(self.solver.max_iterations).unwrap_or(usize::MAX),
