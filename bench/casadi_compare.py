@@ -38,15 +38,22 @@ CASES = [
     ("ex3 a=b=10", "example3-base.json"),
 ]
 
-# SPEC.md's robot preset and derived quantities.
-R, B, D = 0.15, 0.75, 0.3
-MC, MW, IC, IW, IM = 30.0, 1.0, 15.625, 0.005, 0.0025
-M_TOT = MC + 2 * MW
-I_TOT = MC * D * D + 2 * MW * B * B + IC + 2 * IM
-K = R * R / (4 * B * B)
-M11 = K * (M_TOT * B * B + I_TOT) + IW
-M12 = K * (M_TOT * B * B - I_TOT)
-C = R * R * MC * D / (2 * B)
+# SPEC.md's robot preset.
+PRESET = {
+    "wheel_radius": 0.15, "half_width": 0.75, "mass_offset": 0.3, "body_mass": 30.0,
+    "wheel_mass": 1.0, "body_inertia": 15.625, "wheel_inertia": 0.005, "motor_inertia": 0.0025,
+}
+
+
+def derived(robot):
+    """r, b, M11, M12 and the Coriolis coefficient c of a robot (SPEC.md's formulas)."""
+    p = {**PRESET, **(robot or {})}
+    r, b, d = p["wheel_radius"], p["half_width"], p["mass_offset"]
+    mc, mw = p["body_mass"], p["wheel_mass"]
+    m = mc + 2 * mw
+    i = mc * d * d + 2 * mw * b * b + p["body_inertia"] + 2 * p["motor_inertia"]
+    k = r * r / (4 * b * b)
+    return r, b, k * (m * b * b + i) + p["wheel_inertia"], k * (m * b * b - i), r * r * mc * d / (2 * b)
 
 
 def spec_of(req):
@@ -59,10 +66,12 @@ def spec_of(req):
     w = req.get("weights", {})
     s["alpha"], s["beta"] = w.get("energy", 20.0), w.get("time", 20.0)
     s["steps"] = req.get("steps", s["steps"])
+    s["robot"] = req.get("robot", {})
     return s
 
 
-def model():
+def model(robot=None):
+    R, B, M11, M12, C = derived(robot)
     x = ca.SX.sym("x", 5)
     u = ca.SX.sym("u", 3)
     phi, vr, vl = x[2], x[3], x[4]
@@ -83,7 +92,7 @@ def model():
 
 
 def build(spec, solver):
-    F = model()
+    F = model(spec.get("robot"))
     n = spec["steps"]
     alpha, beta = spec["alpha"], spec["beta"]
     scale = 1.0 / max(alpha, beta) if max(alpha, beta) > 0 else 1.0
@@ -106,6 +115,7 @@ def build(spec, solver):
     opti.subject_to(opti.bounded(g[0] - spec["tol_p"], xn[0], g[0] + spec["tol_p"]))
     opti.subject_to(opti.bounded(g[1] - spec["tol_p"], xn[1], g[1] + spec["tol_p"]))
     opti.subject_to(opti.bounded(g[2] - spec["tol_h"], xn[2], g[2] + spec["tol_h"]))
+    R, B = derived(spec.get("robot"))[:2]
     v, w = R * (xn[3] + xn[4]) / 2, R * (xn[3] - xn[4]) / (2 * B)
     opti.subject_to(opti.bounded(-spec["tol_v"], v, spec["tol_v"]))
     opti.subject_to(opti.bounded(-spec["tol_v"], w, spec["tol_v"]))

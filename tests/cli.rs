@@ -75,6 +75,17 @@ fn bad_input_names_the_field_and_exits_nonzero() {
             r#"{"goal": {"x": 0, "y": 0, "heading": 0}}"#.to_string(),
             "start",
         ),
+        // Objects are objects: serde would read a struct from an array of its fields.
+        (format!("{{{base}, \"torque\": []}}"), "torque"),
+        (
+            format!("{{{base}, \"obstacles\": [[1, 2, 0.5]]}}"),
+            "obstacles[0]",
+        ),
+        (
+            r#"[{"x": 7, "y": 1, "heading": 1.57}, {"x": -7, "y": -1, "heading": -1.57}]"#
+                .to_string(),
+            "expected a JSON object",
+        ),
     ];
     for (input, field) in cases {
         let (code, out, err) = run(&["solve", "-"], &input);

@@ -196,19 +196,21 @@ fn read_input(file: &str) -> Result<String, CliError> {
 /// Parses JSON, naming the path of a field of the wrong shape.
 fn parse<T: serde::de::DeserializeOwned>(file: &str, text: &str) -> Result<T, CliError> {
     let de = &mut serde_json::Deserializer::from_str(text);
-    serde_path_to_error::deserialize(de).map_err(|e| {
-        let path = e.path().to_string();
-        let inner = e.into_inner();
-        let message = if path == "." || path.is_empty() {
-            inner.to_string()
-        } else {
-            format!("{path}: {inner}")
-        };
-        CliError::Parse {
-            file: file.into(),
-            message,
-        }
-    })
+    serde_path_to_error::deserialize(de)
+        .map(|o: super::object::Obj<T>| o.0)
+        .map_err(|e| {
+            let path = e.path().to_string();
+            let inner = e.into_inner();
+            let message = if path == "." || path.is_empty() {
+                inner.to_string()
+            } else {
+                format!("{path}: {inner}")
+            };
+            CliError::Parse {
+                file: file.into(),
+                message,
+            }
+        })
 }
 
 fn input_name(file: &str) -> String {

@@ -322,6 +322,7 @@ pub struct SolverDto {
     /// Warm start from a previous plan: its `u` and `ts` (and optionally its `trajectory`). A whole
     /// previous SolveResponse may be passed; its other fields are ignored.
     #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(deserialize_with = "super::object::object_opt")]
     pub initial_guess: Option<InitialGuessDto>,
 }
 
@@ -347,6 +348,7 @@ pub struct InitialGuessDto {
     /// The plan's trajectory (N+1 samples); when left out the states are re-simulated from `u`
     /// and `ts`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(deserialize_with = "super::object::objects_opt")]
     pub trajectory: Option<Vec<TrajectorySample>>,
 }
 
@@ -366,11 +368,14 @@ pub struct SolveJob {
 #[serde(deny_unknown_fields)]
 pub struct SolveRequest {
     /// Start pose x(0), optionally moving.
+    #[serde(deserialize_with = "super::object::object")]
     pub start: StartDto,
     /// Goal pose (x_F, y_F, φ_F).
+    #[serde(deserialize_with = "super::object::object")]
     pub goal: PoseDto,
     /// Cost weights.
     #[serde(default)]
+    #[serde(deserialize_with = "super::object::object")]
     pub weights: WeightsDto,
     /// N, the number of steps. Default 40, at most 2000.
     #[serde(default = "default_steps")]
@@ -378,33 +383,41 @@ pub struct SolveRequest {
     pub steps: u64,
     /// Sampling-period bounds.
     #[serde(default)]
+    #[serde(deserialize_with = "super::object::object")]
     pub sampling_period: SamplingPeriodDto,
     /// Torque bounds.
     #[serde(default)]
+    #[serde(deserialize_with = "super::object::object")]
     pub torque: TorqueDto,
     /// Terminal tolerances.
     #[serde(default)]
+    #[serde(deserialize_with = "super::object::object")]
     pub tolerances: TolerancesDto,
     /// Kinetic-energy term: "body" (default) or "wheels".
     #[serde(default)]
     pub kinetic_energy: KineticEnergyDto,
     /// Gains of E_optimal.
     #[serde(default)]
+    #[serde(deserialize_with = "super::object::object")]
     pub energy_gains: EnergyGainsDto,
     /// Robot parameters.
     #[serde(default)]
+    #[serde(deserialize_with = "super::object::object")]
     pub robot: RobotDto,
     /// Optional bounds on each wheel acceleration u (rad/s²).
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(deserialize_with = "super::object::object_opt")]
     pub wheel_acceleration: Option<BoundsDto>,
     /// Optional bounds on each wheel speed ν (rad/s).
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(deserialize_with = "super::object::object_opt")]
     pub wheel_speed: Option<BoundsDto>,
     /// Circular obstacles (at most 32, and obstacles × steps at most 4000). The robot's centre
     /// keeps `radius + clearance` from each centre at every sample and at nine points between
     /// consecutive samples. Default none.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     #[schema(max_items = 32)]
+    #[serde(deserialize_with = "super::object::objects")]
     pub obstacles: Vec<ObstacleDto>,
     /// The robot's own radius (m), added to every obstacle's. Default 0.
     #[serde(default, skip_serializing_if = "is_zero")]
@@ -413,9 +426,11 @@ pub struct SolveRequest {
     /// The discretization of the dynamics the plan is optimised (and re-simulated) on. Default
     /// taylor2, the paper's.
     #[serde(default, skip_serializing_if = "DiscretizationDto::is_default")]
+    #[serde(deserialize_with = "super::object::object")]
     pub discretization: DiscretizationDto,
     /// Solver settings.
     #[serde(default)]
+    #[serde(deserialize_with = "super::object::object")]
     pub solver: SolverDto,
 }
 
@@ -870,8 +885,10 @@ impl From<&Plan> for SolveResponse {
 #[serde(deny_unknown_fields)]
 pub struct ScenarioDto {
     /// Start pose.
+    #[serde(deserialize_with = "super::object::object")]
     pub start: StartDto,
     /// Goal pose.
+    #[serde(deserialize_with = "super::object::object")]
     pub goal: PoseDto,
 }
 
@@ -880,6 +897,7 @@ pub struct ScenarioDto {
 #[serde(deny_unknown_fields)]
 pub struct SweepRequest {
     /// The base problem; its weights are replaced by the grid.
+    #[serde(deserialize_with = "super::object::object")]
     pub problem: SolveRequest,
     /// Values of α.
     #[schema(min_items = 1, max_items = 2500)]
@@ -890,6 +908,7 @@ pub struct SweepRequest {
     /// Start/goal pairs; default the problem's own.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schema(min_items = 1, max_items = 100)]
+    #[serde(deserialize_with = "super::object::objects_opt")]
     pub scenarios: Option<Vec<ScenarioDto>>,
     /// Include each point's full SolveResponse. Default false.
     #[serde(default)]
@@ -983,8 +1002,10 @@ pub struct SweepSummaryLine {
 #[serde(deny_unknown_fields)]
 pub struct SolvePlotWithPlan {
     /// The problem.
+    #[serde(deserialize_with = "super::object::object")]
     pub request: SolveRequest,
     /// The plan to draw: its `u` and `ts` are re-simulated (a whole SolveResponse may be passed).
+    #[serde(deserialize_with = "super::object::object")]
     pub plan: InitialGuessDto,
 }
 
@@ -1004,15 +1025,17 @@ where
     D: serde::Deserializer<'de>,
     T: serde::de::DeserializeOwned,
 {
-    serde_path_to_error::deserialize(v).map_err(|e| {
-        let path = e.path().to_string();
-        let inner = e.into_inner();
-        serde::de::Error::custom(if path == "." {
-            inner.to_string()
-        } else {
-            format!("{path}: {inner}")
+    serde_path_to_error::deserialize(v)
+        .map(|o: super::object::Obj<T>| o.0)
+        .map_err(|e| {
+            let path = e.path().to_string();
+            let inner = e.into_inner();
+            serde::de::Error::custom(if path == "." {
+                inner.to_string()
+            } else {
+                format!("{path}: {inner}")
+            })
         })
-    })
 }
 
 impl<'de> Deserialize<'de> for SolvePlotRequest {

@@ -98,8 +98,8 @@ where
         let limit = <AppState as axum::extract::FromRef<S>>::from_ref(state)
             .config
             .max_body_bytes;
-        match Json::<T>::from_request(req, state).await {
-            Ok(Json(v)) => Ok(ApiJson(v)),
+        match Json::<super::object::Obj<T>>::from_request(req, state).await {
+            Ok(Json(v)) => Ok(ApiJson(v.0)),
             Err(r) => Err(ApiError::from_json_rejection(r, limit)),
         }
     }

@@ -6,6 +6,7 @@ pub mod dto;
 pub mod error;
 pub mod http;
 pub mod metrics;
+pub mod object;
 pub mod openapi;
 pub mod plot;
 pub mod sweep;
