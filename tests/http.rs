@@ -519,3 +519,64 @@ async fn replan_from_a_previous_response_and_multistart_report() {
         assert!(text.contains(field), "{field} not named in {text}");
     }
 }
+
+#[tokio::test]
+async fn obstacles_and_rk4_over_http() {
+    let app = spawn_app(Config::default()).await;
+    let req = example("beyond-obstacle.json");
+    let resp = app
+        .client
+        .post(app.url("/solve"))
+        .json(&req)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(resp.status(), StatusCode::OK);
+    let body: Value = resp.json().await.unwrap();
+    assert_eq!(body["status"], "optimal");
+    let margin = body["obstacle_margin"].as_f64().unwrap();
+    assert!(margin >= -1e-6, "margin {margin}");
+    assert!(body["fidelity"]["position_error"].as_f64().unwrap() < 1e-4);
+    // Without obstacles the field is left out.
+    let plain = app
+        .client
+        .post(app.url("/solve"))
+        .json(&example("example1-energy.json"))
+        .send()
+        .await
+        .unwrap()
+        .json::<Value>()
+        .await
+        .unwrap();
+    assert!(plain.get("obstacle_margin").is_none());
+    // Too many obstacle constraints: 3 obstacles × 2000 steps.
+    let mut big = req.clone();
+    big["steps"] = json!(2000);
+    big["obstacles"] = json!([
+        {"x": 5, "y": 0, "radius": 1},
+        {"x": 6, "y": 3, "radius": 1},
+        {"x": 7, "y": -3, "radius": 1}
+    ]);
+    let resp = app
+        .client
+        .post(app.url("/solve"))
+        .json(&big)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(resp.status(), StatusCode::UNPROCESSABLE_ENTITY);
+    let body: Value = resp.json().await.unwrap();
+    assert_eq!(body["errors"][0]["field"], "obstacles");
+    // The figure shows the obstacles.
+    let svg = app
+        .client
+        .post(app.url("/solve/plot"))
+        .json(&req)
+        .send()
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap();
+    assert!(svg.contains("obstacle + clearance 0.3 m"), "legend missing");
+}
