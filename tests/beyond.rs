@@ -231,3 +231,30 @@ fn obstacle_and_discretization_fields_are_validated() {
     req["discretization"]["method"] = serde_json::json!("euler");
     assert!(serde_json::from_value::<SolveRequest>(req).is_err());
 }
+
+#[test]
+fn detour_guesses_pass_the_obstacle_on_either_side() {
+    use wheelopt::guess::{DETOURS, detours_apply, guess_from};
+    let j = job(blocked_run("taylor2"));
+    assert!(detours_apply(&j.problem));
+    // Where each guess crosses x = 5 (the obstacle's centre), its side and clearance.
+    let crossing = |recipe| {
+        let g = guess_from(&j.problem, recipe);
+        let k = g.x.iter().position(|x| x[0] >= 5.0).unwrap();
+        g.x[k][1]
+    };
+    let (left, right) = (crossing(&DETOURS[0]), crossing(&DETOURS[1]));
+    println!("detour guesses cross x = 5 at y = {left:.3} and {right:.3}");
+    // The inflated obstacle spans y ∈ [0.2 − 1.3, 0.2 + 1.3].
+    assert!(left > 1.5 && right < -1.1, "left {left}, right {right}");
+    // The multi-start runs them first: a single start is the left detour.
+    let mut one = blocked_run("taylor2");
+    one["solver"] = serde_json::json!({"starts": 1});
+    let (_, p) = solve(one);
+    assert_eq!(p.solver.starts.winner_name, "detour-left");
+    assert_eq!(p.status, Status::Optimal);
+    // Without an obstacle near the way they do not apply.
+    let mut clear = blocked_run("taylor2");
+    clear["obstacles"] = serde_json::json!([{"x": 5, "y": 8, "radius": 1}]);
+    assert!(!detours_apply(&job(clear).problem));
+}
