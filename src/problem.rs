@@ -507,9 +507,78 @@ impl Problem {
         (a1, a2, da1, da2)
     }
 
+    /// The Taylor change of position over the fraction `s` of the period (τ = s T_s) from (x, u),
+    /// with its gradient over (φ, v_R, v_L, u_R, u_L, T_s).
+    fn taylor2_check(&self, x: &VecX, u: &VecU, s: f64) -> ([f64; 2], [[f64; NV]; 2]) {
+        let (a1, a2, da1, da2) = self.displacement(x, &VecU::new(u[0], u[1], u[2] * s));
+        let (sn, cs) = x[2].sin_cos();
+        let mut g = [[0.0; NV]; 2];
+        g[0][0] = -a1 * sn - a2 * cs;
+        g[1][0] = a1 * cs - a2 * sn;
+        for j in 3..8 {
+            // ∂/∂T_s = s ∂/∂τ.
+            let f = if j == 7 { s } else { 1.0 };
+            g[0][j - 2] = (da1[j] * cs - da2[j] * sn) * f;
+            g[1][j - 2] = (da1[j] * sn + da2[j] * cs) * f;
+        }
+        ([a1 * cs - a2 * sn, a1 * sn + a2 * cs], g)
+    }
+
+    /// Adds to `h` the Hessian over z of λ_x Δx + λ_y Δy, (Δx, Δy) the Taylor change of position
+    /// over the fraction `s` of the period (s = 1: f_D's position rows). With P = λ_x cos φ +
+    /// λ_y sin φ and Q = −λ_x sin φ + λ_y cos φ it is that of a1 P + a2 Q.
+    #[allow(clippy::too_many_arguments)]
+    fn add_taylor2_position_hessian(
+        &self,
+        x: &VecX,
+        u: &VecU,
+        s: f64,
+        lx: f64,
+        ly: f64,
+        h: &mut HessZ,
+    ) {
+        let (r, b) = (self.robot.r(), self.robot.b());
+        let (vr, vl) = (x[3], x[4]);
+        let (sn, cs) = x[2].sin_cos();
+        let usum = u[0] + u[1];
+        let k2 = r * r / (8.0 * b);
+        let tau = u[2] * s;
+        let t2 = tau * tau;
+        let p = lx * cs + ly * sn;
+        let q = -lx * sn + ly * cs;
+        let (a1, a2, da1, da2) = self.displacement(x, &VecU::new(u[0], u[1], tau));
+        h[(2, 2)] += -(a1 * p + a2 * q);
+        for j in 3..8 {
+            let f = if j == 7 { s } else { 1.0 };
+            sym_add(h, 2, j, (da1[j] * q - da2[j] * p) * f);
+        }
+        // Second derivatives of a1 (times P) and a2 (times Q) over (v_R, v_L, u_R, u_L, T_s);
+        // each T_s derivative brings a factor s.
+        sym_add(
+            h,
+            7,
+            7,
+            (p * r / 2.0 * usum + q * 2.0 * k2 * (vr * vr - vl * vl)) * (s * s),
+        );
+        sym_add(h, 7, 3, (p * r / 2.0 + q * 4.0 * k2 * tau * vr) * s);
+        sym_add(h, 7, 4, (p * r / 2.0 - q * 4.0 * k2 * tau * vl) * s);
+        sym_add(h, 7, 5, (p * r / 2.0 * tau) * s);
+        sym_add(h, 7, 6, (p * r / 2.0 * tau) * s);
+        sym_add(h, 3, 3, q * 2.0 * k2 * t2);
+        sym_add(h, 4, 4, -q * 2.0 * k2 * t2);
+    }
+
     /// c' = c r / (2b): τ_R = … + c' (v_R − v_L) v_L, τ_L = … − c' (v_R − v_L) v_R.
     fn coriolis_gain(&self) -> f64 {
         self.robot.c * self.robot.r() / (2.0 * self.robot.b())
+    }
+}
+
+/// h[i, j] += v and, off the diagonal, h[j, i] += v.
+fn sym_add(h: &mut HessZ, i: usize, j: usize, v: f64) {
+    h[(i, j)] += v;
+    if i != j {
+        h[(j, i)] += v;
     }
 }
 
@@ -667,10 +736,11 @@ impl Ocp for Problem {
         if !(rk4 || obstacles) {
             return;
         }
-        let mut checks = [[Dual::cst(0.0); 2]; CHECKS_PER_STEP];
-        let m = if obstacles { CHECKS_PER_STEP } else { 0 };
-        let d = self.offset_jets(x, u, Dual::var, &mut checks[..m]);
+        // RK4: duals of the position change, at the checkpoints too.
+        let mut duals = [[Dual::cst(0.0); 2]; CHECKS_PER_STEP];
         if rk4 {
+            let m = if obstacles { CHECKS_PER_STEP } else { 0 };
+            let d = self.offset_jets(x, u, Dual::var, &mut duals[..m]);
             for row in 0..2 {
                 f[row] = x[row] + d[row].v;
                 for i in 0..NV {
@@ -679,20 +749,26 @@ impl Ocp for Problem {
             }
         }
         let first = CHECKS_PER_STEP - self.checks_at(k);
-        let mut idx = 2;
-        for o in &self.spec.obstacles {
-            let r2 = self.inflated_radius(o).powi(2);
-            for c in &checks[first..] {
-                let (dx, dy) = (x[0] + c[0].v - o.x, x[1] + c[1].v - o.y);
+        let mk = self.checks_at(k);
+        for (jj, check) in (first..CHECKS_PER_STEP).enumerate() {
+            let (c, g) = if rk4 {
+                let d = &duals[check];
+                ([d[0].v, d[1].v], [d[0].g, d[1].g])
+            } else {
+                self.taylor2_check(x, u, check as f64 / CHECKS_PER_STEP as f64)
+            };
+            for (oi, o) in self.spec.obstacles.iter().enumerate() {
+                let idx = 2 + oi * mk + jj;
+                let r2 = self.inflated_radius(o).powi(2);
+                let (dx, dy) = (x[0] + c[0] - o.x, x[1] + c[1] - o.y);
                 out.g[idx] = (dx * dx + dy * dy) / r2;
                 let jg = &mut out.jg[idx];
                 jg.fill(0.0);
                 jg[0] = 2.0 * dx / r2;
                 jg[1] = 2.0 * dy / r2;
                 for i in 0..NV {
-                    jg[2 + i] = 2.0 * (dx * c[0].g[i] + dy * c[1].g[i]) / r2;
+                    jg[2 + i] = 2.0 * (dx * g[0][i] + dy * g[1][i]) / r2;
                 }
-                idx += 1;
             }
         }
     }
@@ -723,20 +799,11 @@ impl Ocp for Problem {
         h: &mut HessZ,
     ) {
         let (r, b) = (self.robot.r(), self.robot.b());
-        let (phi, vr, vl) = (x[2], x[3], x[4]);
+        let (vr, vl) = (x[3], x[4]);
         let (ur, ul, ts) = (u[0], u[1], u[2]);
-        let (sn, cs) = phi.sin_cos();
-        let (usum, udiff) = (ur + ul, ur - ul);
-        let k2 = r * r / (8.0 * b);
-        let t2 = ts * ts;
+        let udiff = ur - ul;
         h.fill(0.0);
 
-        fn sym_add(h: &mut HessZ, i: usize, j: usize, v: f64) {
-            h[(i, j)] += v;
-            if i != j {
-                h[(j, i)] += v;
-            }
-        }
         macro_rules! add {
             ($i:expr, $j:expr, $v:expr) => {
                 sym_add(h, $i, $j, $v)
@@ -744,68 +811,62 @@ impl Ocp for Problem {
         }
         let rk4 = self.spec.discretization != Discretization::Taylor2;
         let obstacles = !self.spec.obstacles.is_empty();
-        if rk4 || obstacles {
-            let mut checks = [[Jet::cst(0.0); 2]; CHECKS_PER_STEP];
+        // RK4: jets of the position change (and at the checkpoints); λ_x Δx + λ_y Δy.
+        let mut jets = [[Jet::cst(0.0); 2]; CHECKS_PER_STEP];
+        if rk4 {
             let m = if obstacles { CHECKS_PER_STEP } else { 0 };
-            let d = self.offset_jets(x, u, Jet::var, &mut checks[..m]);
-            if rk4 {
-                // λ_x Δx + λ_y Δy over (φ, v_R, v_L, u_R, u_L, T_s).
-                for i in 0..NV {
-                    for c in 0..NV {
-                        h[(2 + i, 2 + c)] +=
-                            lambda[0] * d[0].hess(i, c) + lambda[1] * d[1].hess(i, c);
-                    }
+            let d = self.offset_jets(x, u, Jet::var, &mut jets[..m]);
+            for i in 0..NV {
+                for c in 0..NV {
+                    h[(2 + i, 2 + c)] += lambda[0] * d[0].hess(i, c) + lambda[1] * d[1].hess(i, c);
                 }
             }
+        }
+        if obstacles {
+            // Per checkpoint, Σ_o w_o ∇²(|p − o|²) with w_o = 2 y_o / r_o²: the weights' sum W
+            // on the Gauss-Newton part and (Σ w_o d_o) on the position change's curvature.
             let first = CHECKS_PER_STEP - self.checks_at(k);
-            let mut idx = 2;
-            for o in &self.spec.obstacles {
-                let r2 = self.inflated_radius(o).powi(2);
-                for c in &checks[first..] {
-                    let w = 2.0 * y[idx] / r2;
-                    idx += 1;
-                    if w == 0.0 {
-                        continue;
+            let mk = self.checks_at(k);
+            for (jj, check) in (first..CHECKS_PER_STEP).enumerate() {
+                let frac = check as f64 / CHECKS_PER_STEP as f64;
+                let (c, g) = if rk4 {
+                    let j = &jets[check];
+                    ([j[0].v, j[1].v], [j[0].g, j[1].g])
+                } else {
+                    self.taylor2_check(x, u, frac)
+                };
+                let (mut wsum, mut lx, mut ly) = (0.0, 0.0, 0.0);
+                for (oi, o) in self.spec.obstacles.iter().enumerate() {
+                    let w = 2.0 * y[2 + oi * mk + jj] / self.inflated_radius(o).powi(2);
+                    wsum += w;
+                    lx += w * (x[0] + c[0] - o.x);
+                    ly += w * (x[1] + c[1] - o.y);
+                }
+                h[(0, 0)] += wsum;
+                h[(1, 1)] += wsum;
+                for i in 0..NV {
+                    add!(0, 2 + i, wsum * g[0][i]);
+                    add!(1, 2 + i, wsum * g[1][i]);
+                    for q in 0..NV {
+                        h[(2 + i, 2 + q)] += wsum * (g[0][i] * g[0][q] + g[1][i] * g[1][q]);
                     }
-                    let (dx, dy) = (x[0] + c[0].v - o.x, x[1] + c[1].v - o.y);
-                    h[(0, 0)] += w;
-                    h[(1, 1)] += w;
+                }
+                if rk4 {
+                    let j = &jets[check];
                     for i in 0..NV {
-                        add!(0, 2 + i, w * c[0].g[i]);
-                        add!(1, 2 + i, w * c[1].g[i]);
                         for q in 0..NV {
-                            h[(2 + i, 2 + q)] += w
-                                * (c[0].g[i] * c[0].g[q]
-                                    + c[1].g[i] * c[1].g[q]
-                                    + dx * c[0].hess(i, q)
-                                    + dy * c[1].hess(i, q));
+                            h[(2 + i, 2 + q)] += lx * j[0].hess(i, q) + ly * j[1].hess(i, q);
                         }
                     }
+                } else if check > 0 {
+                    self.add_taylor2_position_hessian(x, u, frac, lx, ly, h);
                 }
             }
         }
 
-        // λ_x f_x + λ_y f_y = λ·p + a1 P + a2 Q with P = λ_x cos φ + λ_y sin φ, Q = −λ_x sin φ + λ_y cos φ.
-        let p = lambda[0] * cs + lambda[1] * sn;
-        let q = -lambda[0] * sn + lambda[1] * cs;
+        // Dynamics: λ_x f_x + λ_y f_y (the Taylor step's position rows).
         if !rk4 {
-            let (a1, a2, da1, da2) = self.displacement(x, u);
-            h[(2, 2)] += -(a1 * p + a2 * q);
-            for j in 3..8 {
-                add!(2, j, da1[j] * q - da2[j] * p);
-            }
-            // Second derivatives of a1 (times P) and a2 (times Q) over (v_R, v_L, u_R, u_L, T_s).
-            add!(
-                7,
-                7,
-                p * r / 2.0 * usum + q * 2.0 * k2 * (vr * vr - vl * vl)
-            );
-            add!(7, 3, p * r / 2.0 + q * 4.0 * k2 * ts * vr);
-            add!(7, 4, p * r / 2.0 - q * 4.0 * k2 * ts * vl);
-            add!(7, 5, p * r / 2.0 * ts);
-            add!(7, 6, p * r / 2.0 * ts);
-            add!(3, 3, q * 2.0 * k2 * t2);
-            add!(4, 4, -q * 2.0 * k2 * t2);
+            self.add_taylor2_position_hessian(x, u, 1.0, lambda[0], lambda[1], h);
         }
         // Heading row: φ + rb T_s (v_R − v_L) + rb/2 T_s² (u_R − u_L).
         let rb = r / (2.0 * b);
