@@ -136,10 +136,14 @@ pub fn compare(a: &Plan, b: &Plan) -> Ordering {
     })
 }
 
-/// The share of a time limit kept for the work after the last iteration: 2%, at most 200 ms.
-/// A 10 s limit leaves 9.8 s of iterations; a 20 ms one 19.6 ms.
-pub fn post_solve_reserve(limit: Duration) -> Duration {
-    (limit / 50).min(Duration::from_millis(200))
+/// The share of a time limit kept for the work after the last iteration (finishing the starts,
+/// the fidelity integration, a figure, the response) for a horizon of `steps`: 2% of the limit,
+/// at most 200 ms, plus 4 µs per step; at most half the limit. A 10 s limit at N = 40 leaves
+/// 9.8 s of iterations; a 20 ms one at N = 2000 leaves 11.6 ms.
+pub fn post_solve_reserve(limit: Duration, steps: usize) -> Duration {
+    let per_step =
+        Duration::from_micros(4).saturating_mul(u32::try_from(steps).unwrap_or(u32::MAX));
+    ((limit / 50).min(Duration::from_millis(200)) + per_step).min(limit / 2)
 }
 
 /// Settings for a start beginning `elapsed` into the solve: the same deadline for all.
@@ -232,7 +236,8 @@ pub fn solve(
     let started = Instant::now();
     let limit = settings.limit_from(started);
     let settings = &Settings {
-        time_limit: (limit - post_solve_reserve(limit)).max(Duration::from_micros(1)),
+        time_limit: (limit - post_solve_reserve(limit, problem.spec().steps))
+            .max(Duration::from_micros(1)),
         ..settings.clone()
     };
     if problem.blocked().is_some() {

@@ -309,8 +309,8 @@ pub struct SolverDto {
     #[schema(minimum = 1e-14, maximum = 1e-2)]
     pub tolerance: f64,
     /// Wall-clock limit of the whole solve, all starts together (ms). Default 10000; the server's
-    /// ceiling applies. The iterations stop 2% (at most 200 ms) early so that the answer,
-    /// figure included, is due within the limit.
+    /// ceiling applies. The iterations stop early enough (2% of the limit, at most 200 ms, plus
+    /// 4 µs per step) that the answer, figure included, is normally due within the limit.
     #[schema(minimum = 1, maximum = 60000)]
     pub time_limit_ms: u64,
     /// How many initial guesses of the multi-start family to run in parallel (1 to 16); the best
