@@ -737,17 +737,21 @@ impl Ocp for Problem {
             return;
         }
         // RK4: duals of the position change, at the checkpoints too.
-        let mut duals = [[Dual::cst(0.0); 2]; CHECKS_PER_STEP];
-        if rk4 {
+        let mut dual_store;
+        let duals: &[[Dual; 2]] = if rk4 {
+            dual_store = [[Dual::cst(0.0); 2]; CHECKS_PER_STEP];
             let m = if obstacles { CHECKS_PER_STEP } else { 0 };
-            let d = self.offset_jets(x, u, Dual::var, &mut duals[..m]);
+            let d = self.offset_jets(x, u, Dual::var, &mut dual_store[..m]);
             for row in 0..2 {
                 f[row] = x[row] + d[row].v;
                 for i in 0..NV {
                     jf[(row, 2 + i)] = d[row].g[i];
                 }
             }
-        }
+            &dual_store
+        } else {
+            &[]
+        };
         let first = CHECKS_PER_STEP - self.checks_at(k);
         let mk = self.checks_at(k);
         for (jj, check) in (first..CHECKS_PER_STEP).enumerate() {
@@ -812,16 +816,21 @@ impl Ocp for Problem {
         let rk4 = self.spec.discretization != Discretization::Taylor2;
         let obstacles = !self.spec.obstacles.is_empty();
         // RK4: jets of the position change (and at the checkpoints); λ_x Δx + λ_y Δy.
-        let mut jets = [[Jet::cst(0.0); 2]; CHECKS_PER_STEP];
-        if rk4 {
+        // (Only initialised for RK4: zeroing twenty jets per stage would cost more than the rest.)
+        let mut jet_store;
+        let jets: &[[Jet; 2]] = if rk4 {
+            jet_store = [[Jet::cst(0.0); 2]; CHECKS_PER_STEP];
             let m = if obstacles { CHECKS_PER_STEP } else { 0 };
-            let d = self.offset_jets(x, u, Jet::var, &mut jets[..m]);
+            let d = self.offset_jets(x, u, Jet::var, &mut jet_store[..m]);
             for i in 0..NV {
                 for c in 0..NV {
                     h[(2 + i, 2 + c)] += lambda[0] * d[0].hess(i, c) + lambda[1] * d[1].hess(i, c);
                 }
             }
-        }
+            &jet_store
+        } else {
+            &[]
+        };
         if obstacles {
             // Per checkpoint, Σ_o w_o ∇²(|p − o|²) with w_o = 2 y_o / r_o²: the weights' sum W
             // on the Gauss-Newton part and (Σ w_o d_o) on the position change's curvature.
