@@ -2,7 +2,7 @@
 //! RK4 discretization, and obstacles.
 use std::time::Duration;
 use wheelopt::api::dto::SolveRequest;
-use wheelopt::multistart::{self, Strategy};
+use wheelopt::multistart;
 use wheelopt::plan::{self, Plan};
 use wheelopt::solver::Status;
 

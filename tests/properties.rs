@@ -3,7 +3,7 @@
 use proptest::prelude::*;
 use std::time::Duration;
 use wheelopt::api::dto::SolveRequest;
-use wheelopt::multistart::{self, Strategy};
+use wheelopt::multistart;
 
 const CEILING: Duration = Duration::from_secs(60);
 
