@@ -246,10 +246,7 @@ pub fn solve(
         if !issues.is_empty() {
             return Err(SettingsError(issues));
         }
-        let g = crate::guess::default_guess(problem);
-        let u: Vec<[f64; 2]> = g.u.iter().map(|c| [c[0], c[1]]).collect();
-        let ts: Vec<f64> = g.u.iter().map(|c| c[2]).collect();
-        let mut p = plan::from_controls(problem, &u, &ts, Status::Infeasible);
+        let mut p = plan::of_default_guess(problem, Status::Infeasible);
         p.solver.solve_time = started.elapsed();
         return Ok(p);
     }

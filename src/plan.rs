@@ -311,6 +311,15 @@ pub fn from_controls(problem: &Problem, u: &[[f64; 2]], ts: &[f64], status: Stat
     with_fidelity(problem, plan)
 }
 
+/// The plan of the default initial guess's controls, re-simulated, with `status`: the answer for
+/// a problem that is not solved (not reached before a deadline, or plainly infeasible).
+pub fn of_default_guess(problem: &Problem, status: Status) -> Plan {
+    let g = default_guess(problem);
+    let u: Vec<[f64; 2]> = g.u.iter().map(|c| [c[0], c[1]]).collect();
+    let ts: Vec<f64> = g.u.iter().map(|c| c[2]).collect();
+    from_controls(problem, &u, &ts, status)
+}
+
 /// `plan` (of a problem differing from `problem` at most in its weights) as a plan of `problem`:
 /// the same controls, status, solver report and fidelity, with the objective of these weights.
 pub fn reweighted(problem: &Problem, plan: &Plan) -> Plan {

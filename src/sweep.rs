@@ -8,7 +8,6 @@
 //! plans, so the result does not depend on scheduling; rounds stop when nothing improves (at most
 //! [`CONTINUATION_ROUNDS`]). At the end every point is at least as good as each neighbour's plan
 //! re-optimised from there, which keeps the trade-off curves free of jumps between local optima.
-use crate::guess::default_guess;
 use crate::multistart::{self, Strategy, compare, warm_from};
 use crate::plan::{self, Plan};
 use crate::problem::Problem;
@@ -93,10 +92,7 @@ where
                     plan::reweighted(&task.problem, g)
                 }
                 _ => {
-                    let g = default_guess(&task.problem);
-                    let u: Vec<[f64; 2]> = g.u.iter().map(|c| [c[0], c[1]]).collect();
-                    let ts: Vec<f64> = g.u.iter().map(|c| c[2]).collect();
-                    let p = plan::from_controls(&task.problem, &u, &ts, Status::TimeLimit);
+                    let p = plan::of_default_guess(&task.problem, Status::TimeLimit);
                     guess = Some((task.scenario, p.clone()));
                     p
                 }
