@@ -231,6 +231,11 @@ pub fn solve(
     settings: &Settings,
     strategy: &Strategy,
 ) -> Result<Plan, SettingsError> {
+    // Bad settings fail before any work.
+    let issues = settings.problems();
+    if !issues.is_empty() {
+        return Err(SettingsError(issues));
+    }
     // The time limit bounds the answer, not only the iterations: keep a reserve for what follows
     // the last iteration (assembling plans, the fidelity check, a figure, the response).
     let started = Instant::now();
@@ -240,12 +245,8 @@ pub fn solve(
             .max(Duration::from_micros(1)),
         ..settings.clone()
     };
-    if problem.blocked().is_some() {
+    if problem.is_blocked() {
         // The start or the goal lies inside an inflated obstacle: no plan can exist.
-        let issues = settings.problems();
-        if !issues.is_empty() {
-            return Err(SettingsError(issues));
-        }
         let mut p = plan::of_default_guess(problem, Status::Infeasible);
         p.solver.solve_time = started.elapsed();
         return Ok(p);
@@ -284,17 +285,12 @@ pub fn solve(
     }
 }
 
-/// [`solve`] for the goal heading as given.
+/// [`solve`] for the goal heading as given (the settings checked by [`solve`]).
 fn solve_fixed(
     problem: &Problem,
     settings: &Settings,
     strategy: &Strategy,
 ) -> Result<Plan, SettingsError> {
-    // Bad settings fail before any work.
-    let issues = settings.problems();
-    if !issues.is_empty() {
-        return Err(SettingsError(issues));
-    }
     let started = Instant::now();
     // With obstacles across the way, the guesses passing them on either side come first.
     let detours: &[Recipe] = if detours_apply(problem) {

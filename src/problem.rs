@@ -386,24 +386,15 @@ impl Problem {
             .fold(f64::INFINITY, f64::min)
     }
 
-    /// Why no plan can clear the obstacles, when that is plain from the geometry: the start
-    /// inside an inflated obstacle, or every final position the tolerance allows inside one.
-    pub fn blocked(&self) -> Option<String> {
+    /// Whether the geometry alone rules out every plan: the start inside an inflated obstacle,
+    /// or every final position the tolerance allows inside one.
+    pub fn is_blocked(&self) -> bool {
         let s = &self.spec;
-        for (i, o) in s.obstacles.iter().enumerate() {
+        s.obstacles.iter().any(|o| {
             let r = self.inflated_radius(o);
-            if (s.start.x - o.x).hypot(s.start.y - o.y) < r {
-                return Some(format!(
-                    "the start lies within obstacles[{i}] (radius plus clearance {r} m)"
-                ));
-            }
-            if (s.goal.x - o.x).hypot(s.goal.y - o.y) + s.tol_position * 2f64.sqrt() < r {
-                return Some(format!(
-                    "the goal lies within obstacles[{i}] (radius plus clearance {r} m)"
-                ));
-            }
-        }
-        None
+            (s.start.x - o.x).hypot(s.start.y - o.y) < r
+                || (s.goal.x - o.x).hypot(s.goal.y - o.y) + s.tol_position * 2f64.sqrt() < r
+        })
     }
 
     /// Obstacle checkpoints of stage k: the sample itself is not one at k = 0 (it is the start).
@@ -421,15 +412,14 @@ impl Problem {
         var: impl Fn(f64, usize) -> S,
         checks: &mut [[S; 2]],
     ) -> [S; 2] {
-        let v = |i: usize, val: f64| var(val, i);
         self.robot.offsets(
             self.spec.discretization,
-            v(0, x[2]),
-            v(1, x[3]),
-            v(2, x[4]),
-            v(3, u[0]),
-            v(4, u[1]),
-            v(5, u[2]),
+            var(x[2], 0),
+            var(x[3], 1),
+            var(x[4], 2),
+            var(u[0], 3),
+            var(u[1], 4),
+            var(u[2], 5),
             checks,
         )
     }

@@ -74,7 +74,7 @@ pub enum Command {
 pub struct SolveOverrides {
     /// `discretization.method`: taylor2 (the paper's) or rk4.
     #[arg(long, value_enum)]
-    pub discretization: Option<MethodArg>,
+    pub discretization: Option<DiscretizationMethod>,
     /// `discretization.substeps`: RK4 substeps per period (1 to 32).
     #[arg(long)]
     pub substeps: Option<u64>,
@@ -90,15 +90,6 @@ pub struct SolveOverrides {
     /// `start.v_r` and `start.v_l`: start wheel speeds V_R,V_L (rad/s).
     #[arg(long, value_name = "V_R,V_L", value_parser = parse_pair)]
     pub start_speeds: Option<[f64; 2]>,
-}
-
-/// `--discretization` values.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum MethodArg {
-    /// The paper's 2nd-order Taylor step.
-    Taylor2,
-    /// Classical Runge-Kutta with `--substeps` per period.
-    Rk4,
 }
 
 fn numbers(text: &str, count: usize) -> Result<Vec<f64>, String> {
@@ -131,10 +122,7 @@ impl SolveOverrides {
     /// `req` with these overrides applied.
     pub fn apply(&self, mut req: SolveRequest) -> SolveRequest {
         if let Some(m) = self.discretization {
-            req.discretization.method = match m {
-                MethodArg::Taylor2 => DiscretizationMethod::Taylor2,
-                MethodArg::Rk4 => DiscretizationMethod::Rk4,
-            };
+            req.discretization.method = m;
         }
         if let Some(n) = self.substeps {
             req.discretization.substeps = n;

@@ -257,7 +257,9 @@ pub struct ObstacleDto {
 }
 
 /// How the dynamics are discretized over one sampling period.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, ToSchema)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, ToSchema, clap::ValueEnum,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum DiscretizationMethod {
     /// The paper's 2nd-order Taylor step f_D (eq. 7). The default.
