@@ -880,8 +880,7 @@ impl Workspace {
                     st.q[i] += barrier_grad(&self.w, &self.wl, &self.wu, xi(k) + i, mu);
                 }
             }
-            st.A = e.jf.fixed_view::<NX, NX>(0, 0).into_owned();
-            st.B = e.jf.fixed_view::<NX, NU>(0, NX).into_owned();
+            st.set_jacobian(&e.jf);
             st.c = self.defect[k];
         }
         self.H_N = self.hess_N;

@@ -2,23 +2,30 @@
 //!
 //! ```text
 //! min  Σ_k ½ z_kᵀ H_k z_k + q_kᵀ z_k  +  ½ Δx_Nᵀ H_N Δx_N + q_Nᵀ Δx_N,     z_k = (Δx_k, Δu_k)
-//! s.t. Δx_{k+1} = A_k Δx_k + B_k Δu_k + c_k,   Δx_0 = 0
+//! s.t. Δx_{k+1} = G_k z_k + c_k,   G_k = [A_k B_k],   Δx_0 = 0
 //! ```
 //!
-//! Backward: P_N = H_N; R̄ = R + BᵀPB, S̄ = S + BᵀPA, K = −R̄⁻¹S̄, P ← Q + AᵀPA + S̄ᵀK. The step is a
-//! descent direction of the (barrier) merit function exactly when every R̄_k is positive definite,
-//! which is the inertia test of the full KKT matrix; a failed Cholesky factorisation reports the
-//! stage so the caller can regularise. The factorisation is kept so that further right-hand sides
-//! (second-order corrections) cost only the vector recursion. Multipliers of the dynamics come out
-//! as λ_k = P_{k+1} Δx_{k+1} + p_{k+1}.
+//! Backward, with P_N = H_N: W = H + GᵀPG = [[Q̄, S̄ᵀ], [S̄, R̄]], R̄ = LLᵀ (Cholesky), Y = L⁻¹S̄,
+//! K = −L⁻ᵀY and P ← Q̄ − YᵀY, symmetric by construction. The step is a descent direction of the
+//! (barrier) merit function exactly when every R̄_k is positive definite, which is the inertia test
+//! of the full KKT matrix; a failed Cholesky factorisation reports the stage so the caller can
+//! regularise. The factorisation is kept so that further right-hand sides (second-order
+//! corrections) cost only the vector recursion. Multipliers of the dynamics come out as
+//! λ_k = P_{k+1} Δx_{k+1} + p_{k+1}.
+//!
+//! The stage matrices are tiny (5 states, 3 controls), so the kernels are written out on plain
+//! arrays with constant bounds: the compiler unrolls them and computes only the upper triangles
+//! of the symmetric products.
 #![allow(non_snake_case)]
 
-use super::ocp::{HessZ, NU, NX, VecU, VecX, VecZ};
-use nalgebra::{Cholesky, Const, SMatrix};
+use super::ocp::{HessZ, JacF, NU, NX, NZ, VecU, VecX, VecZ};
+use nalgebra::SMatrix;
 
 type MatX = SMatrix<f64, NX, NX>;
-type MatUX = SMatrix<f64, NU, NX>;
-type MatXU = SMatrix<f64, NX, NU>;
+/// A symmetric NX×NX matrix, row by row (both triangles stored).
+type Sym = [[f64; NX]; NX];
+/// NU×NX, row by row.
+type UX = [[f64; NX]; NU];
 
 /// One stage's data for the recursion.
 #[derive(Debug, Clone)]
@@ -27,10 +34,8 @@ pub struct KktStage {
     pub H: HessZ,
     /// Gradient over (Δx_k, Δu_k).
     pub q: VecZ,
-    /// ∂f/∂x.
-    pub A: MatX,
-    /// ∂f/∂u.
-    pub B: MatXU,
+    /// ∂f/∂z = [A B], row by row.
+    pub G: [[f64; NZ]; NX],
     /// Defect f_k(x_k, u_k) − x_{k+1}.
     pub c: VecX,
 }
@@ -41,63 +46,182 @@ impl KktStage {
         Self {
             H: HessZ::zeros(),
             q: VecZ::zeros(),
-            A: MatX::zeros(),
-            B: MatXU::zeros(),
+            G: [[0.0; NZ]; NX],
             c: VecX::zeros(),
         }
+    }
+}
+
+impl KktStage {
+    /// Sets G from the dynamics Jacobian ∂f/∂z.
+    #[inline]
+    pub fn set_jacobian(&mut self, jf: &JacF) {
+        for i in 0..NX {
+            for j in 0..NZ {
+                self.G[i][j] = jf[(i, j)];
+            }
+        }
+    }
+}
+
+/// The Cholesky factor L of R̄ (lower triangle, row by row) with the reciprocals of its diagonal.
+#[derive(Debug, Clone, Copy, Default)]
+struct Chol3 {
+    l: [[f64; NU]; NU],
+    inv: [f64; NU],
+}
+
+impl Chol3 {
+    /// Factorises the symmetric `r`; `None` unless it is positive definite (and finite).
+    #[inline(always)]
+    fn new(r: &[[f64; NU]; NU]) -> Option<Self> {
+        let mut c = Chol3::default();
+        for j in 0..NU {
+            let mut d = r[j][j];
+            for p in 0..j {
+                d -= c.l[j][p] * c.l[j][p];
+            }
+            if !(d > 0.0 && d.is_finite()) {
+                return None;
+            }
+            let ljj = d.sqrt();
+            c.l[j][j] = ljj;
+            c.inv[j] = 1.0 / ljj;
+            for i in j + 1..NU {
+                let mut s = r[i][j];
+                for p in 0..j {
+                    s -= c.l[i][p] * c.l[j][p];
+                }
+                c.l[i][j] = s * c.inv[j];
+            }
+        }
+        Some(c)
+    }
+
+    /// L⁻¹ b.
+    #[inline(always)]
+    fn forward(&self, b: &[f64; NU]) -> [f64; NU] {
+        let mut y = [0.0; NU];
+        for i in 0..NU {
+            let mut s = b[i];
+            for p in 0..i {
+                s -= self.l[i][p] * y[p];
+            }
+            y[i] = s * self.inv[i];
+        }
+        y
+    }
+
+    /// L⁻ᵀ y.
+    #[inline(always)]
+    fn backward(&self, y: &[f64; NU]) -> [f64; NU] {
+        let mut x = [0.0; NU];
+        for i in (0..NU).rev() {
+            let mut s = y[i];
+            for p in i + 1..NU {
+                s -= self.l[p][i] * x[p];
+            }
+            x[i] = s * self.inv[i];
+        }
+        x
     }
 }
 
 /// Workspace of the recursion for a horizon N, allocated once.
 #[derive(Debug, Clone)]
 pub struct Riccati {
-    P: Vec<MatX>,
-    p: Vec<VecX>,
-    S_bar: Vec<MatUX>,
-    K: Vec<MatUX>,
-    kk: Vec<VecU>,
-    chol: Vec<Option<Cholesky<f64, Const<NU>>>>,
+    P: Vec<Sym>,
+    p: Vec<[f64; NX]>,
+    /// Y = L⁻¹S̄ per stage.
+    Y: Vec<UX>,
+    /// Feedback K = −R̄⁻¹S̄ per stage.
+    K: Vec<UX>,
+    kk: Vec<[f64; NU]>,
+    chol: Vec<Chol3>,
+    /// Whether the last factorisation succeeded (and `solve` may use it).
+    ready: bool,
 }
 
 impl Riccati {
     /// Workspace for horizon `n`.
     pub fn new(n: usize) -> Self {
         Self {
-            P: vec![MatX::zeros(); n + 1],
-            p: vec![VecX::zeros(); n + 1],
-            S_bar: vec![MatUX::zeros(); n],
-            K: vec![MatUX::zeros(); n],
-            kk: vec![VecU::zeros(); n],
-            chol: vec![None; n],
+            P: vec![[[0.0; NX]; NX]; n + 1],
+            p: vec![[0.0; NX]; n + 1],
+            Y: vec![[[0.0; NX]; NU]; n],
+            K: vec![[[0.0; NX]; NU]; n],
+            kk: vec![[0.0; NU]; n],
+            chol: vec![Chol3::default(); n],
+            ready: false,
         }
     }
 
     /// Factorises with `delta` added to every primal diagonal entry. `Err(k)` when R̄_k is not
     /// positive definite.
     pub fn factor(&mut self, stages: &[KktStage], H_N: &MatX, delta: f64) -> Result<(), usize> {
+        self.ready = false;
         let n = stages.len();
-        self.P[n] = H_N + MatX::identity() * delta;
+        let mut P: Sym = std::array::from_fn(|i| {
+            std::array::from_fn(|j| {
+                let v = 0.5 * (H_N[(i, j)] + H_N[(j, i)]);
+                if i == j { v + delta } else { v }
+            })
+        });
+        self.P[n] = P;
         for k in (0..n).rev() {
             let st = &stages[k];
-            let P = &self.P[k + 1];
-            let PB = P * st.B;
-            let R = st.H.fixed_view::<NU, NU>(NX, NX)
-                + st.B.transpose() * PB
-                + SMatrix::<f64, NU, NU>::identity() * delta;
-            let S_bar = st.H.fixed_view::<NU, NX>(NX, 0) + PB.transpose() * st.A;
-            let chol = Cholesky::new(R).ok_or(k)?;
-            let K = -chol.solve(&S_bar);
-            if k > 0 {
-                let mut Pk = st.H.fixed_view::<NX, NX>(0, 0)
-                    + st.A.transpose() * P * st.A
-                    + S_bar.transpose() * K;
-                Pk += MatX::identity() * delta;
-                self.P[k] = (Pk + Pk.transpose()) * 0.5;
+            let G = &st.G;
+            let h = st.H.as_slice(); // symmetric: row i is h[i * NZ..(i + 1) * NZ]
+            // M = P G, row by row (rows of G are the vectors).
+            let M: [Row; NX] = std::array::from_fn(|i| {
+                let mut m = scale(&G[0], P[i][0]);
+                for l in 1..NX {
+                    axpy(&mut m, P[i][l], &G[l]);
+                }
+                m
+            });
+            // W = H + Gᵀ M, row by row; only its upper triangle is read.
+            let W: [Row; NZ] = std::array::from_fn(|i| {
+                let mut w: Row = std::array::from_fn(|j| h[i * NZ + j]);
+                for l in 0..NX {
+                    axpy(&mut w, G[l][i], &M[l]);
+                }
+                w[i] += delta;
+                w
+            });
+            let R: [[f64; NU]; NU] = std::array::from_fn(|a| {
+                std::array::from_fn(|b| {
+                    let (a, b) = (a.min(b), a.max(b));
+                    W[NX + a][NX + b]
+                })
+            });
+            let chol = Chol3::new(&R).ok_or(k)?;
+            self.chol[k] = chol;
+            if k == 0 {
+                break;
             }
-            self.S_bar[k] = S_bar;
+            // Y = L⁻¹ S̄ and K = −L⁻ᵀ Y, column by column (S̄[a][c] = W[c][NX + a]).
+            let ys: [[f64; NU]; NX] =
+                std::array::from_fn(|c| chol.forward(&[W[c][NX], W[c][NX + 1], W[c][NX + 2]]));
+            let xs: [[f64; NU]; NX] = std::array::from_fn(|c| chol.backward(&ys[c]));
+            let Y: UX = std::array::from_fn(|a| std::array::from_fn(|c| ys[c][a]));
+            let K: UX = std::array::from_fn(|a| std::array::from_fn(|c| -xs[c][a]));
+            // P_k = Q̄ − YᵀY.
+            for i in 0..NX {
+                for j in i..NX {
+                    let mut s = W[i][j];
+                    for a in 0..NU {
+                        s -= Y[a][i] * Y[a][j];
+                    }
+                    P[i][j] = s;
+                    P[j][i] = s;
+                }
+            }
+            self.P[k] = P;
+            self.Y[k] = Y;
             self.K[k] = K;
-            self.chol[k] = Some(chol);
         }
+        self.ready = true;
         Ok(())
     }
 
@@ -111,29 +235,93 @@ impl Riccati {
         du: &mut [VecU],
         lambda: &mut [VecX],
     ) {
+        assert!(self.ready, "solve called after a successful factor");
         let n = stages.len();
-        self.p[n] = *q_N;
+        let mut p: [f64; NX] = std::array::from_fn(|i| q_N[i]);
+        self.p[n] = p;
         for k in (0..n).rev() {
             let st = &stages[k];
-            let h = self.P[k + 1] * st.c + self.p[k + 1];
-            let ru = st.q.fixed_rows::<NU>(NX) + st.B.transpose() * h;
-            let chol = self.chol[k]
-                .as_ref()
-                .expect("solve called after a successful factor");
-            self.kk[k] = -chol.solve(&ru);
+            let G = &st.G;
+            let P = &self.P[k + 1];
+            // h = P c + p.
+            let hv: [f64; NX] = std::array::from_fn(|i| {
+                let mut s = p[i];
+                for l in 0..NX {
+                    s += P[i][l] * st.c[l];
+                }
+                s
+            });
+            // r = q + Gᵀ h: its control part r_u, its state part for p_k.
+            let mut r: Row = std::array::from_fn(|j| st.q[j]);
+            for l in 0..NX {
+                axpy(&mut r, hv[l], &G[l]);
+            }
+            let chol = &self.chol[k];
+            let v = chol.forward(&[r[NX], r[NX + 1], r[NX + 2]]);
+            let x = chol.backward(&v);
+            self.kk[k] = [-x[0], -x[1], -x[2]];
             if k > 0 {
-                self.p[k] = st.q.fixed_rows::<NX>(0)
-                    + st.A.transpose() * h
-                    + self.S_bar[k].transpose() * self.kk[k];
+                // p_k = q_x + Aᵀ h + S̄ᵀ kk = q_x + Aᵀ h − Yᵀ v.
+                let Y = &self.Y[k];
+                p = std::array::from_fn(|i| {
+                    let mut s = r[i];
+                    for a in 0..NU {
+                        s -= Y[a][i] * v[a];
+                    }
+                    s
+                });
+                self.p[k] = p;
             }
         }
         dx[0] = VecX::zeros();
+        let mut z: Row = [0.0; NZ];
         for k in 0..n {
             let st = &stages[k];
-            du[k] = self.K[k] * dx[k] + self.kk[k];
-            dx[k + 1] = st.A * dx[k] + st.B * du[k] + st.c;
-            lambda[k] = self.P[k + 1] * dx[k + 1] + self.p[k + 1];
+            let K = &self.K[k];
+            let kk = &self.kk[k];
+            for a in 0..NU {
+                let mut s = kk[a];
+                for i in 0..NX {
+                    s += K[a][i] * z[i];
+                }
+                z[NX + a] = s;
+            }
+            let xn: [f64; NX] = std::array::from_fn(|i| {
+                let mut s = st.c[i];
+                for j in 0..NZ {
+                    s += st.G[i][j] * z[j];
+                }
+                s
+            });
+            let P = &self.P[k + 1];
+            let pk = &self.p[k + 1];
+            let lam: [f64; NX] = std::array::from_fn(|i| {
+                let mut s = pk[i];
+                for l in 0..NX {
+                    s += P[i][l] * xn[l];
+                }
+                s
+            });
+            du[k] = VecU::new(z[NX], z[NX + 1], z[NX + 2]);
+            dx[k + 1] = VecX::from_column_slice(&xn);
+            lambda[k] = VecX::from_column_slice(&lam);
+            z[..NX].copy_from_slice(&xn);
         }
+    }
+}
+
+/// A row over the stage variables z = (x, u).
+type Row = [f64; NZ];
+
+#[inline(always)]
+fn scale(x: &Row, a: f64) -> Row {
+    std::array::from_fn(|j| x[j] * a)
+}
+
+#[inline(always)]
+fn axpy(y: &mut Row, a: f64, x: &Row) {
+    for j in 0..NZ {
+        y[j] += a * x[j];
     }
 }
 
@@ -160,8 +348,11 @@ mod tests {
             let G = HessZ::from_fn(|_, _| lcg(&mut seed));
             st.H = G * G.transpose() + HessZ::identity() * 0.5;
             st.q = VecZ::from_fn(|_, _| lcg(&mut seed));
-            st.A = MatX::from_fn(|_, _| lcg(&mut seed)) + MatX::identity();
-            st.B = MatXU::from_fn(|_, _| lcg(&mut seed));
+            let A = MatX::from_fn(|_, _| lcg(&mut seed)) + MatX::identity();
+            let B = SMatrix::<f64, NX, NU>::from_fn(|_, _| lcg(&mut seed));
+            st.set_jacobian(&JacF::from_fn(|i, j| {
+                if j < NX { A[(i, j)] } else { B[(i, j - NX)] }
+            }));
             st.c = VecX::from_fn(|_, _| lcg(&mut seed));
             stages.push(st);
         }
@@ -219,13 +410,13 @@ mod tests {
                 let row = nv + k * NX + i;
                 for j in 0..NX {
                     if k > 0 {
-                        K[(row, xi(k) + j)] = st.A[(i, j)];
-                        K[(xi(k) + j, row)] = st.A[(i, j)];
+                        K[(row, xi(k) + j)] = st.G[i][j];
+                        K[(xi(k) + j, row)] = st.G[i][j];
                     }
                 }
                 for j in 0..NU {
-                    K[(row, ui(k) + j)] = st.B[(i, j)];
-                    K[(ui(k) + j, row)] = st.B[(i, j)];
+                    K[(row, ui(k) + j)] = st.G[i][NX + j];
+                    K[(ui(k) + j, row)] = st.G[i][NX + j];
                 }
                 K[(row, xi(k + 1) + i)] = -1.0;
                 K[(xi(k + 1) + i, row)] = -1.0;
@@ -249,7 +440,7 @@ mod tests {
         let n = 3;
         let mut stages: Vec<_> = (0..n).map(|_| KktStage::zeros()).collect();
         for st in stages.iter_mut() {
-            st.A = MatX::identity();
+            st.set_jacobian(&JacF::from_fn(|i, j| if i == j { 1.0 } else { 0.0 }));
             st.H = HessZ::identity();
         }
         stages[1].H[(NX, NX)] = -5.0;
