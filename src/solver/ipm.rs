@@ -109,6 +109,13 @@ struct Workspace {
     w: Vec<f64>,
     wl: Vec<f64>,
     wu: Vec<f64>,
+    /// Indices of the variables with a finite bound on either side, ascending; the bound loops
+    /// run over these only (z_L, z_U, Σ_w and the multiplier steps stay 0 elsewhere).
+    bounded: Vec<usize>,
+    /// Barrier terms −μ Σ ln(gap) at the current point with the μ they were computed for.
+    barrier_cache: Option<(f64, f64)>,
+    /// The same for the last trial point.
+    trial_barrier: Option<(f64, f64)>,
     zl: Vec<f64>,
     zu: Vec<f64>,
     dw: Vec<f64>,
@@ -244,12 +251,18 @@ impl<'a, P: Ocp> Solver<'a, P> {
             g: vec![0.0; mt],
             jg: vec![VecX::zeros(); mt],
         };
+        let bounded = (0..nw)
+            .filter(|&i| wl[i].is_finite() || wu[i].is_finite())
+            .collect();
         let ws = Workspace {
             n,
             x0: problem.initial_state(),
             w: vec![0.0; nw],
             wl,
             wu,
+            bounded,
+            barrier_cache: None,
+            trial_barrier: None,
             zl: vec![0.0; nw],
             zu: vec![0.0; nw],
             dw: vec![0.0; nw],
@@ -365,6 +378,7 @@ impl<'a, P: Ocp> Solver<'a, P> {
             }
         }
         ws.y.fill(0.0);
+        ws.barrier_cache = None;
         for l in ws.lam.iter_mut() {
             *l = VecX::zeros();
         }
@@ -514,7 +528,7 @@ impl<'a, P: Ocp> Solver<'a, P> {
                 if first && th >= theta && th.is_finite() {
                     // Second-order correction of the constraint residuals, same factorisation.
                     ws.soc_rhs(alpha);
-                    ws.build_kkt(mu);
+                    ws.build_rhs(mu);
                     ws.riccati
                         .solve(&ws.kkt, &ws.q_N, &mut ws.dx, &mut ws.du, &mut ws.lam_qp);
                     ws.expand_step(mu);
@@ -528,7 +542,7 @@ impl<'a, P: Ocp> Solver<'a, P> {
                     }
                     // Back to the plain Newton step.
                     ws.fill_rhs();
-                    ws.build_kkt(mu);
+                    ws.build_rhs(mu);
                     ws.riccati
                         .solve(&ws.kkt, &ws.q_N, &mut ws.dx, &mut ws.du, &mut ws.lam_qp);
                     ws.expand_step(mu);
@@ -743,6 +757,8 @@ impl Workspace {
         let mut count_z = 0usize;
         for i in 0..nw {
             dual = dual.max((self.rw[i] - self.zl[i] + self.zu[i]).abs());
+        }
+        for &i in &self.bounded {
             if self.wl[i].is_finite() {
                 compl = compl.max(((self.w[i] - self.wl[i]) * self.zl[i] - mu).abs());
                 sum_z += self.zl[i];
@@ -792,7 +808,7 @@ impl Workspace {
                 compl = compl.max((gap * z - mu).abs());
             }
         };
-        for i in 0..self.w.len() {
+        for &i in &self.bounded {
             side(self.w[i] - self.wl[i], self.zl[i]);
             side(self.wu[i] - self.w[i], self.zu[i]);
         }
@@ -825,9 +841,18 @@ impl Workspace {
         );
     }
 
+    /// The Newton system at the current point: matrices and right-hand sides.
     fn build_kkt(&mut self, mu: f64) {
+        self.build_matrices();
+        self.build_rhs(mu);
+    }
+
+    /// The Newton system's matrices: barrier and constraint terms condensed into the stage
+    /// Hessians (Σ_w on the diagonal, Jgᵀ Σ_s Jg), and the dynamics Jacobians. A second-order
+    /// correction keeps them and changes only the right-hand sides ([`Workspace::build_rhs`]).
+    fn build_matrices(&mut self) {
         let n = self.n;
-        for i in 0..self.w.len() {
+        for &i in &self.bounded {
             let mut sg = 0.0;
             if self.wl[i].is_finite() {
                 sg += self.zl[i] / (self.w[i] - self.wl[i]);
@@ -837,32 +862,24 @@ impl Workspace {
             }
             self.sigma_w[i] = sg;
         }
-        for k in 0..=n {
-            for j in self.goff[k]..self.goff[k + 1] {
-                let (s, lo, hi) = (self.s[j], self.gl[j], self.gu[j]);
-                let mut sg = 0.0;
-                let mut bg = 0.0;
-                if lo.is_finite() {
-                    sg += self.vl[j] / (s - lo);
-                    bg -= mu / (s - lo);
-                }
-                if hi.is_finite() {
-                    sg += self.vu[j] / (hi - s);
-                    bg += mu / (hi - s);
-                }
-                self.sigma_s[j] = sg;
-                self.t[j] = sg * self.rg[j] + bg;
+        for j in 0..self.s.len() {
+            let (s, lo, hi) = (self.s[j], self.gl[j], self.gu[j]);
+            let mut sg = 0.0;
+            if lo.is_finite() {
+                sg += self.vl[j] / (s - lo);
             }
+            if hi.is_finite() {
+                sg += self.vu[j] / (hi - s);
+            }
+            self.sigma_s[j] = sg;
         }
         for k in 0..n {
             let e = &self.evals[k];
             let st = &mut self.kkt[k];
             st.H = self.hess[k];
-            st.q = e.grad;
             let off = self.goff[k];
             for (j, row) in e.jg.iter().enumerate() {
-                st.H += row * row.transpose() * self.sigma_s[off + j];
-                st.q += row * self.t[off + j];
+                add_outer(&mut st.H, row.as_slice(), self.sigma_s[off + j]);
             }
             for i in 0..NU {
                 st.H[(NX + i, NX + i)] += self.sigma_w[ui(k) + i];
@@ -872,6 +889,41 @@ impl Workspace {
                     st.H[(i, i)] += self.sigma_w[xi(k) + i];
                 }
             }
+            st.set_jacobian(&e.jf);
+        }
+        self.H_N = self.hess_N;
+        let off = self.goff[n];
+        for (j, row) in self.term.jg.iter().enumerate() {
+            add_outer(&mut self.H_N, row.as_slice(), self.sigma_s[off + j]);
+        }
+        for i in 0..NX {
+            self.H_N[(i, i)] += self.sigma_w[xi(n) + i];
+        }
+    }
+
+    /// The Newton system's right-hand sides from the residuals `defect` and `rg`
+    /// ([`Workspace::fill_rhs`] or [`Workspace::soc_rhs`]); Σ_s from [`Workspace::build_matrices`].
+    fn build_rhs(&mut self, mu: f64) {
+        let n = self.n;
+        for j in 0..self.s.len() {
+            let (s, lo, hi) = (self.s[j], self.gl[j], self.gu[j]);
+            let mut bg = 0.0;
+            if lo.is_finite() {
+                bg -= mu / (s - lo);
+            }
+            if hi.is_finite() {
+                bg += mu / (hi - s);
+            }
+            self.t[j] = self.sigma_s[j] * self.rg[j] + bg;
+        }
+        for k in 0..n {
+            let e = &self.evals[k];
+            let st = &mut self.kkt[k];
+            st.q = e.grad;
+            let off = self.goff[k];
+            for (j, row) in e.jg.iter().enumerate() {
+                add_scaled(st.q.as_mut_slice(), row.as_slice(), self.t[off + j]);
+            }
             for i in 0..NU {
                 st.q[NX + i] += barrier_grad(&self.w, &self.wl, &self.wu, ui(k) + i, mu);
             }
@@ -880,20 +932,15 @@ impl Workspace {
                     st.q[i] += barrier_grad(&self.w, &self.wl, &self.wu, xi(k) + i, mu);
                 }
             }
-            st.set_jacobian(&e.jf);
             st.c = self.defect[k];
         }
-        self.H_N = self.hess_N;
         self.q_N = VecX::zeros();
         let off = self.goff[n];
         for (j, row) in self.term.jg.iter().enumerate() {
-            self.H_N += row * row.transpose() * self.sigma_s[off + j];
-            self.q_N += row * self.t[off + j];
+            add_scaled(self.q_N.as_mut_slice(), row.as_slice(), self.t[off + j]);
         }
         for i in 0..NX {
-            let idx = xi(n) + i;
-            self.H_N[(i, i)] += self.sigma_w[idx];
-            self.q_N[i] += barrier_grad(&self.w, &self.wl, &self.wu, idx, mu);
+            self.q_N[i] += barrier_grad(&self.w, &self.wl, &self.wu, xi(n) + i, mu);
         }
     }
 
@@ -970,7 +1017,7 @@ impl Workspace {
                 self.dy[j] = self.sigma_s[j] * ds + rs;
             }
         }
-        for i in 0..self.w.len() {
+        for &i in &self.bounded {
             let d = self.dw[i];
             self.dzl[i] = 0.0;
             self.dzu[i] = 0.0;
@@ -987,7 +1034,7 @@ impl Workspace {
 
     fn max_primal_step(&self, tau: f64) -> f64 {
         let mut a = 1.0_f64;
-        for i in 0..self.w.len() {
+        for &i in &self.bounded {
             let d = self.dw[i];
             if d < 0.0 && self.wl[i].is_finite() {
                 a = a.min(-tau * (self.w[i] - self.wl[i]) / d);
@@ -1015,7 +1062,7 @@ impl Workspace {
                 a = a.min(-tau * v / d);
             }
         };
-        for i in 0..self.w.len() {
+        for &i in &self.bounded {
             limit(self.zl[i], self.dzl[i]);
             limit(self.zu[i], self.dzu[i]);
         }
@@ -1032,7 +1079,7 @@ impl Workspace {
     }
 
     /// Barrier merit φ_μ (without penalty) and its directional derivative along the step.
-    fn barrier_merit(&self, mu: f64) -> (f64, f64) {
+    fn barrier_merit(&mut self, mu: f64) -> (f64, f64) {
         let mut phi: f64 = self.evals.iter().map(|e| e.cost).sum();
         let mut dphi = 0.0;
         for k in 0..self.n {
@@ -1046,9 +1093,16 @@ impl Workspace {
                 }
             }
         }
-        phi += barrier_value(&self.w, &self.wl, &self.wu, mu)
-            + barrier_value(&self.s, &self.gl, &self.gu, mu);
-        for i in 0..self.w.len() {
+        let barrier = match self.barrier_cache {
+            Some((m, b)) if m == mu => b,
+            _ => {
+                barrier_value(&self.w, &self.wl, &self.wu, &self.bounded, mu)
+                    + barrier_value_all(&self.s, &self.gl, &self.gu, mu)
+            }
+        };
+        self.barrier_cache = Some((mu, barrier));
+        phi += barrier;
+        for &i in &self.bounded {
             dphi += barrier_grad(&self.w, &self.wl, &self.wu, i, mu) * self.dw[i];
         }
         for j in 0..self.s.len() {
@@ -1058,6 +1112,7 @@ impl Workspace {
     }
 
     fn trial<P: Ocp>(&mut self, problem: &P, alpha: f64) {
+        self.trial_barrier = None;
         for i in 0..self.w.len() {
             self.w_trial[i] = self.w[i] + alpha * self.dw[i];
         }
@@ -1073,12 +1128,13 @@ impl Workspace {
         );
     }
 
-    /// (θ, φ_μ) at the trial point.
-    fn trial_measures(&self, mu: f64) -> (f64, f64) {
+    /// (θ, φ_μ) at the trial point; its barrier terms are kept for [`Workspace::accept`].
+    fn trial_measures(&mut self, mu: f64) -> (f64, f64) {
         let f: f64 = self.evals_trial.iter().map(|e| e.cost).sum();
-        let phi = f
-            + barrier_value(&self.w_trial, &self.wl, &self.wu, mu)
-            + barrier_value(&self.s_trial, &self.gl, &self.gu, mu);
+        let barrier = barrier_value(&self.w_trial, &self.wl, &self.wu, &self.bounded, mu)
+            + barrier_value_all(&self.s_trial, &self.gl, &self.gu, mu);
+        self.trial_barrier = Some((mu, barrier));
+        let phi = f + barrier;
         (
             theta(
                 &self.w_trial,
@@ -1128,6 +1184,7 @@ impl Workspace {
 
     /// Moves to the trial point and updates the multipliers.
     fn accept(&mut self, alpha: f64, alpha_d: f64, mu: f64) {
+        self.barrier_cache = self.trial_barrier.take();
         std::mem::swap(&mut self.w, &mut self.w_trial);
         std::mem::swap(&mut self.s, &mut self.s_trial);
         std::mem::swap(&mut self.evals, &mut self.evals_trial);
@@ -1144,7 +1201,7 @@ impl Workspace {
             let hi = KAPPA_SIGMA * mu / gap;
             z.max(lo).min(hi)
         };
-        for i in 0..self.w.len() {
+        for &i in &self.bounded {
             if self.wl[i].is_finite() {
                 self.zl[i] = clamp(self.zl[i] + alpha_d * self.dzl[i], self.w[i] - self.wl[i]);
             }
@@ -1163,6 +1220,30 @@ impl Workspace {
     }
 }
 
+/// H += (r rᵀ) σ for a symmetric square `h` of side `r.len()`, skipping the zeros of `r` (the
+/// constraint rows are sparse).
+fn add_outer<const D: usize>(h: &mut SMatrix<f64, D, D>, r: &[f64], sigma: f64) {
+    for a in 0..D {
+        if r[a] == 0.0 {
+            continue;
+        }
+        for b in 0..D {
+            if r[b] != 0.0 {
+                h[(a, b)] += r[a] * r[b] * sigma;
+            }
+        }
+    }
+}
+
+/// y += r t, skipping the zeros of `r`.
+fn add_scaled(y: &mut [f64], r: &[f64], t: f64) {
+    for (yi, &ri) in y.iter_mut().zip(r) {
+        if ri != 0.0 {
+            *yi += ri * t;
+        }
+    }
+}
+
 /// Barrier gradient −μ/(v−lo) + μ/(hi−v) of component i (finite sides only).
 fn barrier_grad(v: &[f64], lo: &[f64], hi: &[f64], i: usize, mu: f64) -> f64 {
     let mut g = 0.0;
@@ -1175,7 +1256,22 @@ fn barrier_grad(v: &[f64], lo: &[f64], hi: &[f64], i: usize, mu: f64) -> f64 {
     g
 }
 
-fn barrier_value(v: &[f64], lo: &[f64], hi: &[f64], mu: f64) -> f64 {
+/// −μ Σ ln(gap) over the components in `idx` (ascending).
+fn barrier_value(v: &[f64], lo: &[f64], hi: &[f64], idx: &[usize], mu: f64) -> f64 {
+    let mut b = 0.0;
+    for &i in idx {
+        if lo[i].is_finite() {
+            b -= mu * (v[i] - lo[i]).ln();
+        }
+        if hi[i].is_finite() {
+            b -= mu * (hi[i] - v[i]).ln();
+        }
+    }
+    b
+}
+
+/// −μ Σ ln(gap) over every component.
+fn barrier_value_all(v: &[f64], lo: &[f64], hi: &[f64], mu: f64) -> f64 {
     let mut b = 0.0;
     for i in 0..v.len() {
         if lo[i].is_finite() {
