@@ -112,6 +112,8 @@ struct Workspace {
     /// Indices of the variables with a finite bound on either side, ascending; the bound loops
     /// run over these only (z_L, z_U, Σ_w and the multiplier steps stay 0 elsewhere).
     bounded: Vec<usize>,
+    /// Barrier gradient over w at the current point (0 where unbounded).
+    bgrad_w: Vec<f64>,
     /// Barrier terms −μ Σ ln(gap) at the current point with the μ they were computed for.
     barrier_cache: Option<(f64, f64)>,
     /// The same for the last trial point.
@@ -261,6 +263,7 @@ impl<'a, P: Ocp> Solver<'a, P> {
             wl,
             wu,
             bounded,
+            bgrad_w: vec![0.0; nw],
             barrier_cache: None,
             trial_barrier: None,
             zl: vec![0.0; nw],
@@ -728,7 +731,7 @@ impl Workspace {
             let off = self.goff[k];
             let mut gz = e.grad + e.jf.transpose() * self.lam[k];
             for (j, row) in e.jg.iter().enumerate() {
-                gz += row * self.y[off + j];
+                add_scaled(gz.as_mut_slice(), row.as_slice(), self.y[off + j]);
                 primal = primal.max((e.g[j] - self.s[off + j]).abs());
             }
             for i in 0..NU {
@@ -905,6 +908,9 @@ impl Workspace {
     /// ([`Workspace::fill_rhs`] or [`Workspace::soc_rhs`]); Σ_s from [`Workspace::build_matrices`].
     fn build_rhs(&mut self, mu: f64) {
         let n = self.n;
+        for &i in &self.bounded {
+            self.bgrad_w[i] = barrier_grad(&self.w, &self.wl, &self.wu, i, mu);
+        }
         for j in 0..self.s.len() {
             let (s, lo, hi) = (self.s[j], self.gl[j], self.gu[j]);
             let mut bg = 0.0;
@@ -925,11 +931,11 @@ impl Workspace {
                 add_scaled(st.q.as_mut_slice(), row.as_slice(), self.t[off + j]);
             }
             for i in 0..NU {
-                st.q[NX + i] += barrier_grad(&self.w, &self.wl, &self.wu, ui(k) + i, mu);
+                st.q[NX + i] += self.bgrad_w[ui(k) + i];
             }
             if k > 0 {
                 for i in 0..NX {
-                    st.q[i] += barrier_grad(&self.w, &self.wl, &self.wu, xi(k) + i, mu);
+                    st.q[i] += self.bgrad_w[xi(k) + i];
                 }
             }
             st.c = self.defect[k];
@@ -940,7 +946,7 @@ impl Workspace {
             add_scaled(self.q_N.as_mut_slice(), row.as_slice(), self.t[off + j]);
         }
         for i in 0..NX {
-            self.q_N[i] += barrier_grad(&self.w, &self.wl, &self.wu, xi(n) + i, mu);
+            self.q_N[i] += self.bgrad_w[xi(n) + i];
         }
     }
 

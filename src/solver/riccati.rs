@@ -159,53 +159,78 @@ impl Riccati {
     /// Factorises with `delta` added to every primal diagonal entry. `Err(k)` when R̄_k is not
     /// positive definite.
     pub fn factor(&mut self, stages: &[KktStage], H_N: &MatX, delta: f64) -> Result<(), usize> {
+        #[cfg(target_arch = "x86_64")]
+        if wide() {
+            // SAFETY: the CPU has AVX2 (checked at run time).
+            return unsafe { self.factor_avx2(stages, H_N, delta) };
+        }
+        self.factor_impl(stages, H_N, delta)
+    }
+
+    /// [`Riccati::factor`] compiled for AVX2: the same operations in the same order (no fused
+    /// multiply-adds), so the same result bit for bit, in wider registers.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn factor_avx2(&mut self, stages: &[KktStage], H_N: &MatX, delta: f64) -> Result<(), usize> {
+        self.factor_impl(stages, H_N, delta)
+    }
+
+    #[inline(always)]
+    fn factor_impl(&mut self, stages: &[KktStage], H_N: &MatX, delta: f64) -> Result<(), usize> {
         self.ready = false;
         let n = stages.len();
-        let mut P: Sym = std::array::from_fn(|i| {
-            std::array::from_fn(|j| {
-                let v = 0.5 * (H_N[(i, j)] + H_N[(j, i)]);
-                if i == j { v + delta } else { v }
-            })
-        });
+        let mut P: Sym = [[0.0; NX]; NX];
+        for i in 0..NX {
+            for j in 0..NX {
+                P[i][j] = 0.5 * (H_N[(i, j)] + H_N[(j, i)]);
+            }
+            P[i][i] += delta;
+        }
         self.P[n] = P;
         for k in (0..n).rev() {
             let st = &stages[k];
             let G = &st.G;
             let h = st.H.as_slice(); // symmetric: row i is h[i * NZ..(i + 1) * NZ]
             // M = P G, row by row (rows of G are the vectors).
-            let M: [Row; NX] = std::array::from_fn(|i| {
-                let mut m = scale(&G[0], P[i][0]);
+            let mut M = [[0.0; NZ]; NX];
+            for i in 0..NX {
+                for j in 0..NZ {
+                    M[i][j] = G[0][j] * P[i][0];
+                }
                 for l in 1..NX {
-                    axpy(&mut m, P[i][l], &G[l]);
+                    axpy(&mut M[i], P[i][l], &G[l]);
                 }
-                m
-            });
+            }
             // W = H + Gᵀ M, row by row; only its upper triangle is read.
-            let W: [Row; NZ] = std::array::from_fn(|i| {
-                let mut w: Row = std::array::from_fn(|j| h[i * NZ + j]);
+            let mut W = [[0.0; NZ]; NZ];
+            for i in 0..NZ {
+                W[i].copy_from_slice(&h[i * NZ..(i + 1) * NZ]);
                 for l in 0..NX {
-                    axpy(&mut w, G[l][i], &M[l]);
+                    axpy(&mut W[i], G[l][i], &M[l]);
                 }
-                w[i] += delta;
-                w
-            });
-            let R: [[f64; NU]; NU] = std::array::from_fn(|a| {
-                std::array::from_fn(|b| {
-                    let (a, b) = (a.min(b), a.max(b));
-                    W[NX + a][NX + b]
-                })
-            });
+                W[i][i] += delta;
+            }
+            let mut R = [[0.0; NU]; NU];
+            for a in 0..NU {
+                for b in 0..NU {
+                    R[a][b] = W[NX + a.min(b)][NX + a.max(b)];
+                }
+            }
             let chol = Chol3::new(&R).ok_or(k)?;
             self.chol[k] = chol;
             if k == 0 {
                 break;
             }
             // Y = L⁻¹ S̄ and K = −L⁻ᵀ Y, column by column (S̄[a][c] = W[c][NX + a]).
-            let ys: [[f64; NU]; NX] =
-                std::array::from_fn(|c| chol.forward(&[W[c][NX], W[c][NX + 1], W[c][NX + 2]]));
-            let xs: [[f64; NU]; NX] = std::array::from_fn(|c| chol.backward(&ys[c]));
-            let Y: UX = std::array::from_fn(|a| std::array::from_fn(|c| ys[c][a]));
-            let K: UX = std::array::from_fn(|a| std::array::from_fn(|c| -xs[c][a]));
+            let (mut Y, mut K): (UX, UX) = ([[0.0; NX]; NU], [[0.0; NX]; NU]);
+            for c in 0..NX {
+                let y = chol.forward(&[W[c][NX], W[c][NX + 1], W[c][NX + 2]]);
+                let x = chol.backward(&y);
+                for a in 0..NU {
+                    Y[a][c] = y[a];
+                    K[a][c] = -x[a];
+                }
+            }
             // P_k = Q̄ − YᵀY.
             for i in 0..NX {
                 for j in i..NX {
@@ -235,24 +260,58 @@ impl Riccati {
         du: &mut [VecU],
         lambda: &mut [VecX],
     ) {
+        #[cfg(target_arch = "x86_64")]
+        if wide() {
+            // SAFETY: the CPU has AVX2 (checked at run time).
+            return unsafe { self.solve_avx2(stages, q_N, dx, du, lambda) };
+        }
+        self.solve_impl(stages, q_N, dx, du, lambda)
+    }
+
+    /// [`Riccati::solve`] compiled for AVX2 (see [`Riccati::factor_avx2`]).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn solve_avx2(
+        &mut self,
+        stages: &[KktStage],
+        q_N: &VecX,
+        dx: &mut [VecX],
+        du: &mut [VecU],
+        lambda: &mut [VecX],
+    ) {
+        self.solve_impl(stages, q_N, dx, du, lambda)
+    }
+
+    #[inline(always)]
+    fn solve_impl(
+        &mut self,
+        stages: &[KktStage],
+        q_N: &VecX,
+        dx: &mut [VecX],
+        du: &mut [VecU],
+        lambda: &mut [VecX],
+    ) {
         assert!(self.ready, "solve called after a successful factor");
         let n = stages.len();
-        let mut p: [f64; NX] = std::array::from_fn(|i| q_N[i]);
+        let mut p = [0.0; NX];
+        p.copy_from_slice(q_N.as_slice());
         self.p[n] = p;
         for k in (0..n).rev() {
             let st = &stages[k];
             let G = &st.G;
             let P = &self.P[k + 1];
             // h = P c + p.
-            let hv: [f64; NX] = std::array::from_fn(|i| {
+            let mut hv = [0.0; NX];
+            for i in 0..NX {
                 let mut s = p[i];
                 for l in 0..NX {
                     s += P[i][l] * st.c[l];
                 }
-                s
-            });
+                hv[i] = s;
+            }
             // r = q + Gᵀ h: its control part r_u, its state part for p_k.
-            let mut r: Row = std::array::from_fn(|j| st.q[j]);
+            let mut r: Row = [0.0; NZ];
+            r.copy_from_slice(st.q.as_slice());
             for l in 0..NX {
                 axpy(&mut r, hv[l], &G[l]);
             }
@@ -263,13 +322,13 @@ impl Riccati {
             if k > 0 {
                 // p_k = q_x + Aᵀ h + S̄ᵀ kk = q_x + Aᵀ h − Yᵀ v.
                 let Y = &self.Y[k];
-                p = std::array::from_fn(|i| {
+                for i in 0..NX {
                     let mut s = r[i];
                     for a in 0..NU {
                         s -= Y[a][i] * v[a];
                     }
-                    s
-                });
+                    p[i] = s;
+                }
                 self.p[k] = p;
             }
         }
@@ -286,22 +345,24 @@ impl Riccati {
                 }
                 z[NX + a] = s;
             }
-            let xn: [f64; NX] = std::array::from_fn(|i| {
+            let mut xn = [0.0; NX];
+            for i in 0..NX {
                 let mut s = st.c[i];
                 for j in 0..NZ {
                     s += st.G[i][j] * z[j];
                 }
-                s
-            });
+                xn[i] = s;
+            }
             let P = &self.P[k + 1];
             let pk = &self.p[k + 1];
-            let lam: [f64; NX] = std::array::from_fn(|i| {
+            let mut lam = [0.0; NX];
+            for i in 0..NX {
                 let mut s = pk[i];
                 for l in 0..NX {
                     s += P[i][l] * xn[l];
                 }
-                s
-            });
+                lam[i] = s;
+            }
             du[k] = VecU::new(z[NX], z[NX + 1], z[NX + 2]);
             dx[k + 1] = VecX::from_column_slice(&xn);
             lambda[k] = VecX::from_column_slice(&lam);
@@ -310,13 +371,15 @@ impl Riccati {
     }
 }
 
+/// Whether the AVX2 builds of the kernels can run here (detected once).
+#[cfg(target_arch = "x86_64")]
+fn wide() -> bool {
+    static WIDE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *WIDE.get_or_init(|| std::arch::is_x86_feature_detected!("avx2"))
+}
+
 /// A row over the stage variables z = (x, u).
 type Row = [f64; NZ];
-
-#[inline(always)]
-fn scale(x: &Row, a: f64) -> Row {
-    std::array::from_fn(|j| x[j] * a)
-}
 
 #[inline(always)]
 fn axpy(y: &mut Row, a: f64, x: &Row) {
@@ -432,6 +495,52 @@ mod tests {
                 assert!((sol[xi(k + 1) + j] - dx[k + 1][j]).abs() < 1e-9);
                 assert!((sol[nv + k * NX + j] - lam[k][j]).abs() < 1e-9, "lambda");
             }
+        }
+    }
+
+    /// The AVX2 build of the kernels gives the portable build's results bit for bit.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn wide_kernels_match_the_portable_ones() {
+        if !wide() {
+            return;
+        }
+        let mut seed = 11;
+        let n = 6;
+        let mut stages = Vec::new();
+        for _ in 0..n {
+            let mut st = KktStage::zeros();
+            let M = HessZ::from_fn(|_, _| lcg(&mut seed));
+            st.H = M * M.transpose() + HessZ::identity() * 0.1;
+            st.q = VecZ::from_fn(|_, _| lcg(&mut seed));
+            st.set_jacobian(&JacF::from_fn(|_, _| lcg(&mut seed)));
+            st.c = VecX::from_fn(|_, _| lcg(&mut seed));
+            stages.push(st);
+        }
+        let H_N = MatX::identity();
+        let q_N = VecX::from_fn(|_, _| lcg(&mut seed));
+        let run = |wide_build: bool| {
+            let mut r = Riccati::new(n);
+            let (mut dx, mut du, mut lam) = (
+                vec![VecX::zeros(); n + 1],
+                vec![VecU::zeros(); n],
+                vec![VecX::zeros(); n],
+            );
+            if wide_build {
+                unsafe { r.factor_avx2(&stages, &H_N, 1e-3).unwrap() };
+                unsafe { r.solve_avx2(&stages, &q_N, &mut dx, &mut du, &mut lam) };
+            } else {
+                r.factor_impl(&stages, &H_N, 1e-3).unwrap();
+                r.solve_impl(&stages, &q_N, &mut dx, &mut du, &mut lam);
+            }
+            (dx, du, lam)
+        };
+        let (a, b) = (run(false), run(true));
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for k in 0..n {
+            assert_eq!(bits(a.1[k].as_slice()), bits(b.1[k].as_slice()));
+            assert_eq!(bits(a.0[k + 1].as_slice()), bits(b.0[k + 1].as_slice()));
+            assert_eq!(bits(a.2[k].as_slice()), bits(b.2[k].as_slice()));
         }
     }
 
