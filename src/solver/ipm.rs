@@ -1229,13 +1229,16 @@ impl Workspace {
 /// H += (r rᵀ) σ for a symmetric square `h` of side `r.len()`, skipping the zeros of `r` (the
 /// constraint rows are sparse).
 fn add_outer<const D: usize>(h: &mut SMatrix<f64, D, D>, r: &[f64], sigma: f64) {
+    let h = h.as_mut_slice();
+    let r = &r[..D];
     for a in 0..D {
         if r[a] == 0.0 {
             continue;
         }
+        let col = &mut h[a * D..(a + 1) * D];
         for b in 0..D {
             if r[b] != 0.0 {
-                h[(a, b)] += r[a] * r[b] * sigma;
+                col[b] += r[a] * r[b] * sigma;
             }
         }
     }

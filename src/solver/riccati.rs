@@ -56,9 +56,10 @@ impl KktStage {
     /// Sets G from the dynamics Jacobian ∂f/∂z.
     #[inline]
     pub fn set_jacobian(&mut self, jf: &JacF) {
-        for i in 0..NX {
-            for j in 0..NZ {
-                self.G[i][j] = jf[(i, j)];
+        let cols = jf.as_slice();
+        for j in 0..NZ {
+            for i in 0..NX {
+                self.G[i][j] = cols[j * NX + i];
             }
         }
     }
