@@ -2,7 +2,7 @@
 //! reported in that nesting order whatever order they finish in.
 //!
 //! Each scenario's grid is solved in two phases. First every point runs the multi-start
-//! ([`crate::multistart`]). Then continuation: in rounds, every point is re-solved from each grid
+//! ([`crate::multistart`], [`SWEEP_DEFAULT_STARTS`] starts unless the request says). Then continuation: in rounds, every point is re-solved from each grid
 //! neighbour's current plan (left, right, up, down in the weight grid) and keeps the best of its
 //! own plan and those, by [`crate::multistart::compare`]. A round reads only the previous round's
 //! plans, so the result does not depend on scheduling; rounds stop when nothing improves (at most
@@ -20,6 +20,13 @@ use std::time::Instant;
 
 /// Most continuation rounds per scenario.
 pub const CONTINUATION_ROUNDS: usize = 4;
+
+/// Starts per point when the request does not say: fewer than a single solve's
+/// [`multistart::DEFAULT_STARTS`], because continuation re-solves every point from its
+/// neighbours' plans, which supplies the diversity further starts would. On the paper's Example 3
+/// grid, 2 starts per point end at or below the 4-start objectives on all but one point (0.01%
+/// above) in about 60% of the time.
+pub const SWEEP_DEFAULT_STARTS: usize = 2;
 
 /// One point to solve.
 #[derive(Debug, Clone)]
@@ -40,7 +47,7 @@ pub struct SweepTask {
 
 /// Solves every task; `on_point(index, task, plan)` is called as each point's final plan is known
 /// (from worker threads, a scenario at a time) and may return `false` to stop the remaining
-/// points. `starts` is the multi-start count of each point (0 = the default). Returns the plans
+/// points. `starts` is the multi-start count of each point (0 = [`SWEEP_DEFAULT_STARTS`]). Returns the plans
 /// in task order (`None` for points skipped after a stop or a cancellation).
 pub fn run<F>(
     tasks: &[SweepTask],
@@ -139,6 +146,11 @@ fn solve_group(
             if halted() {
                 return None;
             }
+            let starts = if starts == 0 {
+                SWEEP_DEFAULT_STARTS
+            } else {
+                starts
+            };
             multistart::solve(&group[i].problem, settings, &Strategy::starts(starts)).ok()
         })
         .collect();
