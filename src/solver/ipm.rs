@@ -14,7 +14,7 @@
 //! follow by back-substitution.
 #![allow(non_snake_case)]
 
-use super::ocp::{HessZ, NU, NX, NZ, Ocp, StageEval, TerminalEval, VecU, VecX, VecZ};
+use super::ocp::{NU, NX, NZ, Ocp, StageEval, TerminalEval, VecU, VecX, VecZ};
 use super::riccati::{KktStage, Riccati};
 use super::{Settings, Status};
 use nalgebra::SMatrix;
@@ -151,7 +151,6 @@ struct Workspace {
     term: TerminalEval,
     evals_trial: Vec<StageEval>,
     term_trial: TerminalEval,
-    hess: Vec<HessZ>,
     hess_N: MatX,
     kkt: Vec<KktStage>,
     H_N: MatX,
@@ -297,7 +296,6 @@ impl<'a, P: Ocp> Solver<'a, P> {
             evals,
             term_trial: term.clone(),
             term,
-            hess: vec![HessZ::zeros(); n],
             hess_N: MatX::zeros(),
             kkt: (0..n).map(|_| KktStage::zeros()).collect(),
             H_N: MatX::zeros(),
@@ -822,6 +820,8 @@ impl Workspace {
         compl
     }
 
+    /// The Lagrangian's stage Hessians at the current point, written into the Newton system's
+    /// stage matrices (which [`Workspace::build_matrices`] completes).
     fn hessians<P: Ocp>(&mut self, problem: &P) {
         let n = self.n;
         for k in 0..n {
@@ -833,7 +833,7 @@ impl Workspace {
                 1.0,
                 &self.lam[k],
                 &self.y[a..b],
-                &mut self.hess[k],
+                &mut self.kkt[k].H,
             );
         }
         let (a, b) = (self.goff[n], self.goff[n + 1]);
@@ -851,7 +851,8 @@ impl Workspace {
     }
 
     /// The Newton system's matrices: barrier and constraint terms condensed into the stage
-    /// Hessians (Σ_w on the diagonal, Jgᵀ Σ_s Jg), and the dynamics Jacobians. A second-order
+    /// Hessians from [`Workspace::hessians`] (Σ_w on the diagonal, Jgᵀ Σ_s Jg), and the dynamics
+    /// Jacobians. Call after [`Workspace::hessians`], once per Hessian. A second-order
     /// correction keeps them and changes only the right-hand sides ([`Workspace::build_rhs`]).
     fn build_matrices(&mut self) {
         let n = self.n;
@@ -879,7 +880,6 @@ impl Workspace {
         for k in 0..n {
             let e = &self.evals[k];
             let st = &mut self.kkt[k];
-            st.H = self.hess[k];
             let off = self.goff[k];
             for (j, row) in e.jg.iter().enumerate() {
                 add_outer(&mut st.H, row.as_slice(), self.sigma_s[off + j]);

@@ -17,6 +17,8 @@
 //! arrays with constant bounds: the compiler unrolls them and computes only the upper triangles
 //! of the symmetric products.
 #![allow(non_snake_case)]
+// Index loops with constant bounds are how these kernels are written (and unrolled).
+#![allow(clippy::needless_range_loop)]
 
 use super::ocp::{HessZ, JacF, NU, NX, NZ, VecU, VecX, VecZ};
 use nalgebra::SMatrix;
