@@ -27,8 +27,12 @@ const NS: usize = NX + NU;
 
 /// Fraction of the distance to a bound that initial points keep (IPOPT's bound_push/bound_frac).
 const BOUND_PUSH: f64 = 1e-2;
-/// Barrier parameter at the start.
-const MU_INIT: f64 = 0.1;
+/// Barrier parameter at the start of a cold solve (IPOPT's default is 0.1). With 0.01 and
+/// κ_ε = 1 below, the paper's seven cases take 544 iterations from their default guesses instead
+/// of 668, the default multi-start 3408 instead of 3794 over all seven, and the multi-start is
+/// within 0.1% of CasADi's best on 29 of 30 unseen scenarios instead of 28
+/// (`bench/casadi_unseen.py`).
+const MU_INIT: f64 = 0.01;
 /// Initial barrier parameter for restarting from a solution of the same problem.
 pub const WARM_MU_INIT: f64 = 1e-8;
 /// Initial barrier parameter for starting from a solution of a neighbouring problem.
@@ -36,7 +40,9 @@ pub const NEIGHBOUR_MU_INIT: f64 = 1e-4;
 /// Barrier update: μ ← max(tol/10, min(κ_μ μ, μ^θ_μ)) once the barrier problem is solved to κ_ε μ.
 const KAPPA_MU: f64 = 0.2;
 const THETA_MU: f64 = 1.5;
-const KAPPA_EPS: f64 = 10.0;
+/// κ_ε (IPOPT's default is 10): a barrier problem counts as solved only when its error is below
+/// μ itself, which keeps μ from collapsing to its floor before the iterate is near a solution.
+const KAPPA_EPS: f64 = 1.0;
 /// Scaling threshold of the optimality error (IPOPT's s_max).
 const S_MAX: f64 = 100.0;
 /// Multipliers are kept within a factor κ_Σ of μ/slack.
@@ -64,7 +70,7 @@ pub struct Guess {
     pub u: Vec<VecU>,
     /// Initial barrier parameter for a warm start (a previous or a neighbouring solution), e.g.
     /// [`WARM_MU_INIT`]: the point is then pushed only μ/10 off its bounds and the bound
-    /// multipliers start at μ/gap. `None` (a cold start): μ = 0.1, IPOPT's push and multipliers 1.
+    /// multipliers start at μ/gap. `None` (a cold start): μ = 0.01, IPOPT's push and multipliers 1.
     pub mu_init: Option<f64>,
 }
 
