@@ -146,17 +146,28 @@ fn blocked_run(method: &str) -> serde_json::Value {
 }
 
 /// The smallest margin over the obstacle (distance less radius and clearance) of the plan's
-/// motion re-simulated ten times finer than its samples: the planning model (`Robot::advance`)
-/// from each sample over j/10 of its period.
+/// motion between its samples as the planning model defines it, at ten points per period: the
+/// model's own intermediate positions (`Robot::offsets`, which for RK4 runs the substeps up to
+/// each point rather than a fresh RK4 over the part-period), from each re-simulated sample.
 fn fine_margin(j: &wheelopt::api::dto::SolveJob, p: &Plan) -> f64 {
     let spec = j.problem.spec();
     let robot = j.problem.robot();
     let mut worst = f64::INFINITY;
     for (k, (uk, &tk)) in p.u.iter().zip(&p.ts).enumerate() {
         let x = p.trajectory[k].state;
-        for f in 1..=10 {
-            let y = robot.advance(&x, *uk, tk * f as f64 / 10.0, spec.discretization);
-            worst = worst.min(j.problem.obstacle_margin(y[0], y[1]));
+        let mut checks = [[0.0; 2]; 10];
+        let end = robot.offsets(
+            spec.discretization,
+            x[2],
+            x[5],
+            x[6],
+            uk[0],
+            uk[1],
+            tk,
+            &mut checks,
+        );
+        for d in checks.iter().skip(1).chain(std::iter::once(&end)) {
+            worst = worst.min(j.problem.obstacle_margin(x[0] + d[0], x[1] + d[1]));
         }
     }
     worst
@@ -169,8 +180,8 @@ fn an_obstacle_on_the_straight_line_is_passed_with_its_clearance() {
         let fine = fine_margin(&j, &p);
         let accurate = p.obstacle_margin.unwrap();
         println!(
-            "{method}: {:?}, z = {:.3}, t_f = {:.3} s, winner {}, margin on the 10x finer \
-             re-simulation {fine:.3e} m, on the accurate motion {accurate:.3e} m",
+            "{method}: {:?}, z = {:.3}, t_f = {:.3} s, winner {}, margin at the model's 10 points per period \
+             {fine:.3e} m, on the accurate motion {accurate:.3e} m",
             p.status, p.objective, p.t_f, p.solver.starts.winner_name
         );
         assert_eq!(p.status, Status::Optimal, "{method}");
