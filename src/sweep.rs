@@ -23,9 +23,9 @@ pub const CONTINUATION_ROUNDS: usize = 4;
 
 /// Starts per point when the request does not say: fewer than a single solve's
 /// [`multistart::DEFAULT_STARTS`], because continuation re-solves every point from its
-/// neighbours' plans, which supplies the diversity further starts would. On the paper's Example 3
-/// grid, 2 starts per point end at or below the 4-start objectives on all but one point (0.01%
-/// above) in about 60% of the time.
+/// neighbours' plans, which supplies most of the diversity further starts would. On the paper's
+/// Example 3 grid, 2 starts per point end at or below the 4-start objectives at 15 of 25 points and
+/// at most 0.023% above at the others, in about 85% of the time.
 pub const SWEEP_DEFAULT_STARTS: usize = 2;
 
 /// One point to solve.
