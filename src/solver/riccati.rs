@@ -403,25 +403,30 @@ mod tests {
         ((*seed >> 11) as f64) / ((1u64 << 53) as f64) - 0.5
     }
 
+    /// `n` random stages: positive definite Hessians, dynamics Jacobians [I + A, B] with random
+    /// A and B, random gradients and defects.
+    fn random_stages(seed: &mut u64, n: usize) -> Vec<KktStage> {
+        (0..n)
+            .map(|_| {
+                let mut st = KktStage::zeros();
+                let G = HessZ::from_fn(|_, _| lcg(seed));
+                st.H = G * G.transpose() + HessZ::identity() * 0.5;
+                st.q = VecZ::from_fn(|_, _| lcg(seed));
+                st.set_jacobian(&JacF::from_fn(|i, j| {
+                    lcg(seed) + if i == j { 1.0 } else { 0.0 }
+                }));
+                st.c = VecX::from_fn(|_, _| lcg(seed));
+                st
+            })
+            .collect()
+    }
+
     /// The recursion's step solves the full KKT system of the QP, assembled densely.
     #[test]
     fn matches_dense_kkt_solve() {
         let mut seed = 3;
         let n = 4;
-        let mut stages = Vec::new();
-        for _ in 0..n {
-            let mut st = KktStage::zeros();
-            let G = HessZ::from_fn(|_, _| lcg(&mut seed));
-            st.H = G * G.transpose() + HessZ::identity() * 0.5;
-            st.q = VecZ::from_fn(|_, _| lcg(&mut seed));
-            let A = MatX::from_fn(|_, _| lcg(&mut seed)) + MatX::identity();
-            let B = SMatrix::<f64, NX, NU>::from_fn(|_, _| lcg(&mut seed));
-            st.set_jacobian(&JacF::from_fn(|i, j| {
-                if j < NX { A[(i, j)] } else { B[(i, j - NX)] }
-            }));
-            st.c = VecX::from_fn(|_, _| lcg(&mut seed));
-            stages.push(st);
-        }
+        let stages = random_stages(&mut seed, n);
         let G = MatX::from_fn(|_, _| lcg(&mut seed));
         let H_N = G * G.transpose() + MatX::identity();
         let q_N = VecX::from_fn(|_, _| lcg(&mut seed));
@@ -510,16 +515,7 @@ mod tests {
         }
         let mut seed = 11;
         let n = 6;
-        let mut stages = Vec::new();
-        for _ in 0..n {
-            let mut st = KktStage::zeros();
-            let M = HessZ::from_fn(|_, _| lcg(&mut seed));
-            st.H = M * M.transpose() + HessZ::identity() * 0.1;
-            st.q = VecZ::from_fn(|_, _| lcg(&mut seed));
-            st.set_jacobian(&JacF::from_fn(|_, _| lcg(&mut seed)));
-            st.c = VecX::from_fn(|_, _| lcg(&mut seed));
-            stages.push(st);
-        }
+        let stages = random_stages(&mut seed, n);
         let H_N = MatX::identity();
         let q_N = VecX::from_fn(|_, _| lcg(&mut seed));
         let run = |wide_build: bool| {
