@@ -20,7 +20,7 @@
 
 use crate::jet::{Dual, Jet, NV, Scalar};
 use crate::model::{Discretization, MAX_SUBSTEPS, Robot, RobotParams};
-use crate::solver::ocp::{HessZ, NX, Ocp, StageEval, TerminalEval, VecU, VecX, VecZ};
+use crate::solver::ocp::{HessZ, NX, NZ, Ocp, StageEval, TerminalEval, VecU, VecX, VecZ};
 use nalgebra::SMatrix;
 
 /// Largest horizon N accepted.
@@ -522,14 +522,14 @@ impl Problem {
         &self,
         x: &VecX,
         u: &VecU,
+        (sn, cs): (f64, f64),
         s: f64,
         lx: f64,
         ly: f64,
-        h: &mut HessZ,
+        h: &mut Upper,
     ) {
         let (r, b) = (self.robot.r(), self.robot.b());
         let (vr, vl) = (x[3], x[4]);
-        let (sn, cs) = x[2].sin_cos();
         let usum = u[0] + u[1];
         let k2 = r * r / (8.0 * b);
         let tau = u[2] * s;
@@ -537,25 +537,24 @@ impl Problem {
         let p = lx * cs + ly * sn;
         let q = -lx * sn + ly * cs;
         let (a1, a2, da1, da2) = self.displacement(x, &VecU::new(u[0], u[1], tau));
-        h[(2, 2)] += -(a1 * p + a2 * q);
+        h.add(2, 2, -(a1 * p + a2 * q));
         for j in 3..8 {
             let f = if j == 7 { s } else { 1.0 };
-            sym_add(h, 2, j, (da1[j] * q - da2[j] * p) * f);
+            h.add(2, j, (da1[j] * q - da2[j] * p) * f);
         }
         // Second derivatives of a1 (times P) and a2 (times Q) over (v_R, v_L, u_R, u_L, T_s);
         // each T_s derivative brings a factor s.
-        sym_add(
-            h,
+        h.add(
             7,
             7,
             (p * r / 2.0 * usum + q * 2.0 * k2 * (vr * vr - vl * vl)) * (s * s),
         );
-        sym_add(h, 7, 3, (p * r / 2.0 + q * 4.0 * k2 * tau * vr) * s);
-        sym_add(h, 7, 4, (p * r / 2.0 - q * 4.0 * k2 * tau * vl) * s);
-        sym_add(h, 7, 5, (p * r / 2.0 * tau) * s);
-        sym_add(h, 7, 6, (p * r / 2.0 * tau) * s);
-        sym_add(h, 3, 3, q * 2.0 * k2 * t2);
-        sym_add(h, 4, 4, -q * 2.0 * k2 * t2);
+        h.add(7, 3, (p * r / 2.0 + q * 4.0 * k2 * tau * vr) * s);
+        h.add(7, 4, (p * r / 2.0 - q * 4.0 * k2 * tau * vl) * s);
+        h.add(7, 5, (p * r / 2.0 * tau) * s);
+        h.add(7, 6, (p * r / 2.0 * tau) * s);
+        h.add(3, 3, q * 2.0 * k2 * t2);
+        h.add(4, 4, -q * 2.0 * k2 * t2);
     }
 
     /// c' = c r / (2b): τ_R = … + c' (v_R − v_L) v_L, τ_L = … − c' (v_R − v_L) v_R.
@@ -564,11 +563,27 @@ impl Problem {
     }
 }
 
-/// h[i, j] += v and, off the diagonal, h[j, i] += v.
-fn sym_add(h: &mut HessZ, i: usize, j: usize, v: f64) {
-    h[(i, j)] += v;
-    if i != j {
-        h[(j, i)] += v;
+/// A symmetric matrix over z accumulated in its upper triangle (row-major), then written out
+/// whole ([`Upper::write`]).
+struct Upper([[f64; NZ]; NZ]);
+
+impl Upper {
+    /// Entry (i, j) and its mirror (j, i) += v.
+    #[inline(always)]
+    fn add(&mut self, i: usize, j: usize, v: f64) {
+        let (a, b) = if i <= j { (i, j) } else { (j, i) };
+        self.0[a][b] += v;
+    }
+
+    /// Both triangles into `h`.
+    #[inline(always)]
+    fn write(&self, h: &mut HessZ) {
+        let h = h.as_mut_slice();
+        for j in 0..NZ {
+            for i in 0..NZ {
+                h[j * NZ + i] = if i <= j { self.0[i][j] } else { self.0[j][i] };
+            }
+        }
     }
 }
 
@@ -796,15 +811,18 @@ impl Ocp for Problem {
         let (vr, vl) = (x[3], x[4]);
         let (ur, ul, ts) = (u[0], u[1], u[2]);
         let udiff = ur - ul;
-        h.fill(0.0);
+        let out = h;
+        let h = &mut Upper([[0.0; NZ]; NZ]);
 
         macro_rules! add {
             ($i:expr, $j:expr, $v:expr) => {
-                sym_add(h, $i, $j, $v)
+                h.add($i, $j, $v)
             };
         }
         let rk4 = self.spec.discretization != Discretization::Taylor2;
         let obstacles = !self.spec.obstacles.is_empty();
+        // (sin φ, cos φ) for the Taylor terms (RK4's jets carry their own).
+        let trig = if rk4 { (0.0, 0.0) } else { x[2].sin_cos() };
         // RK4: jets of the position change (and at the checkpoints); λ_x Δx + λ_y Δy.
         // (Only initialised for RK4: zeroing twenty jets per stage would cost more than the rest.)
         let mut jet_store;
@@ -813,8 +831,8 @@ impl Ocp for Problem {
             let m = if obstacles { CHECKS_PER_STEP } else { 0 };
             let d = self.offset_jets(x, u, Jet::var, &mut jet_store[..m]);
             for i in 0..NV {
-                for c in 0..NV {
-                    h[(2 + i, 2 + c)] += lambda[0] * d[0].hess(i, c) + lambda[1] * d[1].hess(i, c);
+                for c in i..NV {
+                    h.0[2 + i][2 + c] += lambda[0] * d[0].hess(i, c) + lambda[1] * d[1].hess(i, c);
                 }
             }
             &jet_store
@@ -841,31 +859,31 @@ impl Ocp for Problem {
                     lx += w * (x[0] + c[0] - o.x);
                     ly += w * (x[1] + c[1] - o.y);
                 }
-                h[(0, 0)] += wsum;
-                h[(1, 1)] += wsum;
+                h.0[0][0] += wsum;
+                h.0[1][1] += wsum;
                 for i in 0..NV {
                     add!(0, 2 + i, wsum * g[0][i]);
                     add!(1, 2 + i, wsum * g[1][i]);
-                    for q in 0..NV {
-                        h[(2 + i, 2 + q)] += wsum * (g[0][i] * g[0][q] + g[1][i] * g[1][q]);
+                    for q in i..NV {
+                        h.0[2 + i][2 + q] += wsum * (g[0][i] * g[0][q] + g[1][i] * g[1][q]);
                     }
                 }
                 if rk4 {
                     let j = &jets[check];
                     for i in 0..NV {
-                        for q in 0..NV {
-                            h[(2 + i, 2 + q)] += lx * j[0].hess(i, q) + ly * j[1].hess(i, q);
+                        for q in i..NV {
+                            h.0[2 + i][2 + q] += lx * j[0].hess(i, q) + ly * j[1].hess(i, q);
                         }
                     }
                 } else if check > 0 {
-                    self.add_taylor2_position_hessian(x, u, frac, lx, ly, h);
+                    self.add_taylor2_position_hessian(x, u, trig, frac, lx, ly, h);
                 }
             }
         }
 
         // Dynamics: λ_x f_x + λ_y f_y (the Taylor step's position rows).
         if !rk4 {
-            self.add_taylor2_position_hessian(x, u, 1.0, lambda[0], lambda[1], h);
+            self.add_taylor2_position_hessian(x, u, trig, 1.0, lambda[0], lambda[1], h);
         }
         // Heading row: φ + rb T_s (v_R − v_L) + rb/2 T_s² (u_R − u_L).
         let rb = r / (2.0 * b);
@@ -895,13 +913,13 @@ impl Ocp for Problem {
         // cross terms with T_s, ∂²/∂T_s∂w = σ ∂g/∂w.
         let c2 = 2.0 * alpha * s * ts;
         for i in 3..7 {
-            for j in 3..7 {
-                h[(i, j)] += c2 * (dtau[0][i] * dtau[0][j] + dtau[1][i] * dtau[1][j]);
+            for j in i..7 {
+                h.0[i][j] += c2 * (dtau[0][i] * dtau[0][j] + dtau[1][i] * dtau[1][j]);
             }
         }
         for i in 0..2 {
-            for j in 0..2 {
-                h[(3 + i, 3 + j)] += s * ts * alpha * hke[i][j];
+            for j in i..2 {
+                h.0[3 + i][3 + j] += s * ts * alpha * hke[i][j];
             }
         }
         let mut dg = (dtau[0] * (2.0 * alpha * tau[0])) + (dtau[1] * (2.0 * alpha * tau[1]));
@@ -910,6 +928,7 @@ impl Ocp for Problem {
         for j in 3..7 {
             add!(7, j, s * dg[j]);
         }
+        h.write(out);
     }
 
     fn terminal_hessian(&self, _x: &VecX, y: &[f64], out: &mut SMatrix<f64, NX, NX>) {
