@@ -917,9 +917,9 @@ impl Ocp for Problem {
                 h.0[i][j] += c2 * (dtau[0][i] * dtau[0][j] + dtau[1][i] * dtau[1][j]);
             }
         }
-        for i in 0..2 {
-            for j in i..2 {
-                h.0[3 + i][3 + j] += s * ts * alpha * hke[i][j];
+        for (i, row) in hke.iter().enumerate() {
+            for (j, v) in row.iter().enumerate().skip(i) {
+                h.0[3 + i][3 + j] += s * ts * alpha * v;
             }
         }
         let mut dg = (dtau[0] * (2.0 * alpha * tau[0])) + (dtau[1] * (2.0 * alpha * tau[1]));
