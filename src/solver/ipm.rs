@@ -28,8 +28,9 @@ const NS: usize = NX + NU;
 /// Fraction of the distance to a bound that initial points keep (IPOPT's bound_push/bound_frac).
 const BOUND_PUSH: f64 = 1e-2;
 /// Barrier parameter at the start of a cold solve (IPOPT's default is 0.1). With 0.01 and
-/// κ_ε = 1 below, the paper's seven cases take 544 iterations from their default guesses instead
-/// of 668, the default multi-start 3408 instead of 3794 over all seven, and the multi-start is
+/// κ_ε = 1 below (measured with IPOPT's δ growth, before [`DELTA_GROWTH`]), the paper's seven
+/// cases take 544 iterations from their default guesses instead of 668, the default multi-start
+/// 3408 instead of 3794 over all seven, and the multi-start is
 /// within 0.1% of CasADi's best on 29 of 30 unseen scenarios instead of 28
 /// (`bench/casadi_unseen.py`).
 const MU_INIT: f64 = 0.01;
@@ -58,6 +59,14 @@ const S_PHI: f64 = 2.3;
 const LSQ_DELTA: f64 = 1e3;
 /// Above this last regularisation δ the factorisation at δ = 0 is not tried first.
 const DELTA_SKIP_ZERO: f64 = 1e-6;
+/// Growth of δ between failed factorisations: from a first δ of 1e-4 when the last iteration
+/// needed none, otherwise from a third of the last δ. IPOPT grows it 100× and 8× (κ̄_w⁺, κ_w⁺);
+/// growing it 4× and 2× lands within a factor 2 of the smallest δ that works, so the step
+/// keeps more of the Hessian's curvature. On 200 random scenarios (`bench/`'s generator, seed 11,
+/// one start each) that takes 15013 iterations instead of 19687 and ends optimal on all 200
+/// instead of 199; over the paper's seven cases, 387 instead of 544.
+const DELTA_GROWTH_FIRST: f64 = 4.0;
+const DELTA_GROWTH: f64 = 2.0;
 /// Smallest step tried by the line search.
 const ALPHA_MIN: f64 = 1e-12;
 
@@ -466,7 +475,11 @@ impl<'a, P: Ocp> Solver<'a, P> {
                         factored = true;
                         break;
                     }
-                    delta *= if delta_last == 0.0 { 100.0 } else { 8.0 };
+                    delta *= if delta_last == 0.0 {
+                        DELTA_GROWTH_FIRST
+                    } else {
+                        DELTA_GROWTH
+                    };
                     if delta > 1e40 {
                         break;
                     }
