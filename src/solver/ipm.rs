@@ -15,7 +15,7 @@
 #![allow(non_snake_case)]
 
 use super::ocp::{NU, NX, NZ, Ocp, StageEval, TerminalEval, VecU, VecX, VecZ};
-use super::riccati::{KktStage, Riccati};
+use super::riccati::{KktStage, Riccati, UNIFORM, Weights};
 use super::{Settings, Status};
 use nalgebra::SMatrix;
 use std::time::{Duration, Instant};
@@ -171,6 +171,8 @@ struct Workspace {
     H_N: MatX,
     q_N: VecX,
     riccati: Riccati,
+    /// The problem's weights of the inertia-correction δ over z = (x, u).
+    reg_weights: Weights,
     dx: Vec<VecX>,
     du: Vec<VecU>,
     best_w: Vec<f64>,
@@ -316,6 +318,10 @@ impl<'a, P: Ocp> Solver<'a, P> {
             H_N: MatX::zeros(),
             q_N: VecX::zeros(),
             riccati: Riccati::new(n),
+            reg_weights: {
+                let (wx, wu) = problem.regularization_weights();
+                std::array::from_fn(|i| if i < NX { wx[i] } else { wu[i - NX] })
+            },
             dx: vec![VecX::zeros(); n + 1],
             du: vec![VecU::zeros(); n],
             best_w: vec![0.0; nw],
@@ -463,7 +469,8 @@ impl<'a, P: Ocp> Solver<'a, P> {
             // After a regularised step the next Hessian is usually indefinite too: start from the
             // last δ/3 instead of paying for a failed factorisation at δ = 0.
             let try_zero = delta_last <= DELTA_SKIP_ZERO;
-            let mut factored = try_zero && ws.riccati.factor(&ws.kkt, &ws.H_N, 0.0).is_ok();
+            let mut factored =
+                try_zero && ws.riccati.factor(&ws.kkt, &ws.H_N, 0.0, &UNIFORM).is_ok();
             if !factored {
                 delta = if delta_last == 0.0 {
                     1e-4
@@ -471,7 +478,11 @@ impl<'a, P: Ocp> Solver<'a, P> {
                     (delta_last / 3.0).max(1e-20)
                 };
                 loop {
-                    if ws.riccati.factor(&ws.kkt, &ws.H_N, delta).is_ok() {
+                    if ws
+                        .riccati
+                        .factor(&ws.kkt, &ws.H_N, delta, &ws.reg_weights)
+                        .is_ok()
+                    {
                         factored = true;
                         break;
                     }
@@ -970,7 +981,8 @@ impl Workspace {
     }
 
     /// Least-squares estimates of the dynamics and constraint multipliers for a warm start: the
-    /// Newton system with a large δI on the Hessian gives a negligible primal step and
+    /// Newton system with a large δ on the Hessian (weighted as in inertia correction; on
+    /// Example 3's sweep that re-solves faster than δI) gives a negligible primal step and
     /// multipliers λ that minimise ‖∇f + Jᵀλ‖ (Δw = −(∇f + Jᵀλ)/δ with J Δw ≈ 0). Starting
     /// from λ = 0 instead, the first step of a warm start would be driven by a large dual
     /// infeasibility and leave the solution.
@@ -980,7 +992,7 @@ impl Workspace {
         self.build_kkt(mu);
         if self
             .riccati
-            .factor(&self.kkt, &self.H_N, LSQ_DELTA)
+            .factor(&self.kkt, &self.H_N, LSQ_DELTA, &self.reg_weights)
             .is_err()
         {
             return;

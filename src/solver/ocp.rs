@@ -90,6 +90,13 @@ pub trait Ocp {
     fn terminal_constraint_count(&self) -> usize;
     /// Bounds of g_k (k = 0..N−1) or, for k = N, of g_N.
     fn constraint_bounds(&self, k: usize, lo: &mut [f64], hi: &mut [f64]);
+    /// Relative size of the regularisation δ that the solver adds to the Hessian's diagonal
+    /// when the Newton step needs inertia correction, per variable of x_k (also x_N) and of u_k.
+    /// δ is a proximal term in the variables' own units, so these weights are the problem's
+    /// scaling of it. Default: 1 for every variable.
+    fn regularization_weights(&self) -> (VecX, VecU) {
+        (VecX::repeat(1.0), VecU::repeat(1.0))
+    }
     /// Values and first derivatives of stage k.
     fn eval_stage(&self, k: usize, x: &VecX, u: &VecU, out: &mut StageEval);
     /// Terminal constraint values and Jacobian.

@@ -159,35 +159,55 @@ impl Riccati {
         }
     }
 
-    /// Factorises with `delta` added to every primal diagonal entry. `Err(k)` when R̄_k is not
+    /// Factorises with `delta · weights[i]` added to the diagonal entry of every stage's
+    /// variable i of z = (x, u) (`weights[..NX]` for x_N too). `Err(k)` when R̄_k is not
     /// positive definite.
-    pub fn factor(&mut self, stages: &[KktStage], H_N: &MatX, delta: f64) -> Result<(), usize> {
+    pub fn factor(
+        &mut self,
+        stages: &[KktStage],
+        H_N: &MatX,
+        delta: f64,
+        weights: &Weights,
+    ) -> Result<(), usize> {
         #[cfg(target_arch = "x86_64")]
         if wide() {
             // SAFETY: the CPU has AVX2 (checked at run time).
-            return unsafe { self.factor_avx2(stages, H_N, delta) };
+            return unsafe { self.factor_avx2(stages, H_N, delta, weights) };
         }
-        self.factor_impl(stages, H_N, delta)
+        self.factor_impl(stages, H_N, delta, weights)
     }
 
     /// [`Riccati::factor`] compiled for AVX2: the same operations in the same order (no fused
     /// multiply-adds), so the same result bit for bit, in wider registers.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn factor_avx2(&mut self, stages: &[KktStage], H_N: &MatX, delta: f64) -> Result<(), usize> {
-        self.factor_impl(stages, H_N, delta)
+    fn factor_avx2(
+        &mut self,
+        stages: &[KktStage],
+        H_N: &MatX,
+        delta: f64,
+        weights: &Weights,
+    ) -> Result<(), usize> {
+        self.factor_impl(stages, H_N, delta, weights)
     }
 
     #[inline(always)]
-    fn factor_impl(&mut self, stages: &[KktStage], H_N: &MatX, delta: f64) -> Result<(), usize> {
+    fn factor_impl(
+        &mut self,
+        stages: &[KktStage],
+        H_N: &MatX,
+        delta: f64,
+        weights: &Weights,
+    ) -> Result<(), usize> {
         self.ready = false;
         let n = stages.len();
+        let reg: Row = std::array::from_fn(|i| delta * weights[i]);
         let mut P: Sym = [[0.0; NX]; NX];
         for i in 0..NX {
             for j in 0..NX {
                 P[i][j] = 0.5 * (H_N[(i, j)] + H_N[(j, i)]);
             }
-            P[i][i] += delta;
+            P[i][i] += reg[i];
         }
         self.P[n] = P;
         for k in (0..n).rev() {
@@ -211,7 +231,7 @@ impl Riccati {
                 for l in 0..NX {
                     axpy(&mut W[i], G[l][i], &M[l]);
                 }
-                W[i][i] += delta;
+                W[i][i] += reg[i];
             }
             let mut R = [[0.0; NU]; NU];
             for a in 0..NU {
@@ -384,6 +404,12 @@ fn wide() -> bool {
 /// A row over the stage variables z = (x, u).
 type Row = [f64; NZ];
 
+/// Relative weights of the regularisation δ over the stage variables z = (x, u).
+pub type Weights = [f64; NZ];
+
+/// δ on every variable alike.
+pub const UNIFORM: Weights = [1.0; NZ];
+
 #[inline(always)]
 fn axpy(y: &mut Row, a: f64, x: &Row) {
     for j in 0..NZ {
@@ -421,9 +447,17 @@ mod tests {
             .collect()
     }
 
-    /// The recursion's step solves the full KKT system of the QP, assembled densely.
+    /// The recursion's step solves the full KKT system of the QP, assembled densely, without
+    /// and with a weighted regularisation δ.
     #[test]
     fn matches_dense_kkt_solve() {
+        let weighted: Weights = [0.01, 0.02, 0.03, 0.04, 0.05, 0.5, 0.7, 2.0];
+        for (delta, weights) in [(0.0, UNIFORM), (0.3, weighted)] {
+            dense_check(delta, weights);
+        }
+    }
+
+    fn dense_check(delta: f64, weights: Weights) {
         let mut seed = 3;
         let n = 4;
         let stages = random_stages(&mut seed, n);
@@ -431,7 +465,7 @@ mod tests {
         let H_N = G * G.transpose() + MatX::identity();
         let q_N = VecX::from_fn(|_, _| lcg(&mut seed));
         let mut r = Riccati::new(n);
-        r.factor(&stages, &H_N, 0.0).unwrap();
+        r.factor(&stages, &H_N, delta, &weights).unwrap();
         let mut dx = vec![VecX::zeros(); n + 1];
         let mut du = vec![VecU::zeros(); n];
         let mut lam = vec![VecX::zeros(); n];
@@ -460,6 +494,10 @@ mod tests {
                     };
                     K[(ia, ib)] += st.H[(a, b)];
                 }
+                if a >= NX || k > 0 {
+                    let ia = if a < NX { xi(k) + a } else { ui(k) + a - NX };
+                    K[(ia, ia)] += delta * weights[a];
+                }
                 let ia = if a < NX {
                     if k == 0 { continue } else { xi(k) + a }
                 } else {
@@ -472,6 +510,7 @@ mod tests {
             for b in 0..NX {
                 K[(xi(n) + a, xi(n) + b)] += H_N[(a, b)];
             }
+            K[(xi(n) + a, xi(n) + a)] += delta * weights[a];
             rhs[xi(n) + a] -= q_N[a];
         }
         // Constraint rows: A dx_k + B du_k − dx_{k+1} = −c_k; the Lagrangian term is λᵀ(A dx + B du + c − dx').
@@ -518,6 +557,7 @@ mod tests {
         let stages = random_stages(&mut seed, n);
         let H_N = MatX::identity();
         let q_N = VecX::from_fn(|_, _| lcg(&mut seed));
+        let weights: Weights = std::array::from_fn(|i| 0.01 + i as f64);
         let run = |wide_build: bool| {
             let mut r = Riccati::new(n);
             let (mut dx, mut du, mut lam) = (
@@ -526,10 +566,10 @@ mod tests {
                 vec![VecX::zeros(); n],
             );
             if wide_build {
-                unsafe { r.factor_avx2(&stages, &H_N, 1e-3).unwrap() };
+                unsafe { r.factor_avx2(&stages, &H_N, 1e-3, &weights).unwrap() };
                 unsafe { r.solve_avx2(&stages, &q_N, &mut dx, &mut du, &mut lam) };
             } else {
-                r.factor_impl(&stages, &H_N, 1e-3).unwrap();
+                r.factor_impl(&stages, &H_N, 1e-3, &weights).unwrap();
                 r.solve_impl(&stages, &q_N, &mut dx, &mut du, &mut lam);
             }
             (dx, du, lam)
@@ -553,7 +593,13 @@ mod tests {
         }
         stages[1].H[(NX, NX)] = -5.0;
         let mut r = Riccati::new(n);
-        assert_eq!(r.factor(&stages, &MatX::identity(), 0.0), Err(1));
-        assert!(r.factor(&stages, &MatX::identity(), 10.0).is_ok());
+        assert_eq!(r.factor(&stages, &MatX::identity(), 0.0, &UNIFORM), Err(1));
+        assert!(r.factor(&stages, &MatX::identity(), 10.0, &UNIFORM).is_ok());
+        // δ on the states alone cannot repair a control's negative curvature here.
+        let states_only: Weights = std::array::from_fn(|i| if i < NX { 1.0 } else { 0.0 });
+        assert_eq!(
+            r.factor(&stages, &MatX::identity(), 10.0, &states_only),
+            Err(1)
+        );
     }
 }
