@@ -62,9 +62,9 @@ const DELTA_SKIP_ZERO: f64 = 1e-6;
 /// Growth of δ between failed factorisations: from a first δ of 1e-4 when the last iteration
 /// needed none, otherwise from a third of the last δ. IPOPT grows it 100× and 8× (κ̄_w⁺, κ_w⁺);
 /// growing it 4× and 2× lands within a factor 2 of the smallest δ that works, so the step
-/// keeps more of the Hessian's curvature. On 200 random scenarios (`bench/`'s generator, seed 11,
-/// one start each) that takes 15013 iterations instead of 19687 and ends optimal on all 200
-/// instead of 199; over the paper's seven cases, 387 instead of 544.
+/// keeps more of the Hessian's curvature. On 200 random scenarios (`bench/iterations.py`, seed
+/// 11, one start each, uniform δ) that takes 15013 iterations instead of 19687 and ends optimal on
+/// all 200 instead of 199; over the paper's seven cases, 387 instead of 544.
 const DELTA_GROWTH_FIRST: f64 = 4.0;
 const DELTA_GROWTH: f64 = 2.0;
 /// Smallest step tried by the line search.
@@ -981,8 +981,9 @@ impl Workspace {
     }
 
     /// Least-squares estimates of the dynamics and constraint multipliers for a warm start: the
-    /// Newton system with a large δ on the Hessian (weighted as in inertia correction; on
-    /// Example 3's sweep that re-solves faster than δI) gives a negligible primal step and
+    /// Newton system with a large δ on the Hessian (weighted as in inertia correction: the
+    /// paper's cases' default multi-start then takes 2114 iterations instead of 2363 with δI)
+    /// gives a negligible primal step and
     /// multipliers λ that minimise ‖∇f + Jᵀλ‖ (Δw = −(∇f + Jᵀλ)/δ with J Δw ≈ 0). Starting
     /// from λ = 0 instead, the first step of a warm start would be driven by a large dual
     /// infeasibility and leave the solution.
