@@ -815,13 +815,12 @@ impl Ocp for Problem {
         sigma: f64,
         lambda: &VecX,
         y: &[f64],
-        h: &mut HessZ,
+        out: &mut HessZ,
     ) {
         let (r, b) = (self.robot.r(), self.robot.b());
         let (vr, vl) = (x[3], x[4]);
         let (ur, ul, ts) = (u[0], u[1], u[2]);
         let udiff = ur - ul;
-        let out = h;
         let h = &mut Upper([[0.0; NZ]; NZ]);
 
         macro_rules! add {

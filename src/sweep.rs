@@ -2,8 +2,9 @@
 //! reported in that nesting order whatever order they finish in.
 //!
 //! Each scenario's grid is solved in two phases. First every point runs the multi-start
-//! ([`crate::multistart`], [`SWEEP_DEFAULT_STARTS`] starts unless the request says). Then continuation: in rounds, every point is re-solved from each grid
-//! neighbour's current plan (left, right, up, down in the weight grid) and keeps the best of its
+//! ([`crate::multistart`], [`SWEEP_DEFAULT_STARTS`] starts unless the request says). Then
+//! continuation: in rounds, every point is re-solved from each grid neighbour's current plan
+//! (left, right, up, down in the weight grid) and keeps the best of its
 //! own plan and those, by [`crate::multistart::compare`]. A round reads only the previous round's
 //! plans, so the result does not depend on scheduling; rounds stop when nothing improves (at most
 //! [`CONTINUATION_ROUNDS`]). At the end every point is at least as good as each neighbour's plan
@@ -47,8 +48,8 @@ pub struct SweepTask {
 
 /// Solves every task; `on_point(index, task, plan)` is called as each point's final plan is known
 /// (from worker threads, a scenario at a time) and may return `false` to stop the remaining
-/// points. `starts` is the multi-start count of each point (0 = [`SWEEP_DEFAULT_STARTS`]). Returns the plans
-/// in task order (`None` for points skipped after a stop or a cancellation).
+/// points. `starts` is the multi-start count of each point (0 = [`SWEEP_DEFAULT_STARTS`]).
+/// Returns the plans in task order (`None` for points skipped after a stop or a cancellation).
 pub fn run<F>(
     tasks: &[SweepTask],
     settings: &Settings,

@@ -1134,8 +1134,13 @@ impl Workspace {
         let barrier = match self.barrier_cache {
             Some((m, b)) if m == mu => b,
             _ => {
-                barrier_value(&self.w, &self.wl, &self.wu, &self.bounded, mu)
-                    + barrier_value_all(&self.s, &self.gl, &self.gu, mu)
+                barrier_value(
+                    &self.w,
+                    &self.wl,
+                    &self.wu,
+                    self.bounded.iter().copied(),
+                    mu,
+                ) + barrier_value(&self.s, &self.gl, &self.gu, 0..self.s.len(), mu)
             }
         };
         self.barrier_cache = Some((mu, barrier));
@@ -1169,8 +1174,9 @@ impl Workspace {
     /// (θ, φ_μ) at the trial point; its barrier terms are kept for [`Workspace::accept`].
     fn trial_measures(&mut self, mu: f64) -> (f64, f64) {
         let f: f64 = self.evals_trial.iter().map(|e| e.cost).sum();
-        let barrier = barrier_value(&self.w_trial, &self.wl, &self.wu, &self.bounded, mu)
-            + barrier_value_all(&self.s_trial, &self.gl, &self.gu, mu);
+        let bounded = self.bounded.iter().copied();
+        let barrier = barrier_value(&self.w_trial, &self.wl, &self.wu, bounded, mu)
+            + barrier_value(&self.s_trial, &self.gl, &self.gu, 0..self.s.len(), mu);
         self.trial_barrier = Some((mu, barrier));
         let phi = f + barrier;
         (
@@ -1297,24 +1303,16 @@ fn barrier_grad(v: &[f64], lo: &[f64], hi: &[f64], i: usize, mu: f64) -> f64 {
     g
 }
 
-/// −μ Σ ln(gap) over the components in `idx` (ascending).
-fn barrier_value(v: &[f64], lo: &[f64], hi: &[f64], idx: &[usize], mu: f64) -> f64 {
+/// −μ Σ ln(gap) over the components `idx` (in order: the bounded variables, or every slack).
+fn barrier_value(
+    v: &[f64],
+    lo: &[f64],
+    hi: &[f64],
+    idx: impl IntoIterator<Item = usize>,
+    mu: f64,
+) -> f64 {
     let mut b = 0.0;
-    for &i in idx {
-        if lo[i].is_finite() {
-            b -= mu * (v[i] - lo[i]).ln();
-        }
-        if hi[i].is_finite() {
-            b -= mu * (hi[i] - v[i]).ln();
-        }
-    }
-    b
-}
-
-/// −μ Σ ln(gap) over every component.
-fn barrier_value_all(v: &[f64], lo: &[f64], hi: &[f64], mu: f64) -> f64 {
-    let mut b = 0.0;
-    for i in 0..v.len() {
+    for i in idx {
         if lo[i].is_finite() {
             b -= mu * (v[i] - lo[i]).ln();
         }
