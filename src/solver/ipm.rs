@@ -1019,40 +1019,50 @@ impl Workspace {
     /// Flattens the QP step and back-substitutes slacks and multipliers.
     fn expand_step(&mut self, mu: f64) {
         let n = self.n;
-        for k in 0..n {
-            for i in 0..NU {
-                self.dw[ui(k) + i] = self.du[k][i];
-            }
-            for i in 0..NX {
-                self.dw[xi(k + 1) + i] = self.dx[k + 1][i];
-            }
+        for ((dw, du), dx) in self
+            .dw
+            .chunks_exact_mut(NS)
+            .zip(&self.du)
+            .zip(&self.dx[1..])
+        {
+            dw[..NU].copy_from_slice(du.as_slice());
+            dw[NU..].copy_from_slice(dx.as_slice());
         }
         for k in 0..=n {
-            for j in self.goff[k]..self.goff[k + 1] {
-                let i = j - self.goff[k];
+            let (a, b) = (self.goff[k], self.goff[k + 1]);
+            if a == b {
+                continue;
+            }
+            let mut dz = VecZ::zeros();
+            dz.fixed_rows_mut::<NX>(0).copy_from(&self.dx[k]);
+            if k < n {
+                dz.fixed_rows_mut::<NU>(NX).copy_from(&self.du[k]);
+            }
+            let rows = (a..b).zip(&mut self.ds[a..b]);
+            let rows = rows.zip(self.dvl[a..b].iter_mut().zip(&mut self.dvu[a..b]));
+            let rows = rows.zip(&mut self.dy[a..b]);
+            for (((j, ds_out), (dvl, dvu)), dy) in rows {
+                let i = j - a;
                 let lin = if k == n {
                     self.term.jg[i].dot(&self.dx[n])
                 } else {
-                    let mut dz = VecZ::zeros();
-                    dz.fixed_rows_mut::<NX>(0).copy_from(&self.dx[k]);
-                    dz.fixed_rows_mut::<NU>(NX).copy_from(&self.du[k]);
                     self.evals[k].jg[i].dot(&dz)
                 };
                 let ds = lin + self.rg[j];
-                self.ds[j] = ds;
+                *ds_out = ds;
                 let (s, lo, hi) = (self.s[j], self.gl[j], self.gu[j]);
                 let mut rs = -self.y[j];
-                self.dvl[j] = 0.0;
-                self.dvu[j] = 0.0;
+                *dvl = 0.0;
+                *dvu = 0.0;
                 if lo.is_finite() {
                     rs -= mu / (s - lo);
-                    self.dvl[j] = mu / (s - lo) - self.vl[j] - self.vl[j] / (s - lo) * ds;
+                    *dvl = mu / (s - lo) - self.vl[j] - self.vl[j] / (s - lo) * ds;
                 }
                 if hi.is_finite() {
                     rs += mu / (hi - s);
-                    self.dvu[j] = mu / (hi - s) - self.vu[j] + self.vu[j] / (hi - s) * ds;
+                    *dvu = mu / (hi - s) - self.vu[j] + self.vu[j] / (hi - s) * ds;
                 }
-                self.dy[j] = self.sigma_s[j] * ds + rs;
+                *dy = self.sigma_s[j] * ds + rs;
             }
         }
         for &i in &self.bounded {
@@ -1303,7 +1313,11 @@ fn barrier_grad(v: &[f64], lo: &[f64], hi: &[f64], i: usize, mu: f64) -> f64 {
     g
 }
 
-/// −μ Σ ln(gap) over the components `idx` (in order: the bounded variables, or every slack).
+/// −μ Σ ln(gap) over the components `idx` (the bounded variables, or every slack), computed as
+/// −μ ln Π gap: the running product is folded into a logarithm only when it leaves
+/// [1e-150, 1e150], and gaps outside [1e-100, 1e100] take their own, so it neither underflows nor
+/// overflows, with a fraction of the logarithms. A gap that is not positive makes the value
+/// non-finite (+∞ for 0, NaN below), as its own logarithm would.
 fn barrier_value(
     v: &[f64],
     lo: &[f64],
@@ -1311,16 +1325,36 @@ fn barrier_value(
     idx: impl IntoIterator<Item = usize>,
     mu: f64,
 ) -> f64 {
-    let mut b = 0.0;
+    #[inline(always)]
+    fn take(gap: f64, prod: &mut f64, logs: &mut f64) -> Option<f64> {
+        if !(gap > 0.0) {
+            return Some(if gap == 0.0 { f64::INFINITY } else { f64::NAN });
+        }
+        if (1e-100..=1e100).contains(&gap) {
+            *prod *= gap;
+            if !(1e-150..=1e150).contains(prod) {
+                *logs += prod.ln();
+                *prod = 1.0;
+            }
+        } else {
+            *logs += gap.ln();
+        }
+        None
+    }
+    let (mut logs, mut prod) = (0.0, 1.0);
     for i in idx {
         if lo[i].is_finite() {
-            b -= mu * (v[i] - lo[i]).ln();
+            if let Some(bad) = take(v[i] - lo[i], &mut prod, &mut logs) {
+                return bad;
+            }
         }
         if hi[i].is_finite() {
-            b -= mu * (hi[i] - v[i]).ln();
+            if let Some(bad) = take(hi[i] - v[i], &mut prod, &mut logs) {
+                return bad;
+            }
         }
     }
-    b
+    -mu * (logs + prod.ln())
 }
 
 fn theta(w: &[f64], s: &[f64], evals: &[StageEval], term: &TerminalEval, goff: &[usize]) -> f64 {
@@ -1341,3 +1375,61 @@ fn theta(w: &[f64], s: &[f64], evals: &[StageEval], term: &TerminalEval, goff: &
 }
 
 const _: () = assert!(NZ == NX + NU);
+
+#[cfg(test)]
+mod tests {
+    use super::barrier_value;
+
+    /// −μ Σ ln(gap), one logarithm per gap.
+    fn direct(v: &[f64], lo: &[f64], hi: &[f64], mu: f64) -> f64 {
+        let mut b = 0.0;
+        for i in 0..v.len() {
+            if lo[i].is_finite() {
+                b -= mu * (v[i] - lo[i]).ln();
+            }
+            if hi[i].is_finite() {
+                b -= mu * (hi[i] - v[i]).ln();
+            }
+        }
+        b
+    }
+
+    #[test]
+    fn barrier_value_matches_the_sum_of_logarithms() {
+        // Gaps from 1e-120 to 1e120, one- and two-sided, enough of them to fold the product
+        // many times over.
+        let n = 400;
+        let mut v = vec![0.0; n];
+        let mut lo = vec![f64::NEG_INFINITY; n];
+        let mut hi = vec![f64::INFINITY; n];
+        for i in 0..n {
+            let e = ((i * 37) % 241) as f64 - 120.0;
+            let gap = 10f64.powf(e) * (1.0 + 0.3 * (i as f64).sin());
+            match i % 3 {
+                0 => lo[i] = -gap,
+                1 => hi[i] = gap,
+                _ => {
+                    lo[i] = -gap;
+                    hi[i] = 0.5 * gap;
+                }
+            }
+        }
+        let mu = 0.37;
+        let want = direct(&v, &lo, &hi, mu);
+        let got = barrier_value(&v, &lo, &hi, 0..n, mu);
+        assert!((got - want).abs() <= 1e-12 * want.abs(), "{got} vs {want}");
+        // A subset of the indices, in the order given.
+        let some = [3, 7, 200, 399];
+        let mut sub = 0.0;
+        for &i in &some {
+            sub += direct(&v[i..=i], &lo[i..=i], &hi[i..=i], mu);
+        }
+        let got = barrier_value(&v, &lo, &hi, some, mu);
+        assert!((got - sub).abs() <= 1e-12 * sub.abs(), "{got} vs {sub}");
+        // On a bound: +∞; past it: NaN.
+        v[5] = hi[5];
+        assert_eq!(barrier_value(&v, &lo, &hi, 0..n, mu), f64::INFINITY);
+        v[5] = 2.0 * hi[5];
+        assert!(barrier_value(&v, &lo, &hi, 0..n, mu).is_nan());
+    }
+}
