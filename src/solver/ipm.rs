@@ -177,6 +177,24 @@ struct Workspace {
     du: Vec<VecU>,
     best_w: Vec<f64>,
     best_lam: Vec<VecX>,
+    /// The plain Newton step, kept while a second-order correction is tried.
+    saved: SavedStep,
+}
+
+/// A Newton step and the residuals it was computed from ([`Workspace::save_step`]).
+struct SavedStep {
+    dw: Vec<f64>,
+    ds: Vec<f64>,
+    dy: Vec<f64>,
+    dzl: Vec<f64>,
+    dzu: Vec<f64>,
+    dvl: Vec<f64>,
+    dvu: Vec<f64>,
+    lam_qp: Vec<VecX>,
+    dx: Vec<VecX>,
+    du: Vec<VecU>,
+    defect: Vec<VecX>,
+    rg: Vec<f64>,
 }
 
 #[inline]
@@ -326,6 +344,20 @@ impl<'a, P: Ocp> Solver<'a, P> {
             du: vec![VecU::zeros(); n],
             best_w: vec![0.0; nw],
             best_lam: vec![VecX::zeros(); n],
+            saved: SavedStep {
+                dw: vec![0.0; nw],
+                ds: vec![0.0; m],
+                dy: vec![0.0; m],
+                dzl: vec![0.0; nw],
+                dzu: vec![0.0; nw],
+                dvl: vec![0.0; m],
+                dvu: vec![0.0; m],
+                lam_qp: vec![VecX::zeros(); n],
+                dx: vec![VecX::zeros(); n + 1],
+                du: vec![VecU::zeros(); n],
+                defect: vec![VecX::zeros(); n],
+                rg: vec![0.0; m],
+            },
         };
         Ok(Self {
             problem,
@@ -558,6 +590,7 @@ impl<'a, P: Ocp> Solver<'a, P> {
                 }
                 if first && th >= theta && th.is_finite() {
                     // Second-order correction of the constraint residuals, same factorisation.
+                    ws.save_step();
                     ws.soc_rhs(alpha);
                     ws.build_rhs(mu);
                     ws.riccati
@@ -571,12 +604,8 @@ impl<'a, P: Ocp> Solver<'a, P> {
                         alpha = a_soc;
                         break;
                     }
-                    // Back to the plain Newton step.
-                    ws.fill_rhs();
-                    ws.build_rhs(mu);
-                    ws.riccati
-                        .solve(&ws.kkt, &ws.q_N, &mut ws.dx, &mut ws.du, &mut ws.lam_qp);
-                    ws.expand_step(mu);
+                    // Back to the plain Newton step (the same numbers as solving for it again).
+                    ws.restore_step();
                 }
                 first = false;
                 alpha *= 0.5;
@@ -1216,6 +1245,41 @@ impl Workspace {
                     constraint_value(&self.evals, &self.term, &self.goff, k, j) - self.s[j];
             }
         }
+    }
+
+    /// Keeps the Newton step and its residuals ([`Workspace::restore_step`] brings them back).
+    fn save_step(&mut self) {
+        let k = &mut self.saved;
+        k.dw.copy_from_slice(&self.dw);
+        k.ds.copy_from_slice(&self.ds);
+        k.dy.copy_from_slice(&self.dy);
+        k.dzl.copy_from_slice(&self.dzl);
+        k.dzu.copy_from_slice(&self.dzu);
+        k.dvl.copy_from_slice(&self.dvl);
+        k.dvu.copy_from_slice(&self.dvu);
+        k.lam_qp.copy_from_slice(&self.lam_qp);
+        k.dx.copy_from_slice(&self.dx);
+        k.du.copy_from_slice(&self.du);
+        k.defect.copy_from_slice(&self.defect);
+        k.rg.copy_from_slice(&self.rg);
+    }
+
+    /// Brings back what [`Workspace::save_step`] kept (the right-hand sides in the stage data
+    /// stay those of the last solve; the next iteration rebuilds them).
+    fn restore_step(&mut self) {
+        let k = &self.saved;
+        self.dw.copy_from_slice(&k.dw);
+        self.ds.copy_from_slice(&k.ds);
+        self.dy.copy_from_slice(&k.dy);
+        self.dzl.copy_from_slice(&k.dzl);
+        self.dzu.copy_from_slice(&k.dzu);
+        self.dvl.copy_from_slice(&k.dvl);
+        self.dvu.copy_from_slice(&k.dvu);
+        self.lam_qp.copy_from_slice(&k.lam_qp);
+        self.dx.copy_from_slice(&k.dx);
+        self.du.copy_from_slice(&k.du);
+        self.defect.copy_from_slice(&k.defect);
+        self.rg.copy_from_slice(&k.rg);
     }
 
     /// Second-order correction right-hand sides α·r(current) + r(trial).
