@@ -1338,30 +1338,26 @@ impl Workspace {
     }
 }
 
-/// H += (r rᵀ) σ for a symmetric square `h` of side `r.len()`, skipping the zeros of `r` (the
-/// constraint rows are sparse).
+/// H += (r rᵀ) σ for a symmetric square `h` of side `r.len()`, skipping the columns where `r` is
+/// zero (the constraint rows are sparse). Within a column the update is dense: adding the exact
+/// zeros costs fewer instructions than testing for them and changes no value (bar the sign of a
+/// zero).
 fn add_outer<const D: usize>(h: &mut SMatrix<f64, D, D>, r: &[f64], sigma: f64) {
-    let h = h.as_mut_slice();
-    let r = &r[..D];
-    for a in 0..D {
-        if r[a] == 0.0 {
+    let r: &[f64; D] = r[..D].try_into().expect("row of length D");
+    for (col, &ra) in h.as_mut_slice().chunks_exact_mut(D).zip(r) {
+        if ra == 0.0 {
             continue;
         }
-        let col = &mut h[a * D..(a + 1) * D];
-        for b in 0..D {
-            if r[b] != 0.0 {
-                col[b] += r[a] * r[b] * sigma;
-            }
+        for (c, &rb) in col.iter_mut().zip(r) {
+            *c += ra * rb * sigma;
         }
     }
 }
 
-/// y += r t, skipping the zeros of `r`.
+/// y += r t (dense: the zeros of `r` add exact zeros).
 fn add_scaled(y: &mut [f64], r: &[f64], t: f64) {
     for (yi, &ri) in y.iter_mut().zip(r) {
-        if ri != 0.0 {
-            *yi += ri * t;
-        }
+        *yi += ri * t;
     }
 }
 
