@@ -15,10 +15,39 @@
 #![allow(non_snake_case)]
 
 use super::ocp::{NU, NX, NZ, Ocp, StageEval, TerminalEval, VecU, VecX, VecZ};
+#[cfg(target_arch = "x86_64")]
+use super::riccati::wide;
 use super::riccati::{KktStage, Riccati, UNIFORM, Weights};
 use super::{Settings, Status};
 use nalgebra::SMatrix;
 use std::time::{Duration, Instant};
+
+/// Defines a workspace method twice over: `$name` runs `$body`'s code compiled for AVX2 (as
+/// `$wide`) where the CPU has it, and the portable build elsewhere. The same operations in the
+/// same order and no fused multiply-adds, so the same results bit for bit; the loops over the
+/// stages run in wider registers (one start on the paper cases: 6–7% fewer instructions).
+macro_rules! wide_twin {
+    ($(#[$doc:meta])* fn $name:ident / $wide:ident / $body:ident
+        (&mut $self:ident $(, $a:ident: $t:ty)*) $(-> $r:ty)? $code:block) => {
+        $(#[$doc])*
+        #[inline]
+        fn $name(&mut $self $(, $a: $t)*) $(-> $r)? {
+            #[cfg(target_arch = "x86_64")]
+            if wide() {
+                // SAFETY: the CPU has AVX2 (checked at run time).
+                return unsafe { $self.$wide($($a),*) };
+            }
+            $self.$body($($a),*)
+        }
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        fn $wide(&mut $self $(, $a: $t)*) $(-> $r)? {
+            $self.$body($($a),*)
+        }
+        #[inline(always)]
+        fn $body(&mut $self $(, $a: $t)*) $(-> $r)? $code
+    };
+}
 
 type MatX = SMatrix<f64, NX, NX>;
 
@@ -776,86 +805,88 @@ fn constraint_value(
 }
 
 impl Workspace {
-    /// Dual infeasibility, constraint violation and complementarity at μ (unscaled ∞-norms) with
-    /// IPOPT's scaling factors.
-    fn residuals(&mut self, mu: f64) -> Metrics {
-        let n = self.n;
-        let nw = n * NS;
-        self.rw.fill(0.0);
-        let mut primal = 0.0_f64;
-        for k in 0..n {
-            let e = &self.evals[k];
-            let off = self.goff[k];
-            let mut gz = e.grad + e.jf.transpose() * self.lam[k];
-            for (j, row) in e.jg.iter().enumerate() {
-                add_scaled(gz.as_mut_slice(), row.as_slice(), self.y[off + j]);
-                primal = primal.max((e.g[j] - self.s[off + j]).abs());
-            }
-            for i in 0..NU {
-                self.rw[ui(k) + i] += gz[NX + i];
-            }
-            if k > 0 {
+    wide_twin! {
+        /// Dual infeasibility, constraint violation and complementarity at μ (unscaled ∞-norms) with
+        /// IPOPT's scaling factors.
+        fn residuals / residuals_avx2 / residuals_impl (&mut self, mu: f64) -> Metrics {
+            let n = self.n;
+            let nw = n * NS;
+            self.rw.fill(0.0);
+            let mut primal = 0.0_f64;
+            for k in 0..n {
+                let e = &self.evals[k];
+                let off = self.goff[k];
+                let mut gz = e.grad + e.jf.transpose() * self.lam[k];
+                for (j, row) in e.jg.iter().enumerate() {
+                    add_scaled(gz.as_mut_slice(), row.as_slice(), self.y[off + j]);
+                    primal = primal.max((e.g[j] - self.s[off + j]).abs());
+                }
+                for i in 0..NU {
+                    self.rw[ui(k) + i] += gz[NX + i];
+                }
+                if k > 0 {
+                    for i in 0..NX {
+                        self.rw[xi(k) + i] += gz[i];
+                    }
+                }
                 for i in 0..NX {
-                    self.rw[xi(k) + i] += gz[i];
+                    self.rw[xi(k + 1) + i] -= self.lam[k][i];
+                    primal = primal.max((e.f[i] - self.w[xi(k + 1) + i]).abs());
                 }
             }
-            for i in 0..NX {
-                self.rw[xi(k + 1) + i] -= self.lam[k][i];
-                primal = primal.max((e.f[i] - self.w[xi(k + 1) + i]).abs());
+            let off = self.goff[n];
+            for (j, row) in self.term.jg.iter().enumerate() {
+                for i in 0..NX {
+                    self.rw[xi(n) + i] += row[i] * self.y[off + j];
+                }
+                primal = primal.max((self.term.g[j] - self.s[off + j]).abs());
             }
-        }
-        let off = self.goff[n];
-        for (j, row) in self.term.jg.iter().enumerate() {
-            for i in 0..NX {
-                self.rw[xi(n) + i] += row[i] * self.y[off + j];
+            let mut dual = 0.0_f64;
+            let mut compl = 0.0_f64;
+            let mut sum_z = 0.0;
+            let mut count_z = 0usize;
+            for i in 0..nw {
+                dual = dual.max((self.rw[i] - self.zl[i] + self.zu[i]).abs());
             }
-            primal = primal.max((self.term.g[j] - self.s[off + j]).abs());
-        }
-        let mut dual = 0.0_f64;
-        let mut compl = 0.0_f64;
-        let mut sum_z = 0.0;
-        let mut count_z = 0usize;
-        for i in 0..nw {
-            dual = dual.max((self.rw[i] - self.zl[i] + self.zu[i]).abs());
-        }
-        for &i in &self.bounded {
-            if self.wl[i].is_finite() {
-                compl = compl.max(((self.w[i] - self.wl[i]) * self.zl[i] - mu).abs());
-                sum_z += self.zl[i];
-                count_z += 1;
+            for &i in &self.bounded {
+                if self.wl[i].is_finite() {
+                    compl = compl.max(((self.w[i] - self.wl[i]) * self.zl[i] - mu).abs());
+                    sum_z += self.zl[i];
+                    count_z += 1;
+                }
+                if self.wu[i].is_finite() {
+                    compl = compl.max(((self.wu[i] - self.w[i]) * self.zu[i] - mu).abs());
+                    sum_z += self.zu[i];
+                    count_z += 1;
+                }
             }
-            if self.wu[i].is_finite() {
-                compl = compl.max(((self.wu[i] - self.w[i]) * self.zu[i] - mu).abs());
-                sum_z += self.zu[i];
-                count_z += 1;
+            let mut sum_y = 0.0;
+            for j in 0..self.s.len() {
+                dual = dual.max((-self.y[j] - self.vl[j] + self.vu[j]).abs());
+                sum_y += self.y[j].abs();
+                if self.gl[j].is_finite() {
+                    compl = compl.max(((self.s[j] - self.gl[j]) * self.vl[j] - mu).abs());
+                    sum_z += self.vl[j];
+                    count_z += 1;
+                }
+                if self.gu[j].is_finite() {
+                    compl = compl.max(((self.gu[j] - self.s[j]) * self.vu[j] - mu).abs());
+                    sum_z += self.vu[j];
+                    count_z += 1;
+                }
             }
-        }
-        let mut sum_y = 0.0;
-        for j in 0..self.s.len() {
-            dual = dual.max((-self.y[j] - self.vl[j] + self.vu[j]).abs());
-            sum_y += self.y[j].abs();
-            if self.gl[j].is_finite() {
-                compl = compl.max(((self.s[j] - self.gl[j]) * self.vl[j] - mu).abs());
-                sum_z += self.vl[j];
-                count_z += 1;
+            let sum_lam: f64 = self.lam.iter().map(|l| l.abs().sum()).sum();
+            let n_mult = (n * NX + self.s.len() + count_z).max(1) as f64;
+            let sd = (S_MAX.max((sum_lam + sum_y + sum_z) / n_mult)) / S_MAX;
+            let sc = (S_MAX.max(sum_z / (count_z.max(1) as f64))) / S_MAX;
+            Metrics {
+                dual,
+                primal,
+                compl,
+                sd,
+                sc,
+                objective: self.evals.iter().map(|e| e.cost).sum(),
             }
-            if self.gu[j].is_finite() {
-                compl = compl.max(((self.gu[j] - self.s[j]) * self.vu[j] - mu).abs());
-                sum_z += self.vu[j];
-                count_z += 1;
-            }
-        }
-        let sum_lam: f64 = self.lam.iter().map(|l| l.abs().sum()).sum();
-        let n_mult = (n * NX + self.s.len() + count_z).max(1) as f64;
-        let sd = (S_MAX.max((sum_lam + sum_y + sum_z) / n_mult)) / S_MAX;
-        let sc = (S_MAX.max(sum_z / (count_z.max(1) as f64))) / S_MAX;
-        Metrics {
-            dual,
-            primal,
-            compl,
-            sd,
-            sc,
-            objective: self.evals.iter().map(|e| e.cost).sum(),
         }
     }
 
@@ -909,103 +940,107 @@ impl Workspace {
         self.build_rhs(mu);
     }
 
-    /// The Newton system's matrices: barrier and constraint terms condensed into the stage
-    /// Hessians from [`Workspace::hessians`] (Σ_w on the diagonal, Jgᵀ Σ_s Jg), and the dynamics
-    /// Jacobians. Call after [`Workspace::hessians`], once per Hessian. A second-order
-    /// correction keeps them and changes only the right-hand sides ([`Workspace::build_rhs`]).
-    fn build_matrices(&mut self) {
-        let n = self.n;
-        for &i in &self.bounded {
-            let mut sg = 0.0;
-            if self.wl[i].is_finite() {
-                sg += self.zl[i] / (self.w[i] - self.wl[i]);
-            }
-            if self.wu[i].is_finite() {
-                sg += self.zu[i] / (self.wu[i] - self.w[i]);
-            }
-            self.sigma_w[i] = sg;
-        }
-        for j in 0..self.s.len() {
-            let (s, lo, hi) = (self.s[j], self.gl[j], self.gu[j]);
-            let mut sg = 0.0;
-            if lo.is_finite() {
-                sg += self.vl[j] / (s - lo);
-            }
-            if hi.is_finite() {
-                sg += self.vu[j] / (hi - s);
-            }
-            self.sigma_s[j] = sg;
-        }
-        for k in 0..n {
-            let e = &self.evals[k];
-            let st = &mut self.kkt[k];
-            let off = self.goff[k];
-            for (j, row) in e.jg.iter().enumerate() {
-                add_outer(&mut st.H, row.as_slice(), self.sigma_s[off + j]);
-            }
-            for i in 0..NU {
-                st.H[(NX + i, NX + i)] += self.sigma_w[ui(k) + i];
-            }
-            if k > 0 {
-                for i in 0..NX {
-                    st.H[(i, i)] += self.sigma_w[xi(k) + i];
+    wide_twin! {
+        /// The Newton system's matrices: barrier and constraint terms condensed into the stage
+        /// Hessians from [`Workspace::hessians`] (Σ_w on the diagonal, Jgᵀ Σ_s Jg), and the dynamics
+        /// Jacobians. Call after [`Workspace::hessians`], once per Hessian. A second-order
+        /// correction keeps them and changes only the right-hand sides ([`Workspace::build_rhs`]).
+        fn build_matrices / build_matrices_avx2 / build_matrices_impl (&mut self) {
+            let n = self.n;
+            for &i in &self.bounded {
+                let mut sg = 0.0;
+                if self.wl[i].is_finite() {
+                    sg += self.zl[i] / (self.w[i] - self.wl[i]);
                 }
+                if self.wu[i].is_finite() {
+                    sg += self.zu[i] / (self.wu[i] - self.w[i]);
+                }
+                self.sigma_w[i] = sg;
             }
-            st.set_jacobian(&e.jf);
-        }
-        self.H_N = self.hess_N;
-        let off = self.goff[n];
-        for (j, row) in self.term.jg.iter().enumerate() {
-            add_outer(&mut self.H_N, row.as_slice(), self.sigma_s[off + j]);
-        }
-        for i in 0..NX {
-            self.H_N[(i, i)] += self.sigma_w[xi(n) + i];
+            for j in 0..self.s.len() {
+                let (s, lo, hi) = (self.s[j], self.gl[j], self.gu[j]);
+                let mut sg = 0.0;
+                if lo.is_finite() {
+                    sg += self.vl[j] / (s - lo);
+                }
+                if hi.is_finite() {
+                    sg += self.vu[j] / (hi - s);
+                }
+                self.sigma_s[j] = sg;
+            }
+            for k in 0..n {
+                let e = &self.evals[k];
+                let st = &mut self.kkt[k];
+                let off = self.goff[k];
+                for (j, row) in e.jg.iter().enumerate() {
+                    add_outer(&mut st.H, row.as_slice(), self.sigma_s[off + j]);
+                }
+                for i in 0..NU {
+                    st.H[(NX + i, NX + i)] += self.sigma_w[ui(k) + i];
+                }
+                if k > 0 {
+                    for i in 0..NX {
+                        st.H[(i, i)] += self.sigma_w[xi(k) + i];
+                    }
+                }
+                st.set_jacobian(&e.jf);
+            }
+            self.H_N = self.hess_N;
+            let off = self.goff[n];
+            for (j, row) in self.term.jg.iter().enumerate() {
+                add_outer(&mut self.H_N, row.as_slice(), self.sigma_s[off + j]);
+            }
+            for i in 0..NX {
+                self.H_N[(i, i)] += self.sigma_w[xi(n) + i];
+            }
         }
     }
 
-    /// The Newton system's right-hand sides from the residuals `defect` and `rg`
-    /// ([`Workspace::fill_rhs`] or [`Workspace::soc_rhs`]); Σ_s from [`Workspace::build_matrices`].
-    fn build_rhs(&mut self, mu: f64) {
-        let n = self.n;
-        for &i in &self.bounded {
-            self.bgrad_w[i] = barrier_grad(&self.w, &self.wl, &self.wu, i, mu);
-        }
-        for j in 0..self.s.len() {
-            let (s, lo, hi) = (self.s[j], self.gl[j], self.gu[j]);
-            let mut bg = 0.0;
-            if lo.is_finite() {
-                bg -= mu / (s - lo);
+    wide_twin! {
+        /// The Newton system's right-hand sides from the residuals `defect` and `rg`
+        /// ([`Workspace::fill_rhs`] or [`Workspace::soc_rhs`]); Σ_s from [`Workspace::build_matrices`].
+        fn build_rhs / build_rhs_avx2 / build_rhs_impl (&mut self, mu: f64) {
+            let n = self.n;
+            for &i in &self.bounded {
+                self.bgrad_w[i] = barrier_grad(&self.w, &self.wl, &self.wu, i, mu);
             }
-            if hi.is_finite() {
-                bg += mu / (hi - s);
-            }
-            self.t[j] = self.sigma_s[j] * self.rg[j] + bg;
-        }
-        for k in 0..n {
-            let e = &self.evals[k];
-            let st = &mut self.kkt[k];
-            st.q = e.grad;
-            let off = self.goff[k];
-            for (j, row) in e.jg.iter().enumerate() {
-                add_scaled(st.q.as_mut_slice(), row.as_slice(), self.t[off + j]);
-            }
-            for i in 0..NU {
-                st.q[NX + i] += self.bgrad_w[ui(k) + i];
-            }
-            if k > 0 {
-                for i in 0..NX {
-                    st.q[i] += self.bgrad_w[xi(k) + i];
+            for j in 0..self.s.len() {
+                let (s, lo, hi) = (self.s[j], self.gl[j], self.gu[j]);
+                let mut bg = 0.0;
+                if lo.is_finite() {
+                    bg -= mu / (s - lo);
                 }
+                if hi.is_finite() {
+                    bg += mu / (hi - s);
+                }
+                self.t[j] = self.sigma_s[j] * self.rg[j] + bg;
             }
-            st.c = self.defect[k];
-        }
-        self.q_N = VecX::zeros();
-        let off = self.goff[n];
-        for (j, row) in self.term.jg.iter().enumerate() {
-            add_scaled(self.q_N.as_mut_slice(), row.as_slice(), self.t[off + j]);
-        }
-        for i in 0..NX {
-            self.q_N[i] += self.bgrad_w[xi(n) + i];
+            for k in 0..n {
+                let e = &self.evals[k];
+                let st = &mut self.kkt[k];
+                st.q = e.grad;
+                let off = self.goff[k];
+                for (j, row) in e.jg.iter().enumerate() {
+                    add_scaled(st.q.as_mut_slice(), row.as_slice(), self.t[off + j]);
+                }
+                for i in 0..NU {
+                    st.q[NX + i] += self.bgrad_w[ui(k) + i];
+                }
+                if k > 0 {
+                    for i in 0..NX {
+                        st.q[i] += self.bgrad_w[xi(k) + i];
+                    }
+                }
+                st.c = self.defect[k];
+            }
+            self.q_N = VecX::zeros();
+            let off = self.goff[n];
+            for (j, row) in self.term.jg.iter().enumerate() {
+                add_scaled(self.q_N.as_mut_slice(), row.as_slice(), self.t[off + j]);
+            }
+            for i in 0..NX {
+                self.q_N[i] += self.bgrad_w[xi(n) + i];
+            }
         }
     }
 
@@ -1045,66 +1080,68 @@ impl Workspace {
         }
     }
 
-    /// Flattens the QP step and back-substitutes slacks and multipliers.
-    fn expand_step(&mut self, mu: f64) {
-        let n = self.n;
-        for ((dw, du), dx) in self
-            .dw
-            .chunks_exact_mut(NS)
-            .zip(&self.du)
-            .zip(&self.dx[1..])
-        {
-            dw[..NU].copy_from_slice(du.as_slice());
-            dw[NU..].copy_from_slice(dx.as_slice());
-        }
-        for k in 0..=n {
-            let (a, b) = (self.goff[k], self.goff[k + 1]);
-            if a == b {
-                continue;
+    wide_twin! {
+        /// Flattens the QP step and back-substitutes slacks and multipliers.
+        fn expand_step / expand_step_avx2 / expand_step_impl (&mut self, mu: f64) {
+            let n = self.n;
+            for ((dw, du), dx) in self
+                .dw
+                .chunks_exact_mut(NS)
+                .zip(&self.du)
+                .zip(&self.dx[1..])
+            {
+                dw[..NU].copy_from_slice(du.as_slice());
+                dw[NU..].copy_from_slice(dx.as_slice());
             }
-            let mut dz = VecZ::zeros();
-            dz.fixed_rows_mut::<NX>(0).copy_from(&self.dx[k]);
-            if k < n {
-                dz.fixed_rows_mut::<NU>(NX).copy_from(&self.du[k]);
-            }
-            let rows = (a..b).zip(&mut self.ds[a..b]);
-            let rows = rows.zip(self.dvl[a..b].iter_mut().zip(&mut self.dvu[a..b]));
-            let rows = rows.zip(&mut self.dy[a..b]);
-            for (((j, ds_out), (dvl, dvu)), dy) in rows {
-                let i = j - a;
-                let lin = if k == n {
-                    self.term.jg[i].dot(&self.dx[n])
-                } else {
-                    self.evals[k].jg[i].dot(&dz)
-                };
-                let ds = lin + self.rg[j];
-                *ds_out = ds;
-                let (s, lo, hi) = (self.s[j], self.gl[j], self.gu[j]);
-                let mut rs = -self.y[j];
-                *dvl = 0.0;
-                *dvu = 0.0;
-                if lo.is_finite() {
-                    rs -= mu / (s - lo);
-                    *dvl = mu / (s - lo) - self.vl[j] - self.vl[j] / (s - lo) * ds;
+            for k in 0..=n {
+                let (a, b) = (self.goff[k], self.goff[k + 1]);
+                if a == b {
+                    continue;
                 }
-                if hi.is_finite() {
-                    rs += mu / (hi - s);
-                    *dvu = mu / (hi - s) - self.vu[j] + self.vu[j] / (hi - s) * ds;
+                let mut dz = VecZ::zeros();
+                dz.fixed_rows_mut::<NX>(0).copy_from(&self.dx[k]);
+                if k < n {
+                    dz.fixed_rows_mut::<NU>(NX).copy_from(&self.du[k]);
                 }
-                *dy = self.sigma_s[j] * ds + rs;
+                let rows = (a..b).zip(&mut self.ds[a..b]);
+                let rows = rows.zip(self.dvl[a..b].iter_mut().zip(&mut self.dvu[a..b]));
+                let rows = rows.zip(&mut self.dy[a..b]);
+                for (((j, ds_out), (dvl, dvu)), dy) in rows {
+                    let i = j - a;
+                    let lin = if k == n {
+                        self.term.jg[i].dot(&self.dx[n])
+                    } else {
+                        self.evals[k].jg[i].dot(&dz)
+                    };
+                    let ds = lin + self.rg[j];
+                    *ds_out = ds;
+                    let (s, lo, hi) = (self.s[j], self.gl[j], self.gu[j]);
+                    let mut rs = -self.y[j];
+                    *dvl = 0.0;
+                    *dvu = 0.0;
+                    if lo.is_finite() {
+                        rs -= mu / (s - lo);
+                        *dvl = mu / (s - lo) - self.vl[j] - self.vl[j] / (s - lo) * ds;
+                    }
+                    if hi.is_finite() {
+                        rs += mu / (hi - s);
+                        *dvu = mu / (hi - s) - self.vu[j] + self.vu[j] / (hi - s) * ds;
+                    }
+                    *dy = self.sigma_s[j] * ds + rs;
+                }
             }
-        }
-        for &i in &self.bounded {
-            let d = self.dw[i];
-            self.dzl[i] = 0.0;
-            self.dzu[i] = 0.0;
-            if self.wl[i].is_finite() {
-                let gap = self.w[i] - self.wl[i];
-                self.dzl[i] = mu / gap - self.zl[i] - self.zl[i] / gap * d;
-            }
-            if self.wu[i].is_finite() {
-                let gap = self.wu[i] - self.w[i];
-                self.dzu[i] = mu / gap - self.zu[i] + self.zu[i] / gap * d;
+            for &i in &self.bounded {
+                let d = self.dw[i];
+                self.dzl[i] = 0.0;
+                self.dzu[i] = 0.0;
+                if self.wl[i].is_finite() {
+                    let gap = self.w[i] - self.wl[i];
+                    self.dzl[i] = mu / gap - self.zl[i] - self.zl[i] / gap * d;
+                }
+                if self.wu[i].is_finite() {
+                    let gap = self.wu[i] - self.w[i];
+                    self.dzu[i] = mu / gap - self.zu[i] + self.zu[i] / gap * d;
+                }
             }
         }
     }
@@ -1155,42 +1192,44 @@ impl Workspace {
         theta(&self.w, &self.s, &self.evals, &self.term, &self.goff)
     }
 
-    /// Barrier merit φ_μ (without penalty) and its directional derivative along the step.
-    fn barrier_merit(&mut self, mu: f64) -> (f64, f64) {
-        let mut phi: f64 = self.evals.iter().map(|e| e.cost).sum();
-        let mut dphi = 0.0;
-        for k in 0..self.n {
-            let g = &self.evals[k].grad;
-            for i in 0..NU {
-                dphi += g[NX + i] * self.dw[ui(k) + i];
-            }
-            if k > 0 {
-                for i in 0..NX {
-                    dphi += g[i] * self.dw[xi(k) + i];
+    wide_twin! {
+        /// Barrier merit φ_μ (without penalty) and its directional derivative along the step.
+        fn barrier_merit / barrier_merit_avx2 / barrier_merit_impl (&mut self, mu: f64) -> (f64, f64) {
+            let mut phi: f64 = self.evals.iter().map(|e| e.cost).sum();
+            let mut dphi = 0.0;
+            for k in 0..self.n {
+                let g = &self.evals[k].grad;
+                for i in 0..NU {
+                    dphi += g[NX + i] * self.dw[ui(k) + i];
+                }
+                if k > 0 {
+                    for i in 0..NX {
+                        dphi += g[i] * self.dw[xi(k) + i];
+                    }
                 }
             }
-        }
-        let barrier = match self.barrier_cache {
-            Some((m, b)) if m == mu => b,
-            _ => {
-                barrier_value(
-                    &self.w,
-                    &self.wl,
-                    &self.wu,
-                    self.bounded.iter().copied(),
-                    mu,
-                ) + barrier_value(&self.s, &self.gl, &self.gu, 0..self.s.len(), mu)
+            let barrier = match self.barrier_cache {
+                Some((m, b)) if m == mu => b,
+                _ => {
+                    barrier_value(
+                        &self.w,
+                        &self.wl,
+                        &self.wu,
+                        self.bounded.iter().copied(),
+                        mu,
+                    ) + barrier_value(&self.s, &self.gl, &self.gu, 0..self.s.len(), mu)
+                }
+            };
+            self.barrier_cache = Some((mu, barrier));
+            phi += barrier;
+            for &i in &self.bounded {
+                dphi += barrier_grad(&self.w, &self.wl, &self.wu, i, mu) * self.dw[i];
             }
-        };
-        self.barrier_cache = Some((mu, barrier));
-        phi += barrier;
-        for &i in &self.bounded {
-            dphi += barrier_grad(&self.w, &self.wl, &self.wu, i, mu) * self.dw[i];
+            for j in 0..self.s.len() {
+                dphi += barrier_grad(&self.s, &self.gl, &self.gu, j, mu) * self.ds[j];
+            }
+            (phi, dphi)
         }
-        for j in 0..self.s.len() {
-            dphi += barrier_grad(&self.s, &self.gl, &self.gu, j, mu) * self.ds[j];
-        }
-        (phi, dphi)
     }
 
     fn trial<P: Ocp>(&mut self, problem: &P, alpha: f64) {
@@ -1210,39 +1249,43 @@ impl Workspace {
         );
     }
 
-    /// (θ, φ_μ) at the trial point; its barrier terms are kept for [`Workspace::accept`].
-    fn trial_measures(&mut self, mu: f64) -> (f64, f64) {
-        let f: f64 = self.evals_trial.iter().map(|e| e.cost).sum();
-        let bounded = self.bounded.iter().copied();
-        let barrier = barrier_value(&self.w_trial, &self.wl, &self.wu, bounded, mu)
-            + barrier_value(&self.s_trial, &self.gl, &self.gu, 0..self.s.len(), mu);
-        self.trial_barrier = Some((mu, barrier));
-        let phi = f + barrier;
-        (
-            theta(
-                &self.w_trial,
-                &self.s_trial,
-                &self.evals_trial,
-                &self.term_trial,
-                &self.goff,
-            ),
-            phi,
-        )
+    wide_twin! {
+        /// (θ, φ_μ) at the trial point; its barrier terms are kept for [`Workspace::accept`].
+        fn trial_measures / trial_measures_avx2 / trial_measures_impl (&mut self, mu: f64) -> (f64, f64) {
+            let f: f64 = self.evals_trial.iter().map(|e| e.cost).sum();
+            let bounded = self.bounded.iter().copied();
+            let barrier = barrier_value(&self.w_trial, &self.wl, &self.wu, bounded, mu)
+                + barrier_value(&self.s_trial, &self.gl, &self.gu, 0..self.s.len(), mu);
+            self.trial_barrier = Some((mu, barrier));
+            let phi = f + barrier;
+            (
+                theta(
+                    &self.w_trial,
+                    &self.s_trial,
+                    &self.evals_trial,
+                    &self.term_trial,
+                    &self.goff,
+                ),
+                phi,
+            )
+        }
     }
 
-    /// Residual right-hand sides of the Newton system at the current point: dynamics defects and
-    /// g − s.
-    fn fill_rhs(&mut self) {
-        let n = self.n;
-        for k in 0..n {
-            for i in 0..NX {
-                self.defect[k][i] = self.evals[k].f[i] - self.w[xi(k + 1) + i];
+    wide_twin! {
+        /// Residual right-hand sides of the Newton system at the current point: dynamics defects and
+        /// g − s.
+        fn fill_rhs / fill_rhs_avx2 / fill_rhs_impl (&mut self) {
+            let n = self.n;
+            for k in 0..n {
+                for i in 0..NX {
+                    self.defect[k][i] = self.evals[k].f[i] - self.w[xi(k + 1) + i];
+                }
             }
-        }
-        for k in 0..=n {
-            for j in self.goff[k]..self.goff[k + 1] {
-                self.rg[j] =
-                    constraint_value(&self.evals, &self.term, &self.goff, k, j) - self.s[j];
+            for k in 0..=n {
+                for j in self.goff[k]..self.goff[k + 1] {
+                    self.rg[j] =
+                        constraint_value(&self.evals, &self.term, &self.goff, k, j) - self.s[j];
+                }
             }
         }
     }
@@ -1300,39 +1343,41 @@ impl Workspace {
         }
     }
 
-    /// Moves to the trial point and updates the multipliers.
-    fn accept(&mut self, alpha: f64, alpha_d: f64, mu: f64) {
-        self.barrier_cache = self.trial_barrier.take();
-        std::mem::swap(&mut self.w, &mut self.w_trial);
-        std::mem::swap(&mut self.s, &mut self.s_trial);
-        std::mem::swap(&mut self.evals, &mut self.evals_trial);
-        std::mem::swap(&mut self.term, &mut self.term_trial);
-        for k in 0..self.n {
-            let step = (self.lam_qp[k] - self.lam[k]) * alpha;
-            self.lam[k] += step;
-        }
-        for j in 0..self.s.len() {
-            self.y[j] += alpha * self.dy[j];
-        }
-        let clamp = |z: f64, gap: f64| {
-            let lo = mu / (KAPPA_SIGMA * gap);
-            let hi = KAPPA_SIGMA * mu / gap;
-            z.max(lo).min(hi)
-        };
-        for &i in &self.bounded {
-            if self.wl[i].is_finite() {
-                self.zl[i] = clamp(self.zl[i] + alpha_d * self.dzl[i], self.w[i] - self.wl[i]);
+    wide_twin! {
+        /// Moves to the trial point and updates the multipliers.
+        fn accept / accept_avx2 / accept_impl (&mut self, alpha: f64, alpha_d: f64, mu: f64) {
+            self.barrier_cache = self.trial_barrier.take();
+            std::mem::swap(&mut self.w, &mut self.w_trial);
+            std::mem::swap(&mut self.s, &mut self.s_trial);
+            std::mem::swap(&mut self.evals, &mut self.evals_trial);
+            std::mem::swap(&mut self.term, &mut self.term_trial);
+            for k in 0..self.n {
+                let step = (self.lam_qp[k] - self.lam[k]) * alpha;
+                self.lam[k] += step;
             }
-            if self.wu[i].is_finite() {
-                self.zu[i] = clamp(self.zu[i] + alpha_d * self.dzu[i], self.wu[i] - self.w[i]);
+            for j in 0..self.s.len() {
+                self.y[j] += alpha * self.dy[j];
             }
-        }
-        for j in 0..self.s.len() {
-            if self.gl[j].is_finite() {
-                self.vl[j] = clamp(self.vl[j] + alpha_d * self.dvl[j], self.s[j] - self.gl[j]);
+            let clamp = |z: f64, gap: f64| {
+                let lo = mu / (KAPPA_SIGMA * gap);
+                let hi = KAPPA_SIGMA * mu / gap;
+                z.max(lo).min(hi)
+            };
+            for &i in &self.bounded {
+                if self.wl[i].is_finite() {
+                    self.zl[i] = clamp(self.zl[i] + alpha_d * self.dzl[i], self.w[i] - self.wl[i]);
+                }
+                if self.wu[i].is_finite() {
+                    self.zu[i] = clamp(self.zu[i] + alpha_d * self.dzu[i], self.wu[i] - self.w[i]);
+                }
             }
-            if self.gu[j].is_finite() {
-                self.vu[j] = clamp(self.vu[j] + alpha_d * self.dvu[j], self.gu[j] - self.s[j]);
+            for j in 0..self.s.len() {
+                if self.gl[j].is_finite() {
+                    self.vl[j] = clamp(self.vl[j] + alpha_d * self.dvl[j], self.s[j] - self.gl[j]);
+                }
+                if self.gu[j].is_finite() {
+                    self.vu[j] = clamp(self.vu[j] + alpha_d * self.dvu[j], self.gu[j] - self.s[j]);
+                }
             }
         }
     }
@@ -1438,7 +1483,54 @@ const _: () = assert!(NZ == NX + NU);
 
 #[cfg(test)]
 mod tests {
-    use super::barrier_value;
+    use super::{Solver, barrier_value};
+    use crate::problem::{Pose, Problem, ProblemSpec};
+    use crate::solver::Settings;
+
+    /// The AVX2 builds of the iteration's loops give the portable builds' solve bit for bit.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn wide_solve_matches_the_portable_one() {
+        if !super::wide() {
+            return;
+        }
+        for (energy, time) in [(20.0, 20.0), (0.0, 20.0)] {
+            // The paper's Example 1.
+            let half_pi = std::f64::consts::FRAC_PI_2;
+            let spec = ProblemSpec {
+                start: Pose {
+                    x: 7.0,
+                    y: 1.0,
+                    heading: half_pi,
+                },
+                goal: Pose {
+                    x: -7.0,
+                    y: -1.0,
+                    heading: -half_pi,
+                },
+                energy_weight: energy,
+                time_weight: time,
+                ..ProblemSpec::default()
+            };
+            let problem = Problem::new(spec).unwrap();
+            let guess = crate::guess::default_guess(&problem);
+            let run = |portable: bool| {
+                crate::solver::riccati::force_portable(portable);
+                let mut solver = Solver::new(&problem, Settings::default()).unwrap();
+                let sol = solver.solve(&guess);
+                crate::solver::riccati::force_portable(false);
+                sol
+            };
+            let (wide, portable) = (run(false), run(true));
+            assert_eq!(wide.status, crate::solver::Status::Optimal);
+            assert_eq!(wide.iterations, portable.iterations);
+            assert!(wide.iterations > 10, "{} iterations", wide.iterations);
+            assert_eq!(wide.objective.to_bits(), portable.objective.to_bits());
+            assert_eq!(wide.u, portable.u);
+            assert_eq!(wide.x, portable.x);
+            assert_eq!(wide.lambda, portable.lambda);
+        }
+    }
 
     /// −μ Σ ln(gap), one logarithm per gap.
     fn direct(v: &[f64], lo: &[f64], hi: &[f64], mu: f64) -> f64 {

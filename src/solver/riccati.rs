@@ -394,11 +394,27 @@ impl Riccati {
     }
 }
 
-/// Whether the AVX2 builds of the kernels can run here (detected once).
+/// Whether the AVX2 builds of the kernels can run here (detected once; tests may turn them off
+/// for the current thread with [`force_portable`]).
 #[cfg(target_arch = "x86_64")]
-fn wide() -> bool {
+pub(super) fn wide() -> bool {
     static WIDE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    #[cfg(test)]
+    if PORTABLE.with(|p| p.get()) {
+        return false;
+    }
     *WIDE.get_or_init(|| std::arch::is_x86_feature_detected!("avx2"))
+}
+
+#[cfg(test)]
+thread_local! {
+    static PORTABLE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Runs the portable builds of the kernels on this thread while `on` (tests only).
+#[cfg(test)]
+pub(super) fn force_portable(on: bool) {
+    PORTABLE.with(|p| p.set(on));
 }
 
 /// A row over the stage variables z = (x, u).
