@@ -18,6 +18,10 @@ use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
 pub use ipm::{Guess, Solution, Solver};
+/// Whether the AVX2 builds of the solver's loops run on this CPU (detected once); a problem may
+/// dispatch its own stage evaluations on it.
+#[cfg(target_arch = "x86_64")]
+pub(crate) use riccati::wide;
 
 /// Solver settings. Every field has a documented default; [`Settings::validate`] checks them.
 #[derive(Debug, Clone)]

@@ -397,7 +397,7 @@ impl Riccati {
 /// Whether the AVX2 builds of the kernels can run here (detected once; tests may turn them off
 /// for the current thread with [`force_portable`]).
 #[cfg(target_arch = "x86_64")]
-pub(super) fn wide() -> bool {
+pub(crate) fn wide() -> bool {
     static WIDE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
     #[cfg(test)]
     if PORTABLE.with(|p| p.get()) {
