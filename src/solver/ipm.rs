@@ -1432,8 +1432,10 @@ fn barrier_value(
 ) -> f64 {
     #[inline(always)]
     fn take(gap: f64, prod: &mut f64, logs: &mut f64) -> Option<f64> {
-        if !(gap > 0.0) {
-            return Some(if gap == 0.0 { f64::INFINITY } else { f64::NAN });
+        match gap.partial_cmp(&0.0) {
+            Some(std::cmp::Ordering::Greater) => {}
+            Some(std::cmp::Ordering::Equal) => return Some(f64::INFINITY),
+            _ => return Some(f64::NAN),
         }
         if (1e-100..=1e100).contains(&gap) {
             *prod *= gap;
@@ -1448,15 +1450,15 @@ fn barrier_value(
     }
     let (mut logs, mut prod) = (0.0, 1.0);
     for i in idx {
-        if lo[i].is_finite() {
-            if let Some(bad) = take(v[i] - lo[i], &mut prod, &mut logs) {
-                return bad;
-            }
+        if lo[i].is_finite()
+            && let Some(bad) = take(v[i] - lo[i], &mut prod, &mut logs)
+        {
+            return bad;
         }
-        if hi[i].is_finite() {
-            if let Some(bad) = take(hi[i] - v[i], &mut prod, &mut logs) {
-                return bad;
-            }
+        if hi[i].is_finite()
+            && let Some(bad) = take(hi[i] - v[i], &mut prod, &mut logs)
+        {
+            return bad;
         }
     }
     -mu * (logs + prod.ln())
