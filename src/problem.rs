@@ -21,6 +21,7 @@
 use crate::jet::{Dual, Jet, NV, Scalar};
 use crate::model::{Discretization, MAX_SUBSTEPS, Robot, RobotParams};
 use crate::solver::ocp::{HessZ, NX, NZ, Ocp, StageEval, TerminalEval, VecU, VecX, VecZ};
+use crate::solver::wide::wide_twin;
 use nalgebra::SMatrix;
 
 /// Largest horizon N accepted.
@@ -611,269 +612,254 @@ fn interval(c: &mut Checker, name: &str, iv: Interval, must_hold_zero: bool) -> 
     true
 }
 
-/// The stage evaluations behind [`Ocp::eval_stage`] and [`Ocp::stage_hessian`], each also
-/// compiled for AVX2 (chosen at run time like the solver's kernels): the same operations in the
-/// same order and no fused multiply-adds, so the same values bit for bit.
+/// The stage evaluations behind [`Ocp::eval_stage`] and [`Ocp::stage_hessian`], as
+/// `wide_twin!`s (AVX2 builds where the CPU has it, the same values bit for bit).
 impl Problem {
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn eval_stage_avx2(&self, k: usize, x: &VecX, u: &VecU, out: &mut StageEval) {
-        self.eval_stage_impl(k, x, u, out)
-    }
+    wide_twin! {
+        fn eval_stage_dispatch / eval_stage_avx2 / eval_stage_impl (
+            &self,
+            k: usize,
+            x: &VecX,
+            u: &VecU,
+            out: &mut StageEval,
+        ) {
+            let (r, b) = (self.robot.r(), self.robot.b());
+            let (phi, vr, vl) = (x[2], x[3], x[4]);
+            let (ur, ul, ts) = (u[0], u[1], u[2]);
+            let (sn, cs) = phi.sin_cos();
+            let (diff, udiff) = (vr - vl, ur - ul);
+            let t2 = ts * ts;
+            let (a1, a2, da1, da2) = self.displacement(x, u);
 
-    #[inline(always)]
-    fn eval_stage_impl(&self, k: usize, x: &VecX, u: &VecU, out: &mut StageEval) {
-        let (r, b) = (self.robot.r(), self.robot.b());
-        let (phi, vr, vl) = (x[2], x[3], x[4]);
-        let (ur, ul, ts) = (u[0], u[1], u[2]);
-        let (sn, cs) = phi.sin_cos();
-        let (diff, udiff) = (vr - vl, ur - ul);
-        let t2 = ts * ts;
-        let (a1, a2, da1, da2) = self.displacement(x, u);
+            let f = &mut out.f;
+            f[0] = x[0] + a1 * cs - a2 * sn;
+            f[1] = x[1] + a1 * sn + a2 * cs;
+            f[2] = phi + r / (2.0 * b) * ts * diff + r / (4.0 * b) * t2 * udiff;
+            f[3] = vr + ts * ur;
+            f[4] = vl + ts * ul;
 
-        let f = &mut out.f;
-        f[0] = x[0] + a1 * cs - a2 * sn;
-        f[1] = x[1] + a1 * sn + a2 * cs;
-        f[2] = phi + r / (2.0 * b) * ts * diff + r / (4.0 * b) * t2 * udiff;
-        f[3] = vr + ts * ur;
-        f[4] = vl + ts * ul;
-
-        let jf = &mut out.jf;
-        jf.fill(0.0);
-        for j in 3..8 {
-            jf[(0, j)] = da1[j] * cs - da2[j] * sn;
-            jf[(1, j)] = da1[j] * sn + da2[j] * cs;
-        }
-        jf[(0, 0)] = 1.0;
-        jf[(1, 1)] = 1.0;
-        jf[(0, 2)] = -a1 * sn - a2 * cs;
-        jf[(1, 2)] = a1 * cs - a2 * sn;
-        let rb = r / (2.0 * b);
-        jf[(2, 2)] = 1.0;
-        jf[(2, 3)] = rb * ts;
-        jf[(2, 4)] = -rb * ts;
-        jf[(2, 5)] = rb / 2.0 * t2;
-        jf[(2, 6)] = -rb / 2.0 * t2;
-        jf[(2, 7)] = rb * diff + rb * ts * udiff;
-        jf[(3, 3)] = 1.0;
-        jf[(3, 5)] = ts;
-        jf[(3, 7)] = ur;
-        jf[(4, 4)] = 1.0;
-        jf[(4, 6)] = ts;
-        jf[(4, 7)] = ul;
-
-        // Cost ℓ = σ T_s (α (τᵀτ + E_KE) + β).
-        let (alpha, beta) = self.weights;
-        let (tau, dtau) = self.torque_with_grad(x, u);
-        let (ke, dke, _) = self.kinetic(vr, vl);
-        let g = alpha * (tau[0] * tau[0] + tau[1] * tau[1] + ke) + beta;
-        let mut dg = (dtau[0] * (2.0 * alpha * tau[0])) + (dtau[1] * (2.0 * alpha * tau[1]));
-        dg[3] += alpha * dke[0];
-        dg[4] += alpha * dke[1];
-        out.cost = ts * g;
-        out.grad = dg * ts;
-        out.grad[7] = g;
-
-        out.g[0] = tau[0];
-        out.g[1] = tau[1];
-        out.jg[0] = dtau[0];
-        out.jg[1] = dtau[1];
-
-        let rk4 = self.spec.discretization != Discretization::Taylor2;
-        let obstacles = !self.spec.obstacles.is_empty();
-        if !(rk4 || obstacles) {
-            return;
-        }
-        // RK4: duals of the position change, at the checkpoints too.
-        let mut dual_store;
-        let duals: &[[Dual; 2]] = if rk4 {
-            dual_store = [[Dual::cst(0.0); 2]; CHECKS_PER_STEP];
-            let m = if obstacles { CHECKS_PER_STEP } else { 0 };
-            let d = self.offset_jets(x, u, Dual::var, &mut dual_store[..m]);
-            for row in 0..2 {
-                f[row] = x[row] + d[row].v;
-                for i in 0..NV {
-                    jf[(row, 2 + i)] = d[row].g[i];
-                }
+            let jf = &mut out.jf;
+            jf.fill(0.0);
+            for j in 3..8 {
+                jf[(0, j)] = da1[j] * cs - da2[j] * sn;
+                jf[(1, j)] = da1[j] * sn + da2[j] * cs;
             }
-            &dual_store
-        } else {
-            &[]
-        };
-        let first = CHECKS_PER_STEP - self.checks_at(k);
-        let mk = self.checks_at(k);
-        for (jj, check) in (first..CHECKS_PER_STEP).enumerate() {
-            let (c, g) = if rk4 {
-                let d = &duals[check];
-                ([d[0].v, d[1].v], [d[0].g, d[1].g])
+            jf[(0, 0)] = 1.0;
+            jf[(1, 1)] = 1.0;
+            jf[(0, 2)] = -a1 * sn - a2 * cs;
+            jf[(1, 2)] = a1 * cs - a2 * sn;
+            let rb = r / (2.0 * b);
+            jf[(2, 2)] = 1.0;
+            jf[(2, 3)] = rb * ts;
+            jf[(2, 4)] = -rb * ts;
+            jf[(2, 5)] = rb / 2.0 * t2;
+            jf[(2, 6)] = -rb / 2.0 * t2;
+            jf[(2, 7)] = rb * diff + rb * ts * udiff;
+            jf[(3, 3)] = 1.0;
+            jf[(3, 5)] = ts;
+            jf[(3, 7)] = ur;
+            jf[(4, 4)] = 1.0;
+            jf[(4, 6)] = ts;
+            jf[(4, 7)] = ul;
+
+            // Cost ℓ = σ T_s (α (τᵀτ + E_KE) + β).
+            let (alpha, beta) = self.weights;
+            let (tau, dtau) = self.torque_with_grad(x, u);
+            let (ke, dke, _) = self.kinetic(vr, vl);
+            let g = alpha * (tau[0] * tau[0] + tau[1] * tau[1] + ke) + beta;
+            let mut dg = (dtau[0] * (2.0 * alpha * tau[0])) + (dtau[1] * (2.0 * alpha * tau[1]));
+            dg[3] += alpha * dke[0];
+            dg[4] += alpha * dke[1];
+            out.cost = ts * g;
+            out.grad = dg * ts;
+            out.grad[7] = g;
+
+            out.g[0] = tau[0];
+            out.g[1] = tau[1];
+            out.jg[0] = dtau[0];
+            out.jg[1] = dtau[1];
+
+            let rk4 = self.spec.discretization != Discretization::Taylor2;
+            let obstacles = !self.spec.obstacles.is_empty();
+            if !(rk4 || obstacles) {
+                return;
+            }
+            // RK4: duals of the position change, at the checkpoints too.
+            let mut dual_store;
+            let duals: &[[Dual; 2]] = if rk4 {
+                dual_store = [[Dual::cst(0.0); 2]; CHECKS_PER_STEP];
+                let m = if obstacles { CHECKS_PER_STEP } else { 0 };
+                let d = self.offset_jets(x, u, Dual::var, &mut dual_store[..m]);
+                for row in 0..2 {
+                    f[row] = x[row] + d[row].v;
+                    for i in 0..NV {
+                        jf[(row, 2 + i)] = d[row].g[i];
+                    }
+                }
+                &dual_store
             } else {
-                self.taylor2_check(x, u, check as f64 / CHECKS_PER_STEP as f64)
+                &[]
             };
-            for (oi, o) in self.spec.obstacles.iter().enumerate() {
-                let idx = 2 + oi * mk + jj;
-                let r2 = self.inflated_radius(o).powi(2);
-                let (dx, dy) = (x[0] + c[0] - o.x, x[1] + c[1] - o.y);
-                out.g[idx] = (dx * dx + dy * dy) / r2;
-                let jg = &mut out.jg[idx];
-                jg.fill(0.0);
-                jg[0] = 2.0 * dx / r2;
-                jg[1] = 2.0 * dy / r2;
-                for i in 0..NV {
-                    jg[2 + i] = 2.0 * (dx * g[0][i] + dy * g[1][i]) / r2;
-                }
-            }
-        }
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    #[allow(clippy::too_many_arguments)]
-    fn stage_hessian_avx2(
-        &self,
-        k: usize,
-        x: &VecX,
-        u: &VecU,
-        sigma: f64,
-        lambda: &VecX,
-        y: &[f64],
-        out: &mut HessZ,
-    ) {
-        self.stage_hessian_impl(k, x, u, sigma, lambda, y, out)
-    }
-
-    #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
-    fn stage_hessian_impl(
-        &self,
-        k: usize,
-        x: &VecX,
-        u: &VecU,
-        sigma: f64,
-        lambda: &VecX,
-        y: &[f64],
-        out: &mut HessZ,
-    ) {
-        let (r, b) = (self.robot.r(), self.robot.b());
-        let (vr, vl) = (x[3], x[4]);
-        let (ur, ul, ts) = (u[0], u[1], u[2]);
-        let udiff = ur - ul;
-        let h = &mut Upper([[0.0; NZ]; NZ]);
-
-        macro_rules! add {
-            ($i:expr, $j:expr, $v:expr) => {
-                h.add($i, $j, $v)
-            };
-        }
-        let rk4 = self.spec.discretization != Discretization::Taylor2;
-        let obstacles = !self.spec.obstacles.is_empty();
-        // (sin φ, cos φ) for the Taylor terms (RK4's jets carry their own).
-        let trig = if rk4 { (0.0, 0.0) } else { x[2].sin_cos() };
-        // RK4: jets of the position change (and at the checkpoints); λ_x Δx + λ_y Δy.
-        // (Only initialised for RK4: zeroing twenty jets per stage would cost more than the rest.)
-        let mut jet_store;
-        let jets: &[[Jet; 2]] = if rk4 {
-            jet_store = [[Jet::cst(0.0); 2]; CHECKS_PER_STEP];
-            let m = if obstacles { CHECKS_PER_STEP } else { 0 };
-            let d = self.offset_jets(x, u, Jet::var, &mut jet_store[..m]);
-            for i in 0..NV {
-                for c in i..NV {
-                    h.0[2 + i][2 + c] += lambda[0] * d[0].hess(i, c) + lambda[1] * d[1].hess(i, c);
-                }
-            }
-            &jet_store
-        } else {
-            &[]
-        };
-        if obstacles {
-            // Per checkpoint, Σ_o w_o ∇²(|p − o|²) with w_o = 2 y_o / r_o²: the weights' sum W
-            // on the Gauss-Newton part and (Σ w_o d_o) on the position change's curvature.
             let first = CHECKS_PER_STEP - self.checks_at(k);
             let mk = self.checks_at(k);
             for (jj, check) in (first..CHECKS_PER_STEP).enumerate() {
-                let frac = check as f64 / CHECKS_PER_STEP as f64;
                 let (c, g) = if rk4 {
-                    let j = &jets[check];
-                    ([j[0].v, j[1].v], [j[0].g, j[1].g])
+                    let d = &duals[check];
+                    ([d[0].v, d[1].v], [d[0].g, d[1].g])
                 } else {
-                    self.taylor2_check(x, u, frac)
+                    self.taylor2_check(x, u, check as f64 / CHECKS_PER_STEP as f64)
                 };
-                let (mut wsum, mut lx, mut ly) = (0.0, 0.0, 0.0);
                 for (oi, o) in self.spec.obstacles.iter().enumerate() {
-                    let w = 2.0 * y[2 + oi * mk + jj] / self.inflated_radius(o).powi(2);
-                    wsum += w;
-                    lx += w * (x[0] + c[0] - o.x);
-                    ly += w * (x[1] + c[1] - o.y);
-                }
-                h.0[0][0] += wsum;
-                h.0[1][1] += wsum;
-                for i in 0..NV {
-                    add!(0, 2 + i, wsum * g[0][i]);
-                    add!(1, 2 + i, wsum * g[1][i]);
-                    for q in i..NV {
-                        h.0[2 + i][2 + q] += wsum * (g[0][i] * g[0][q] + g[1][i] * g[1][q]);
+                    let idx = 2 + oi * mk + jj;
+                    let r2 = self.inflated_radius(o).powi(2);
+                    let (dx, dy) = (x[0] + c[0] - o.x, x[1] + c[1] - o.y);
+                    out.g[idx] = (dx * dx + dy * dy) / r2;
+                    let jg = &mut out.jg[idx];
+                    jg.fill(0.0);
+                    jg[0] = 2.0 * dx / r2;
+                    jg[1] = 2.0 * dy / r2;
+                    for i in 0..NV {
+                        jg[2 + i] = 2.0 * (dx * g[0][i] + dy * g[1][i]) / r2;
                     }
                 }
-                if rk4 {
-                    let j = &jets[check];
+            }
+        }
+    }
+
+    wide_twin! {
+        #[allow(clippy::too_many_arguments)]
+        fn stage_hessian_dispatch / stage_hessian_avx2 / stage_hessian_impl (
+            &self,
+            k: usize,
+            x: &VecX,
+            u: &VecU,
+            sigma: f64,
+            lambda: &VecX,
+            y: &[f64],
+            out: &mut HessZ,
+        ) {
+            let (r, b) = (self.robot.r(), self.robot.b());
+            let (vr, vl) = (x[3], x[4]);
+            let (ur, ul, ts) = (u[0], u[1], u[2]);
+            let udiff = ur - ul;
+            let h = &mut Upper([[0.0; NZ]; NZ]);
+
+            macro_rules! add {
+                ($i:expr, $j:expr, $v:expr) => {
+                    h.add($i, $j, $v)
+                };
+            }
+            let rk4 = self.spec.discretization != Discretization::Taylor2;
+            let obstacles = !self.spec.obstacles.is_empty();
+            // (sin φ, cos φ) for the Taylor terms (RK4's jets carry their own).
+            let trig = if rk4 { (0.0, 0.0) } else { x[2].sin_cos() };
+            // RK4: jets of the position change (and at the checkpoints); λ_x Δx + λ_y Δy.
+            // (Only initialised for RK4: zeroing twenty jets per stage would cost more than the rest.)
+            let mut jet_store;
+            let jets: &[[Jet; 2]] = if rk4 {
+                jet_store = [[Jet::cst(0.0); 2]; CHECKS_PER_STEP];
+                let m = if obstacles { CHECKS_PER_STEP } else { 0 };
+                let d = self.offset_jets(x, u, Jet::var, &mut jet_store[..m]);
+                for i in 0..NV {
+                    for c in i..NV {
+                        h.0[2 + i][2 + c] += lambda[0] * d[0].hess(i, c) + lambda[1] * d[1].hess(i, c);
+                    }
+                }
+                &jet_store
+            } else {
+                &[]
+            };
+            if obstacles {
+                // Per checkpoint, Σ_o w_o ∇²(|p − o|²) with w_o = 2 y_o / r_o²: the weights' sum W
+                // on the Gauss-Newton part and (Σ w_o d_o) on the position change's curvature.
+                let first = CHECKS_PER_STEP - self.checks_at(k);
+                let mk = self.checks_at(k);
+                for (jj, check) in (first..CHECKS_PER_STEP).enumerate() {
+                    let frac = check as f64 / CHECKS_PER_STEP as f64;
+                    let (c, g) = if rk4 {
+                        let j = &jets[check];
+                        ([j[0].v, j[1].v], [j[0].g, j[1].g])
+                    } else {
+                        self.taylor2_check(x, u, frac)
+                    };
+                    let (mut wsum, mut lx, mut ly) = (0.0, 0.0, 0.0);
+                    for (oi, o) in self.spec.obstacles.iter().enumerate() {
+                        let w = 2.0 * y[2 + oi * mk + jj] / self.inflated_radius(o).powi(2);
+                        wsum += w;
+                        lx += w * (x[0] + c[0] - o.x);
+                        ly += w * (x[1] + c[1] - o.y);
+                    }
+                    h.0[0][0] += wsum;
+                    h.0[1][1] += wsum;
                     for i in 0..NV {
+                        add!(0, 2 + i, wsum * g[0][i]);
+                        add!(1, 2 + i, wsum * g[1][i]);
                         for q in i..NV {
-                            h.0[2 + i][2 + q] += lx * j[0].hess(i, q) + ly * j[1].hess(i, q);
+                            h.0[2 + i][2 + q] += wsum * (g[0][i] * g[0][q] + g[1][i] * g[1][q]);
                         }
                     }
-                } else if check > 0 {
-                    self.add_taylor2_position_hessian(x, u, trig, frac, lx, ly, h);
+                    if rk4 {
+                        let j = &jets[check];
+                        for i in 0..NV {
+                            for q in i..NV {
+                                h.0[2 + i][2 + q] += lx * j[0].hess(i, q) + ly * j[1].hess(i, q);
+                            }
+                        }
+                    } else if check > 0 {
+                        self.add_taylor2_position_hessian(x, u, trig, frac, lx, ly, h);
+                    }
                 }
             }
-        }
 
-        // Dynamics: λ_x f_x + λ_y f_y (the Taylor step's position rows).
-        if !rk4 {
-            self.add_taylor2_position_hessian(x, u, trig, 1.0, lambda[0], lambda[1], h);
-        }
-        // Heading row: φ + rb T_s (v_R − v_L) + rb/2 T_s² (u_R − u_L).
-        let rb = r / (2.0 * b);
-        let lp = lambda[2];
-        add!(7, 7, lp * rb * udiff);
-        add!(7, 3, lp * rb);
-        add!(7, 4, -lp * rb);
-        add!(7, 5, lp * rb * ts);
-        add!(7, 6, -lp * rb * ts);
-        // Wheel speed rows: v + T_s u.
-        add!(7, 5, lambda[3]);
-        add!(7, 6, lambda[4]);
+            // Dynamics: λ_x f_x + λ_y f_y (the Taylor step's position rows).
+            if !rk4 {
+                self.add_taylor2_position_hessian(x, u, trig, 1.0, lambda[0], lambda[1], h);
+            }
+            // Heading row: φ + rb T_s (v_R − v_L) + rb/2 T_s² (u_R − u_L).
+            let rb = r / (2.0 * b);
+            let lp = lambda[2];
+            add!(7, 7, lp * rb * udiff);
+            add!(7, 3, lp * rb);
+            add!(7, 4, -lp * rb);
+            add!(7, 5, lp * rb * ts);
+            add!(7, 6, -lp * rb * ts);
+            // Wheel speed rows: v + T_s u.
+            add!(7, 5, lambda[3]);
+            add!(7, 6, lambda[4]);
 
-        // Torque terms: ∇²τ_R has (v_R,v_L) = c', (v_L,v_L) = −2c'; ∇²τ_L has (v_R,v_R) = −2c', (v_R,v_L) = c'.
-        let alpha = self.weights.0;
-        let cp = self.coriolis_gain();
-        let (tau, dtau) = self.torque_with_grad(x, u);
-        let (_, dke, hke) = self.kinetic(vr, vl);
-        let s = sigma;
-        // Weight on ∇²τ_i: constraint multiplier plus the cost's 2 α τ_i σ T_s.
-        let wr = y[0] + s * ts * 2.0 * alpha * tau[0];
-        let wl = y[1] + s * ts * 2.0 * alpha * tau[1];
-        add!(3, 4, wr * cp + wl * cp);
-        add!(4, 4, -2.0 * cp * wr);
-        add!(3, 3, -2.0 * cp * wl);
-        // Cost: σ T_s (α(τᵀτ + E_KE) + β): Gauss-Newton part 2ασT_s ∇τ∇τᵀ, E_KE's Hessian, and the
-        // cross terms with T_s, ∂²/∂T_s∂w = σ ∂g/∂w.
-        let c2 = 2.0 * alpha * s * ts;
-        for i in 3..7 {
-            for j in i..7 {
-                h.0[i][j] += c2 * (dtau[0][i] * dtau[0][j] + dtau[1][i] * dtau[1][j]);
+            // Torque terms: ∇²τ_R has (v_R,v_L) = c', (v_L,v_L) = −2c'; ∇²τ_L has (v_R,v_R) = −2c', (v_R,v_L) = c'.
+            let alpha = self.weights.0;
+            let cp = self.coriolis_gain();
+            let (tau, dtau) = self.torque_with_grad(x, u);
+            let (_, dke, hke) = self.kinetic(vr, vl);
+            let s = sigma;
+            // Weight on ∇²τ_i: constraint multiplier plus the cost's 2 α τ_i σ T_s.
+            let wr = y[0] + s * ts * 2.0 * alpha * tau[0];
+            let wl = y[1] + s * ts * 2.0 * alpha * tau[1];
+            add!(3, 4, wr * cp + wl * cp);
+            add!(4, 4, -2.0 * cp * wr);
+            add!(3, 3, -2.0 * cp * wl);
+            // Cost: σ T_s (α(τᵀτ + E_KE) + β): Gauss-Newton part 2ασT_s ∇τ∇τᵀ, E_KE's Hessian, and the
+            // cross terms with T_s, ∂²/∂T_s∂w = σ ∂g/∂w.
+            let c2 = 2.0 * alpha * s * ts;
+            for i in 3..7 {
+                for j in i..7 {
+                    h.0[i][j] += c2 * (dtau[0][i] * dtau[0][j] + dtau[1][i] * dtau[1][j]);
+                }
             }
-        }
-        for (i, row) in hke.iter().enumerate() {
-            for (j, v) in row.iter().enumerate().skip(i) {
-                h.0[3 + i][3 + j] += s * ts * alpha * v;
+            for (i, row) in hke.iter().enumerate() {
+                for (j, v) in row.iter().enumerate().skip(i) {
+                    h.0[3 + i][3 + j] += s * ts * alpha * v;
+                }
             }
+            let mut dg = (dtau[0] * (2.0 * alpha * tau[0])) + (dtau[1] * (2.0 * alpha * tau[1]));
+            dg[3] += alpha * dke[0];
+            dg[4] += alpha * dke[1];
+            for j in 3..7 {
+                add!(7, j, s * dg[j]);
+            }
+            h.write(out);
         }
-        let mut dg = (dtau[0] * (2.0 * alpha * tau[0])) + (dtau[1] * (2.0 * alpha * tau[1]));
-        dg[3] += alpha * dke[0];
-        dg[4] += alpha * dke[1];
-        for j in 3..7 {
-            add!(7, j, s * dg[j]);
-        }
-        h.write(out);
     }
 }
 
@@ -956,12 +942,7 @@ impl Ocp for Problem {
     }
 
     fn eval_stage(&self, k: usize, x: &VecX, u: &VecU, out: &mut StageEval) {
-        #[cfg(target_arch = "x86_64")]
-        if crate::solver::wide() {
-            // SAFETY: the CPU has AVX2 (checked at run time).
-            return unsafe { self.eval_stage_avx2(k, x, u, out) };
-        }
-        self.eval_stage_impl(k, x, u, out)
+        self.eval_stage_dispatch(k, x, u, out)
     }
 
     fn eval_terminal(&self, x: &VecX, out: &mut TerminalEval) {
@@ -989,12 +970,7 @@ impl Ocp for Problem {
         y: &[f64],
         out: &mut HessZ,
     ) {
-        #[cfg(target_arch = "x86_64")]
-        if crate::solver::wide() {
-            // SAFETY: the CPU has AVX2 (checked at run time).
-            return unsafe { self.stage_hessian_avx2(k, x, u, sigma, lambda, y, out) };
-        }
-        self.stage_hessian_impl(k, x, u, sigma, lambda, y, out)
+        self.stage_hessian_dispatch(k, x, u, sigma, lambda, y, out)
     }
 
     fn terminal_hessian(&self, _x: &VecX, y: &[f64], out: &mut SMatrix<f64, NX, NX>) {

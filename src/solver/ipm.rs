@@ -15,39 +15,11 @@
 #![allow(non_snake_case)]
 
 use super::ocp::{NU, NX, NZ, Ocp, StageEval, TerminalEval, VecU, VecX, VecZ};
-#[cfg(target_arch = "x86_64")]
-use super::riccati::wide;
 use super::riccati::{KktStage, Riccati, UNIFORM, Weights};
+use super::wide::wide_twin;
 use super::{Settings, Status};
 use nalgebra::SMatrix;
 use std::time::{Duration, Instant};
-
-/// Defines a workspace method twice over: `$name` runs `$body`'s code compiled for AVX2 (as
-/// `$wide`) where the CPU has it, and the portable build elsewhere. The same operations in the
-/// same order and no fused multiply-adds, so the same results bit for bit; the loops over the
-/// stages run in wider registers (one start on the paper cases: 6–7% fewer instructions).
-macro_rules! wide_twin {
-    ($(#[$doc:meta])* fn $name:ident / $wide:ident / $body:ident
-        (&mut $self:ident $(, $a:ident: $t:ty)*) $(-> $r:ty)? $code:block) => {
-        $(#[$doc])*
-        #[inline]
-        fn $name(&mut $self $(, $a: $t)*) $(-> $r)? {
-            #[cfg(target_arch = "x86_64")]
-            if wide() {
-                // SAFETY: the CPU has AVX2 (checked at run time).
-                return unsafe { $self.$wide($($a),*) };
-            }
-            $self.$body($($a),*)
-        }
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2")]
-        fn $wide(&mut $self $(, $a: $t)*) $(-> $r)? {
-            $self.$body($($a),*)
-        }
-        #[inline(always)]
-        fn $body(&mut $self $(, $a: $t)*) $(-> $r)? $code
-    };
-}
 
 type MatX = SMatrix<f64, NX, NX>;
 
@@ -1493,7 +1465,7 @@ mod tests {
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn wide_solve_matches_the_portable_one() {
-        if !super::wide() {
+        if !crate::solver::wide::available() {
             return;
         }
         for (energy, time) in [(20.0, 20.0), (0.0, 20.0)] {
@@ -1517,10 +1489,10 @@ mod tests {
             let problem = Problem::new(spec).unwrap();
             let guess = crate::guess::default_guess(&problem);
             let run = |portable: bool| {
-                crate::solver::riccati::force_portable(portable);
+                crate::solver::wide::force_portable(portable);
                 let mut solver = Solver::new(&problem, Settings::default()).unwrap();
                 let sol = solver.solve(&guess);
-                crate::solver::riccati::force_portable(false);
+                crate::solver::wide::force_portable(false);
                 sol
             };
             let (wide, portable) = (run(false), run(true));

@@ -3,25 +3,23 @@
 //! The method follows IPOPT (Wächter & Biegler 2006) in its barrier formulation, its monotone
 //! barrier update and its optimality measure, and FATROP/HPIPM in solving each Newton system with a
 //! Riccati recursion ([`riccati`]) in O(N) rather than with a sparse factorisation. Globalisation is
-//! an ℓ1 exact-penalty merit line search with fraction-to-the-boundary rules and a second-order
-//! correction; inertia is corrected by adding δI to the Hessian until every reduced stage Hessian is
-//! positive definite.
+//! IPOPT's filter line search with fraction-to-the-boundary rules and a second-order correction;
+//! inertia is corrected by adding δ (times the problem's per-variable
+//! [`ocp::Ocp::regularization_weights`]) to the Hessian's diagonal until every reduced stage
+//! Hessian is positive definite. Hot loops have AVX2 twins chosen at run time (`solver/wide.rs`).
 //!
 //! Not converging is a [`Status`], never an error: every exit returns the best iterate found.
 
 pub mod ipm;
 pub mod ocp;
 pub mod riccati;
+pub(crate) mod wide;
 
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
 pub use ipm::{Guess, Solution, Solver};
-/// Whether the AVX2 builds of the solver's loops run on this CPU (detected once); a problem may
-/// dispatch its own stage evaluations on it.
-#[cfg(target_arch = "x86_64")]
-pub(crate) use riccati::wide;
 
 /// Solver settings. Every field has a documented default; [`Settings::validate`] checks them.
 #[derive(Debug, Clone)]

@@ -21,6 +21,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::ocp::{HessZ, JacF, NU, NX, NZ, VecU, VecX, VecZ};
+use super::wide::wide_twin;
 use nalgebra::SMatrix;
 
 type MatX = SMatrix<f64, NX, NX>;
@@ -159,262 +160,182 @@ impl Riccati {
         }
     }
 
-    /// Factorises with `delta · weights[i]` added to the diagonal entry of every stage's
-    /// variable i of z = (x, u) (`weights[..NX]` for x_N too). `Err(k)` when R̄_k is not
-    /// positive definite.
-    pub fn factor(
-        &mut self,
-        stages: &[KktStage],
-        H_N: &MatX,
-        delta: f64,
-        weights: &Weights,
-    ) -> Result<(), usize> {
-        #[cfg(target_arch = "x86_64")]
-        if wide() {
-            // SAFETY: the CPU has AVX2 (checked at run time).
-            return unsafe { self.factor_avx2(stages, H_N, delta, weights) };
-        }
-        self.factor_impl(stages, H_N, delta, weights)
-    }
-
-    /// [`Riccati::factor`] compiled for AVX2: the same operations in the same order (no fused
-    /// multiply-adds), so the same result bit for bit, in wider registers.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn factor_avx2(
-        &mut self,
-        stages: &[KktStage],
-        H_N: &MatX,
-        delta: f64,
-        weights: &Weights,
-    ) -> Result<(), usize> {
-        self.factor_impl(stages, H_N, delta, weights)
-    }
-
-    #[inline(always)]
-    fn factor_impl(
-        &mut self,
-        stages: &[KktStage],
-        H_N: &MatX,
-        delta: f64,
-        weights: &Weights,
-    ) -> Result<(), usize> {
-        self.ready = false;
-        let n = stages.len();
-        let reg: Row = std::array::from_fn(|i| delta * weights[i]);
-        let mut P: Sym = [[0.0; NX]; NX];
-        for i in 0..NX {
-            for j in 0..NX {
-                P[i][j] = 0.5 * (H_N[(i, j)] + H_N[(j, i)]);
-            }
-            P[i][i] += reg[i];
-        }
-        self.P[n] = P;
-        for k in (0..n).rev() {
-            let st = &stages[k];
-            let G = &st.G;
-            let h = st.H.as_slice(); // symmetric: row i is h[i * NZ..(i + 1) * NZ]
-            // M = P G, row by row (rows of G are the vectors).
-            let mut M = [[0.0; NZ]; NX];
+    wide_twin! {
+        /// Factorises with `delta · weights[i]` added to the diagonal entry of every stage's
+        /// variable i of z = (x, u) (`weights[..NX]` for x_N too). `Err(k)` when R̄_k is not
+        /// positive definite.
+        pub fn factor / factor_avx2 / factor_impl (
+            &mut self,
+            stages: &[KktStage],
+            H_N: &MatX,
+            delta: f64,
+            weights: &Weights,
+        ) -> Result<(), usize> {
+            self.ready = false;
+            let n = stages.len();
+            let reg: Row = std::array::from_fn(|i| delta * weights[i]);
+            let mut P: Sym = [[0.0; NX]; NX];
             for i in 0..NX {
-                for j in 0..NZ {
-                    M[i][j] = G[0][j] * P[i][0];
+                for j in 0..NX {
+                    P[i][j] = 0.5 * (H_N[(i, j)] + H_N[(j, i)]);
                 }
-                for l in 1..NX {
-                    axpy(&mut M[i], P[i][l], &G[l]);
+                P[i][i] += reg[i];
+            }
+            self.P[n] = P;
+            for k in (0..n).rev() {
+                let st = &stages[k];
+                let G = &st.G;
+                let h = st.H.as_slice(); // symmetric: row i is h[i * NZ..(i + 1) * NZ]
+                // M = P G, row by row (rows of G are the vectors).
+                let mut M = [[0.0; NZ]; NX];
+                for i in 0..NX {
+                    for j in 0..NZ {
+                        M[i][j] = G[0][j] * P[i][0];
+                    }
+                    for l in 1..NX {
+                        axpy(&mut M[i], P[i][l], &G[l]);
+                    }
                 }
-            }
-            // W = H + Gᵀ M, row by row; only its upper triangle is read.
-            let mut W = [[0.0; NZ]; NZ];
-            for i in 0..NZ {
-                W[i].copy_from_slice(&h[i * NZ..(i + 1) * NZ]);
-                for l in 0..NX {
-                    axpy(&mut W[i], G[l][i], &M[l]);
+                // W = H + Gᵀ M, row by row; only its upper triangle is read.
+                let mut W = [[0.0; NZ]; NZ];
+                for i in 0..NZ {
+                    W[i].copy_from_slice(&h[i * NZ..(i + 1) * NZ]);
+                    for l in 0..NX {
+                        axpy(&mut W[i], G[l][i], &M[l]);
+                    }
+                    W[i][i] += reg[i];
                 }
-                W[i][i] += reg[i];
-            }
-            let mut R = [[0.0; NU]; NU];
-            for a in 0..NU {
-                for b in 0..NU {
-                    R[a][b] = W[NX + a.min(b)][NX + a.max(b)];
-                }
-            }
-            let chol = Chol3::new(&R).ok_or(k)?;
-            self.chol[k] = chol;
-            if k == 0 {
-                break;
-            }
-            // Y = L⁻¹ S̄ and K = −L⁻ᵀ Y, column by column (S̄[a][c] = W[c][NX + a]).
-            let (mut Y, mut K): (UX, UX) = ([[0.0; NX]; NU], [[0.0; NX]; NU]);
-            for c in 0..NX {
-                let y = chol.forward(&[W[c][NX], W[c][NX + 1], W[c][NX + 2]]);
-                let x = chol.backward(&y);
+                let mut R = [[0.0; NU]; NU];
                 for a in 0..NU {
-                    Y[a][c] = y[a];
-                    K[a][c] = -x[a];
-                }
-            }
-            // P_k = Q̄ − YᵀY.
-            for i in 0..NX {
-                for j in i..NX {
-                    let mut s = W[i][j];
-                    for a in 0..NU {
-                        s -= Y[a][i] * Y[a][j];
+                    for b in 0..NU {
+                        R[a][b] = W[NX + a.min(b)][NX + a.max(b)];
                     }
-                    P[i][j] = s;
-                    P[j][i] = s;
                 }
-            }
-            self.P[k] = P;
-            self.Y[k] = Y;
-            self.K[k] = K;
-        }
-        self.ready = true;
-        Ok(())
-    }
-
-    /// Solves with the last factorisation for the gradients and defects in `stages` (only `q`, `c`
-    /// are read; `q_N` is the terminal gradient). Writes Δx (N+1, Δx_0 = 0), Δu (N) and λ (N).
-    pub fn solve(
-        &mut self,
-        stages: &[KktStage],
-        q_N: &VecX,
-        dx: &mut [VecX],
-        du: &mut [VecU],
-        lambda: &mut [VecX],
-    ) {
-        #[cfg(target_arch = "x86_64")]
-        if wide() {
-            // SAFETY: the CPU has AVX2 (checked at run time).
-            return unsafe { self.solve_avx2(stages, q_N, dx, du, lambda) };
-        }
-        self.solve_impl(stages, q_N, dx, du, lambda)
-    }
-
-    /// [`Riccati::solve`] compiled for AVX2 (see [`Riccati::factor_avx2`]).
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn solve_avx2(
-        &mut self,
-        stages: &[KktStage],
-        q_N: &VecX,
-        dx: &mut [VecX],
-        du: &mut [VecU],
-        lambda: &mut [VecX],
-    ) {
-        self.solve_impl(stages, q_N, dx, du, lambda)
-    }
-
-    #[inline(always)]
-    fn solve_impl(
-        &mut self,
-        stages: &[KktStage],
-        q_N: &VecX,
-        dx: &mut [VecX],
-        du: &mut [VecU],
-        lambda: &mut [VecX],
-    ) {
-        assert!(self.ready, "solve called after a successful factor");
-        let n = stages.len();
-        let mut p = [0.0; NX];
-        p.copy_from_slice(q_N.as_slice());
-        self.p[n] = p;
-        for k in (0..n).rev() {
-            let st = &stages[k];
-            let G = &st.G;
-            let P = &self.P[k + 1];
-            // h = P c + p.
-            let mut hv = [0.0; NX];
-            for i in 0..NX {
-                let mut s = p[i];
-                for l in 0..NX {
-                    s += P[i][l] * st.c[l];
+                let chol = Chol3::new(&R).ok_or(k)?;
+                self.chol[k] = chol;
+                if k == 0 {
+                    break;
                 }
-                hv[i] = s;
-            }
-            // r = q + Gᵀ h: its control part r_u, its state part for p_k.
-            let mut r: Row = [0.0; NZ];
-            r.copy_from_slice(st.q.as_slice());
-            for l in 0..NX {
-                axpy(&mut r, hv[l], &G[l]);
-            }
-            let chol = &self.chol[k];
-            let v = chol.forward(&[r[NX], r[NX + 1], r[NX + 2]]);
-            let x = chol.backward(&v);
-            self.kk[k] = [-x[0], -x[1], -x[2]];
-            if k > 0 {
-                // p_k = q_x + Aᵀ h + S̄ᵀ kk = q_x + Aᵀ h − Yᵀ v.
-                let Y = &self.Y[k];
-                for i in 0..NX {
-                    let mut s = r[i];
+                // Y = L⁻¹ S̄ and K = −L⁻ᵀ Y, column by column (S̄[a][c] = W[c][NX + a]).
+                let (mut Y, mut K): (UX, UX) = ([[0.0; NX]; NU], [[0.0; NX]; NU]);
+                for c in 0..NX {
+                    let y = chol.forward(&[W[c][NX], W[c][NX + 1], W[c][NX + 2]]);
+                    let x = chol.backward(&y);
                     for a in 0..NU {
-                        s -= Y[a][i] * v[a];
+                        Y[a][c] = y[a];
+                        K[a][c] = -x[a];
                     }
-                    p[i] = s;
                 }
-                self.p[k] = p;
-            }
-        }
-        dx[0] = VecX::zeros();
-        let mut z: Row = [0.0; NZ];
-        for k in 0..n {
-            let st = &stages[k];
-            let K = &self.K[k];
-            let kk = &self.kk[k];
-            for a in 0..NU {
-                let mut s = kk[a];
+                // P_k = Q̄ − YᵀY.
                 for i in 0..NX {
-                    s += K[a][i] * z[i];
+                    for j in i..NX {
+                        let mut s = W[i][j];
+                        for a in 0..NU {
+                            s -= Y[a][i] * Y[a][j];
+                        }
+                        P[i][j] = s;
+                        P[j][i] = s;
+                    }
                 }
-                z[NX + a] = s;
+                self.P[k] = P;
+                self.Y[k] = Y;
+                self.K[k] = K;
             }
-            let mut xn = [0.0; NX];
-            for i in 0..NX {
-                let mut s = st.c[i];
-                for j in 0..NZ {
-                    s += st.G[i][j] * z[j];
-                }
-                xn[i] = s;
-            }
-            let P = &self.P[k + 1];
-            let pk = &self.p[k + 1];
-            let mut lam = [0.0; NX];
-            for i in 0..NX {
-                let mut s = pk[i];
-                for l in 0..NX {
-                    s += P[i][l] * xn[l];
-                }
-                lam[i] = s;
-            }
-            du[k] = VecU::new(z[NX], z[NX + 1], z[NX + 2]);
-            dx[k + 1] = VecX::from_column_slice(&xn);
-            lambda[k] = VecX::from_column_slice(&lam);
-            z[..NX].copy_from_slice(&xn);
+            self.ready = true;
+            Ok(())
         }
     }
-}
 
-/// Whether the AVX2 builds of the kernels can run here (detected once; tests may turn them off
-/// for the current thread with [`force_portable`]).
-#[cfg(target_arch = "x86_64")]
-pub(crate) fn wide() -> bool {
-    static WIDE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-    #[cfg(test)]
-    if PORTABLE.with(|p| p.get()) {
-        return false;
+    wide_twin! {
+        /// Solves with the last factorisation for the gradients and defects in `stages` (only `q`, `c`
+        /// are read; `q_N` is the terminal gradient). Writes Δx (N+1, Δx_0 = 0), Δu (N) and λ (N).
+        pub fn solve / solve_avx2 / solve_impl (
+            &mut self,
+            stages: &[KktStage],
+            q_N: &VecX,
+            dx: &mut [VecX],
+            du: &mut [VecU],
+            lambda: &mut [VecX],
+        ) {
+            assert!(self.ready, "solve called after a successful factor");
+            let n = stages.len();
+            let mut p = [0.0; NX];
+            p.copy_from_slice(q_N.as_slice());
+            self.p[n] = p;
+            for k in (0..n).rev() {
+                let st = &stages[k];
+                let G = &st.G;
+                let P = &self.P[k + 1];
+                // h = P c + p.
+                let mut hv = [0.0; NX];
+                for i in 0..NX {
+                    let mut s = p[i];
+                    for l in 0..NX {
+                        s += P[i][l] * st.c[l];
+                    }
+                    hv[i] = s;
+                }
+                // r = q + Gᵀ h: its control part r_u, its state part for p_k.
+                let mut r: Row = [0.0; NZ];
+                r.copy_from_slice(st.q.as_slice());
+                for l in 0..NX {
+                    axpy(&mut r, hv[l], &G[l]);
+                }
+                let chol = &self.chol[k];
+                let v = chol.forward(&[r[NX], r[NX + 1], r[NX + 2]]);
+                let x = chol.backward(&v);
+                self.kk[k] = [-x[0], -x[1], -x[2]];
+                if k > 0 {
+                    // p_k = q_x + Aᵀ h + S̄ᵀ kk = q_x + Aᵀ h − Yᵀ v.
+                    let Y = &self.Y[k];
+                    for i in 0..NX {
+                        let mut s = r[i];
+                        for a in 0..NU {
+                            s -= Y[a][i] * v[a];
+                        }
+                        p[i] = s;
+                    }
+                    self.p[k] = p;
+                }
+            }
+            dx[0] = VecX::zeros();
+            let mut z: Row = [0.0; NZ];
+            for k in 0..n {
+                let st = &stages[k];
+                let K = &self.K[k];
+                let kk = &self.kk[k];
+                for a in 0..NU {
+                    let mut s = kk[a];
+                    for i in 0..NX {
+                        s += K[a][i] * z[i];
+                    }
+                    z[NX + a] = s;
+                }
+                let mut xn = [0.0; NX];
+                for i in 0..NX {
+                    let mut s = st.c[i];
+                    for j in 0..NZ {
+                        s += st.G[i][j] * z[j];
+                    }
+                    xn[i] = s;
+                }
+                let P = &self.P[k + 1];
+                let pk = &self.p[k + 1];
+                let mut lam = [0.0; NX];
+                for i in 0..NX {
+                    let mut s = pk[i];
+                    for l in 0..NX {
+                        s += P[i][l] * xn[l];
+                    }
+                    lam[i] = s;
+                }
+                du[k] = VecU::new(z[NX], z[NX + 1], z[NX + 2]);
+                dx[k + 1] = VecX::from_column_slice(&xn);
+                lambda[k] = VecX::from_column_slice(&lam);
+                z[..NX].copy_from_slice(&xn);
+            }
+        }
     }
-    *WIDE.get_or_init(|| std::arch::is_x86_feature_detected!("avx2"))
-}
-
-#[cfg(test)]
-thread_local! {
-    static PORTABLE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
-}
-
-/// Runs the portable builds of the kernels on this thread while `on` (tests only).
-#[cfg(test)]
-pub(super) fn force_portable(on: bool) {
-    PORTABLE.with(|p| p.set(on));
 }
 
 /// A row over the stage variables z = (x, u).
@@ -565,7 +486,7 @@ mod tests {
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn wide_kernels_match_the_portable_ones() {
-        if !wide() {
+        if !crate::solver::wide::available() {
             return;
         }
         let mut seed = 11;
