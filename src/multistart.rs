@@ -96,12 +96,19 @@ pub struct Strategy {
     pub starts: usize,
     /// A previous plan to start from (see [`crate::guess::warm`]); it runs first.
     pub warm: Option<Guess>,
+    /// Most polishing rounds of the winner; `None` means [`POLISH_ROUNDS`]. A sweep asks for
+    /// [`crate::sweep::SWEEP_POLISH_ROUNDS`], since its continuation re-solves each point from
+    /// its neighbours' plans anyway.
+    pub polish_rounds: Option<usize>,
 }
 
 impl Strategy {
     /// `starts` family members (0 = the default), no warm start.
     pub fn starts(starts: usize) -> Self {
-        Self { starts, warm: None }
+        Self {
+            starts,
+            ..Self::default()
+        }
     }
 
     fn family_count(&self) -> usize {
@@ -353,7 +360,7 @@ fn solve_fixed(
         sp.energy_weight > 0.0 && sp.time_weight > 0.0
     };
     if polishable && report.ran > 1 {
-        for _ in 0..POLISH_ROUNDS {
+        for _ in 0..strategy.polish_rounds.unwrap_or(POLISH_ROUNDS) {
             let tries: Vec<Option<Plan>> = POLISH_FACTORS
                 .par_iter()
                 .map(|&f| {

@@ -2,7 +2,8 @@
 //! reported in that nesting order whatever order they finish in.
 //!
 //! Each scenario's grid is solved in two phases. First every point runs the multi-start
-//! ([`crate::multistart`], [`SWEEP_DEFAULT_STARTS`] starts unless the request says). Then
+//! ([`crate::multistart`], [`SWEEP_DEFAULT_STARTS`] starts unless the request says, and
+//! [`SWEEP_POLISH_ROUNDS`] polishing rounds). Then
 //! continuation: in rounds, every point is re-solved from each grid neighbour's current plan
 //! (left, right, up, down in the weight grid) and keeps the best of its
 //! own plan and those, by [`crate::multistart::compare`]. A round reads only the previous round's
@@ -28,6 +29,13 @@ pub const CONTINUATION_ROUNDS: usize = 4;
 /// Example 3 grid, 2 starts per point end at or below the 4-start objectives at 23 of 25 points and
 /// at most 0.0025% above at the other 2, in 80–108 ms instead of 110–124 ms.
 pub const SWEEP_DEFAULT_STARTS: usize = 2;
+
+/// Polishing rounds of each point's multi-start ([`crate::multistart::POLISH_ROUNDS`] in a
+/// single solve). Continuation re-solves every point from its neighbours' plans, which the second
+/// round mostly repeats: on Example 3 one round gives the same 25 objectives in 15% less time
+/// (one thread); over 20 random 5×5 sweeps, 40 points came out lower and 36 higher, by at most
+/// 0.16% and 0.041%.
+pub const SWEEP_POLISH_ROUNDS: usize = 1;
 
 /// One point to solve.
 #[derive(Debug, Clone)]
@@ -152,7 +160,11 @@ fn solve_group(
             } else {
                 starts
             };
-            multistart::solve(&group[i].problem, settings, &Strategy::starts(starts)).ok()
+            let strategy = Strategy {
+                polish_rounds: Some(SWEEP_POLISH_ROUNDS),
+                ..Strategy::starts(starts)
+            };
+            multistart::solve(&group[i].problem, settings, &strategy).ok()
         })
         .collect();
     for (&i, p) in reps.iter().zip(first) {
@@ -223,7 +235,12 @@ fn solve_group(
 }
 
 /// The best plan for representative `r` from the neighbour classes whose plans changed in the
-/// last round, if better than its own.
+/// last round, if better than its own. The neighbours' re-solves run in parallel and are then
+/// compared in neighbour order, so the result does not depend on which finishes first.
+///
+/// A point without an objective (α = β = 0) whose plan has converged is not re-solved: any
+/// feasible plan is optimal there. Its plan is still offered to the neighbours: over 10 random
+/// 5×5 sweeps, re-solving the pure-time points from it gave 3 of them a better plan.
 fn improve(
     r: usize,
     group: &[SweepTask],
@@ -235,18 +252,27 @@ fn improve(
 ) -> Option<Plan> {
     let own = current[r].as_ref()?;
     let task = &group[r];
+    if !task.problem.has_objective() && plan::converged(&task.problem, own.status) {
+        return None;
+    }
+    let sources: Vec<(usize, &Plan)> = neighbours
+        .iter()
+        .filter(|&&j| changed[j])
+        .filter_map(|&j| Some((j, current[j].as_ref()?)))
+        .collect();
+    let tries: Vec<Option<Plan>> = sources
+        .par_iter()
+        .map(|&(_, from)| {
+            if halted() {
+                return None;
+            }
+            let guess = warm_from(&task.problem, from, NEIGHBOUR_MU_INIT);
+            plan::solve(&task.problem, settings.clone(), Some(&guess)).ok()
+        })
+        .collect();
     let mut best: Option<Plan> = None;
-    for &j in neighbours {
-        if !changed[j] || halted() {
-            continue;
-        }
-        let Some(from) = current[j].as_ref() else {
-            continue;
-        };
-        let guess = warm_from(&task.problem, from, NEIGHBOUR_MU_INIT);
-        let Ok(mut p) = plan::solve(&task.problem, settings.clone(), Some(&guess)) else {
-            continue;
-        };
+    for (&(j, _), p) in sources.iter().zip(tries) {
+        let Some(mut p) = p else { continue };
         let bar = best.as_ref().unwrap_or(own);
         if compare(&p, bar) == Ordering::Less && improves(&p, bar) {
             p.solver.starts = own.solver.starts.clone();

@@ -600,6 +600,7 @@ impl SolveRequest {
                 let strategy = Strategy {
                     starts: self.solver.starts.map_or(0, |n| n as usize),
                     warm,
+                    polish_rounds: None,
                 };
                 Ok(SolveJob {
                     problem,
