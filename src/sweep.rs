@@ -2,8 +2,9 @@
 //! reported in that nesting order whatever order they finish in.
 //!
 //! Each scenario's grid is solved in two phases. First every point runs the multi-start
-//! ([`crate::multistart`], [`SWEEP_DEFAULT_STARTS`] starts unless the request says, and
-//! [`SWEEP_POLISH_ROUNDS`] polishing rounds). Then
+//! ([`crate::multistart`]; unless the request says, [`SWEEP_DEFAULT_STARTS`] starts, or a single
+//! solve's [`crate::multistart::DEFAULT_STARTS`] for pure-time and pure-energy points, and no
+//! polishing). Then
 //! continuation: in rounds, every point is re-solved from each grid neighbour's current plan
 //! (left, right, up, down in the weight grid) and keeps the best of its
 //! own plan and those, by [`crate::multistart::compare`]. A round reads only the previous round's
@@ -30,12 +31,28 @@ pub const CONTINUATION_ROUNDS: usize = 4;
 /// at most 0.0025% above at the other 2, in 80–108 ms instead of 110–124 ms.
 pub const SWEEP_DEFAULT_STARTS: usize = 2;
 
-/// Polishing rounds of each point's multi-start ([`crate::multistart::POLISH_ROUNDS`] in a
-/// single solve). Continuation re-solves every point from its neighbours' plans, which the second
-/// round mostly repeats: on Example 3 one round gives the same 25 objectives in 15% less time
-/// (one thread); over 20 random 5×5 sweeps, 40 points came out lower and 36 higher, by at most
-/// 0.16% and 0.041%.
-pub const SWEEP_POLISH_ROUNDS: usize = 1;
+/// Polishing rounds of each point's multi-start: none, where a single solve has
+/// [`crate::multistart::POLISH_ROUNDS`]. Polishing re-solves a point through the problems with
+/// the energy weight halved and doubled, which continuation does through the grid neighbours.
+/// Over 20 random 5×5 sweeps (N = 40) that takes 16% fewer iterations than one polishing round.
+/// Over 40, the points worse than a standalone default solve of the same problem are 87 of 960
+/// with no polishing and 68 with one round, at most 0.21% worse either way.
+pub const SWEEP_POLISH_ROUNDS: usize = 0;
+
+/// Starts of the points that were given none, by their problem: a pure-time or pure-energy
+/// problem has a single solve's [`multistart::DEFAULT_STARTS`], so that these points end at or
+/// below a standalone solve of them (continuation only improves on a point's own plan); the
+/// others [`SWEEP_DEFAULT_STARTS`]. A pure-time row stands for a whole column of the grid, and is
+/// reached from the mixed-weight neighbours only by long re-solves: with 2 starts, 2 of 40 random
+/// 5×5 sweeps ended their pure-time row 5.7% and 8.1% above the standalone solve.
+fn default_starts(problem: &Problem) -> usize {
+    let s = problem.spec();
+    if (s.energy_weight == 0.0) != (s.time_weight == 0.0) {
+        multistart::DEFAULT_STARTS
+    } else {
+        SWEEP_DEFAULT_STARTS
+    }
+}
 
 /// One point to solve.
 #[derive(Debug, Clone)]
@@ -56,7 +73,8 @@ pub struct SweepTask {
 
 /// Solves every task; `on_point(index, task, plan)` is called as each point's final plan is known
 /// (from worker threads, a scenario at a time) and may return `false` to stop the remaining
-/// points. `starts` is the multi-start count of each point (0 = [`SWEEP_DEFAULT_STARTS`]).
+/// points. `starts` is the multi-start count of each point (0 = [`SWEEP_DEFAULT_STARTS`], or
+/// [`multistart::DEFAULT_STARTS`] for pure-time and pure-energy points).
 /// Returns the plans in task order (`None` for points skipped after a stop or a cancellation).
 pub fn run<F>(
     tasks: &[SweepTask],
@@ -156,7 +174,7 @@ fn solve_group(
                 return None;
             }
             let starts = if starts == 0 {
-                SWEEP_DEFAULT_STARTS
+                default_starts(&group[i].problem)
             } else {
                 starts
             };

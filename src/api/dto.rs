@@ -317,8 +317,9 @@ pub struct SolverDto {
     pub time_limit_ms: u64,
     /// How many initial guesses of the multi-start family to run in parallel (1 to 16); the best
     /// result is returned. Default 4, or 1 (the initial guess alone) when `initial_guess` is
-    /// given; with `initial_guess`, `starts` counts it. In a sweep, per point; default 2 there,
-    /// since continuation between grid neighbours re-solves every point from its neighbours.
+    /// given; with `initial_guess`, `starts` counts it. In a sweep, per point; default 2 there
+    /// (4 at pure-time and pure-energy points), since continuation between grid neighbours
+    /// re-solves every point from its neighbours.
     #[serde(skip_serializing_if = "Option::is_none")]
     #[schema(minimum = 1, maximum = 16)]
     pub starts: Option<u64>,
