@@ -211,3 +211,40 @@ fn example3_sweep_trends_hold_and_continuation_beats_each_neighbour() {
         }
     }
 }
+
+/// A random scenario (`bench/casadi_unseen.py`'s generator, seed 13, the 7th draw, N = 40) where
+/// 2 starts per point left the sweep's pure-time row 5.7% above a standalone solve.
+const SCENARIO_SEED13: &str = r#"{"start": {"x": 8.012358430856079, "y": -6.653433878847372, "heading": -0.44519412304921246}, "goal": {"x": 1.90224581303492, "y": 6.140177628892005, "heading": 1.226211007479355}, "robot": {"wheel_radius": 0.2882210756705808, "half_width": 1.177457859878576, "mass_offset": 0.36683884578327763, "body_mass": 31.126294805854858, "wheel_mass": 0.5958284767438706, "body_inertia": 12.016606197132814, "wheel_inertia": 0.004401564255232296, "motor_inertia": 0.004393590782686117}, "steps": 40}"#;
+
+#[test]
+fn sweep_pure_time_and_pure_energy_points_are_no_worse_than_a_standalone_solve() {
+    let problem: serde_json::Value = serde_json::from_str(SCENARIO_SEED13).unwrap();
+    let weights = [0.0, 5.0, 10.0, 15.0, 20.0];
+    let req: SweepRequest = serde_json::from_value(serde_json::json!({
+        "problem": problem,
+        "energy_weights": weights,
+        "time_weights": weights,
+    }))
+    .unwrap();
+    let (tasks, settings, starts) = validate_sweep(&req, &Config::default()).unwrap();
+    let plans = wheelopt::sweep::run(&tasks, &settings, starts, |_, _, _| true);
+    let mut checked = 0;
+    for (task, plan) in tasks.iter().zip(&plans) {
+        if (task.energy_weight == 0.0) == (task.time_weight == 0.0) {
+            continue;
+        }
+        let plan = plan.as_ref().unwrap();
+        let alone = solve(&task.problem, &Settings::default(), &Strategy::default());
+        assert_eq!(plan.status, Status::Optimal);
+        assert!(
+            plan.objective <= alone.objective * (1.0 + 1e-9),
+            "sweep point ({}, {}): {} against {} solved alone",
+            task.energy_weight,
+            task.time_weight,
+            plan.objective,
+            alone.objective
+        );
+        checked += 1;
+    }
+    assert_eq!(checked, 8);
+}
