@@ -319,13 +319,34 @@ fn solve_fixed(
         results.push(Some(plan::solve(problem, settings.clone(), Some(w))?));
     }
     names.extend(family.iter().map(Start::name));
-    let family_results: Vec<Option<Plan>> = family
-        .par_iter()
-        .map(|start| {
-            let s = remaining(settings, started)?;
-            run_start(problem, &s, start).ok()
-        })
-        .collect();
+    let family_results: Vec<Option<Plan>> = if problem.has_objective() {
+        family
+            .par_iter()
+            .map(|start| {
+                let s = remaining(settings, started)?;
+                run_start(problem, &s, start).ok()
+            })
+            .collect()
+    } else {
+        // Without an objective every converged plan is optimal and the first one wins the tie
+        // (all are `feasible` with z = 0): run the starts one at a time and stop there.
+        let mut out = Vec::new();
+        let mut done = results
+            .iter()
+            .flatten()
+            .any(|p| plan::converged(problem, p.status));
+        for start in &family {
+            if done {
+                break;
+            }
+            let p = remaining(settings, started).and_then(|s| run_start(problem, &s, start).ok());
+            done = p
+                .as_ref()
+                .is_some_and(|p| plan::converged(problem, p.status));
+            out.push(p);
+        }
+        out
+    };
     results.extend(family_results);
     let mut best: Option<(usize, &Plan)> = None;
     let mut report = StartsReport::default();

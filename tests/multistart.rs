@@ -248,3 +248,19 @@ fn sweep_pure_time_and_pure_energy_points_are_no_worse_than_a_standalone_solve()
     }
     assert_eq!(checked, 8);
 }
+
+#[test]
+fn without_an_objective_the_first_converged_start_ends_the_multistart() {
+    let (mut problem, settings) = job(PAPER_CASES[0].1);
+    let mut spec = problem.spec().clone();
+    spec.energy_weight = 0.0;
+    spec.time_weight = 0.0;
+    problem = Problem::new(spec).unwrap();
+    let one = solve(&problem, &settings, &Strategy::starts(1));
+    let many = solve(&problem, &settings, &Strategy::default());
+    assert_eq!(many.status, Status::Feasible);
+    assert_eq!(many.solver.starts.ran, 1);
+    assert_eq!(many.solver.starts.converged, 1);
+    assert_eq!(many.u, one.u);
+    assert_eq!(many.ts, one.ts);
+}
