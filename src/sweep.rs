@@ -257,8 +257,8 @@ fn solve_group(
 /// compared in neighbour order, so the result does not depend on which finishes first.
 ///
 /// A point without an objective (α = β = 0) whose plan has converged is not re-solved: any
-/// feasible plan is optimal there. Its plan is still offered to the neighbours: over 10 random
-/// 5×5 sweeps, re-solving the pure-time points from it gave 3 of them a better plan.
+/// feasible plan is optimal there. Its plan is still offered to the neighbours: over 40 random
+/// 5×5 sweeps, not offering it left 3 pure-time rows higher, by up to 0.49%.
 fn improve(
     r: usize,
     group: &[SweepTask],
