@@ -627,6 +627,7 @@ impl Problem {
             let (phi, vr, vl) = (x[2], x[3], x[4]);
             let (ur, ul, ts) = (u[0], u[1], u[2]);
             let (sn, cs) = phi.sin_cos();
+            out.aux = [sn, cs];
             let (diff, udiff) = (vr - vl, ur - ul);
             let t2 = ts * ts;
             let (a1, a2, da1, da2) = self.displacement(x, u);
@@ -733,6 +734,7 @@ impl Problem {
             k: usize,
             x: &VecX,
             u: &VecU,
+            eval: &StageEval,
             sigma: f64,
             lambda: &VecX,
             y: &[f64],
@@ -751,8 +753,8 @@ impl Problem {
             }
             let rk4 = self.spec.discretization != Discretization::Taylor2;
             let obstacles = !self.spec.obstacles.is_empty();
-            // (sin φ, cos φ) for the Taylor terms (RK4's jets carry their own).
-            let trig = if rk4 { (0.0, 0.0) } else { x[2].sin_cos() };
+            // (sin φ, cos φ) for the Taylor terms, kept by eval_stage (RK4's jets carry their own).
+            let trig = if rk4 { (0.0, 0.0) } else { (eval.aux[0], eval.aux[1]) };
             // RK4: jets of the position change (and at the checkpoints); λ_x Δx + λ_y Δy.
             // (Only initialised for RK4: zeroing twenty jets per stage would cost more than the rest.)
             let mut jet_store;
@@ -965,12 +967,13 @@ impl Ocp for Problem {
         k: usize,
         x: &VecX,
         u: &VecU,
+        eval: &StageEval,
         sigma: f64,
         lambda: &VecX,
         y: &[f64],
         out: &mut HessZ,
     ) {
-        self.stage_hessian_dispatch(k, x, u, sigma, lambda, y, out)
+        self.stage_hessian_dispatch(k, x, u, eval, sigma, lambda, y, out)
     }
 
     fn terminal_hessian(&self, _x: &VecX, y: &[f64], out: &mut SMatrix<f64, NX, NX>) {
@@ -1140,7 +1143,9 @@ mod tests {
                 let y: Vec<f64> = (0..m).map(|_| 2.0 * lcg(&mut seed) - 1.0).collect();
                 let sigma = 0.5 + lcg(&mut seed);
                 let mut hess = HessZ::zeros();
-                p.stage_hessian(K, &x, &u, sigma, &lambda, &y, &mut hess);
+                let mut at = StageEval::new(m);
+                p.eval_stage(K, &x, &u, &mut at);
+                p.stage_hessian(K, &x, &u, &at, sigma, &lambda, &y, &mut hess);
                 let grad = |z: &VecZ| {
                     let (x, u) = split(z);
                     let mut e = StageEval::new(m);

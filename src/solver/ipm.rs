@@ -892,6 +892,7 @@ impl Workspace {
                 k,
                 &state(&self.w, &self.x0, k),
                 &control(&self.w, k),
+                &self.evals[k],
                 1.0,
                 &self.lam[k],
                 &self.y[a..b],

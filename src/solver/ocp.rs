@@ -49,6 +49,10 @@ pub struct StageEval {
     pub g: Vec<f64>,
     /// Rows of ∂g_k/∂z.
     pub jg: Vec<VecZ>,
+    /// Values [`Ocp::eval_stage`] keeps for [`Ocp::stage_hessian`] at the same point, so that
+    /// the two need not compute them twice (the robot problem: sin φ and cos φ). The solver
+    /// only stores and passes them.
+    pub aux: [f64; 2],
 }
 
 impl StageEval {
@@ -61,6 +65,7 @@ impl StageEval {
             grad: VecZ::zeros(),
             g: vec![0.0; m],
             jg: vec![VecZ::zeros(); m],
+            aux: [0.0; 2],
         }
     }
 }
@@ -101,12 +106,15 @@ pub trait Ocp {
     fn eval_stage(&self, k: usize, x: &VecX, u: &VecU, out: &mut StageEval);
     /// Terminal constraint values and Jacobian.
     fn eval_terminal(&self, x: &VecX, out: &mut TerminalEval);
-    /// Hessian over z of σ ℓ_k + λᵀ f_k + yᵀ g_k (the stage's part of the Lagrangian).
+    /// Hessian over z of σ ℓ_k + λᵀ f_k + yᵀ g_k (the stage's part of the Lagrangian), at the
+    /// point `eval` was last evaluated at by [`Ocp::eval_stage`].
+    #[allow(clippy::too_many_arguments)]
     fn stage_hessian(
         &self,
         k: usize,
         x: &VecX,
         u: &VecU,
+        eval: &StageEval,
         sigma: f64,
         lambda: &VecX,
         y: &[f64],
