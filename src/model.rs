@@ -30,6 +30,13 @@ pub enum Discretization {
     },
 }
 
+/// Nodes on [0, 1] and weights of 3-point Gauss–Legendre quadrature (exact to degree 5).
+const GAUSS_LEGENDRE_3: [(f64, f64); 3] = [
+    (0.5 - 0.5 * 0.774_596_669_241_483_4, 5.0 / 18.0),
+    (0.5, 8.0 / 18.0),
+    (0.5 + 0.5 * 0.774_596_669_241_483_4, 5.0 / 18.0),
+];
+
 /// Most RK4 substeps per period.
 pub const MAX_SUBSTEPS: usize = 32;
 /// Default RK4 substeps per period.
@@ -182,6 +189,43 @@ impl Robot {
             });
         }
         x
+    }
+
+    /// The continuous dynamics of eq. (3) integrated over `duration` under constant `u`, exact
+    /// but for the position. Under constant wheel accelerations the wheel speeds are linear in
+    /// time and the heading and wheel angles quadratic, so those are evaluated in closed form;
+    /// only the position's ∫ v cos φ dt and ∫ v sin φ dt are integrated numerically, by
+    /// `panels` equal panels of 3-point Gauss–Legendre quadrature (error O(h⁶) per unit time).
+    pub fn integrate_exact(&self, x: &State, u: [f64; 2], duration: f64, panels: usize) -> State {
+        let (r, b) = (self.r(), self.b());
+        let (vr, vl) = (x[5], x[6]);
+        let (sum, diff) = (vr + vl, vr - vl);
+        let (usum, udiff) = (u[0] + u[1], u[0] - u[1]);
+        let speed = |t: f64| r / 2.0 * (sum + usum * t);
+        let heading = |t: f64| x[2] + r / (2.0 * b) * (diff * t + udiff * t * t / 2.0);
+        let n = panels.max(1);
+        let h = duration / n as f64;
+        let (mut px, mut py) = (x[0], x[1]);
+        for i in 0..n {
+            let t0 = i as f64 * h;
+            for (node, weight) in GAUSS_LEGENDRE_3 {
+                let t = t0 + node * h;
+                let (s, c) = heading(t).sin_cos();
+                let v = weight * h * speed(t);
+                px += v * c;
+                py += v * s;
+            }
+        }
+        let t = duration;
+        [
+            px,
+            py,
+            heading(t),
+            x[3] + vr * t + u[0] * t * t / 2.0,
+            x[4] + vl * t + u[1] * t * t / 2.0,
+            vr + u[0] * t,
+            vl + u[1] * t,
+        ]
     }
 
     /// The discrete model f_D(x, u, T_s) of eq. (7): the 2nd-order Taylor step, written out.
@@ -466,6 +510,31 @@ mod tests {
                 let exact = robot.integrate(&x, u, ts * j as f64 / 10.0, 64);
                 let err = (x[0] + c[0] - exact[0]).hypot(x[1] + c[1] - exact[1]);
                 assert!(err < 1e-3 / (n * n) as f64, "n = {n}, j = {j}: {err}");
+            }
+        }
+    }
+
+    #[test]
+    fn exact_integration_agrees_with_fine_rk4() {
+        let robot = Robot::new(RobotParams::default());
+        let x = [1.0, -2.0, 0.7, 0.3, -0.1, 1.3, 0.4];
+        for (u, ts) in [([0.5, -0.8], 1.7), ([-2.0, 3.0], 2.0), ([0.0, 0.0], 0.3)] {
+            let fine = robot.integrate(&x, u, ts, 4000);
+            // The quadrature's error falls as panels⁻⁶ (h⁶ per unit time).
+            for (panels, tol) in [(1, 1e-3), (2, 1e-5), (10, 1e-9)] {
+                let ours = robot.integrate_exact(&x, u, ts, panels);
+                for i in 0..7 {
+                    assert!(
+                        (ours[i] - fine[i]).abs() < tol,
+                        "{panels} panels, entry {i}: {} against {}",
+                        ours[i],
+                        fine[i]
+                    );
+                }
+                // Everything but the position is closed-form.
+                for i in 2..7 {
+                    assert!((ours[i] - fine[i]).abs() < 1e-12, "entry {i}");
+                }
             }
         }
     }

@@ -60,18 +60,19 @@ pub struct Fidelity {
     pub heading_error: f64,
 }
 
-/// RK4 substeps per step of the fidelity check with the Taylor model: 20, as 2 in each tenth of
-/// the period (with T_s ≤ 2 s, substeps of at most 0.1 s keep the integration error orders of
-/// magnitude below the Taylor model's). With the RK4 model of n substeps, 8n rounded up to tenths.
-pub const FIDELITY_SUBSTEPS: usize = 20;
+/// Gauss–Legendre panels per tenth of a period in the fidelity check's integration
+/// ([`crate::model::Robot::integrate_exact`]) with the Taylor model: 1. Only the position is
+/// integrated numerically, with an error of O(h⁶): over a 2 s period at wheel accelerations of
+/// 2–3 rad/s², 6e-11 m from a 4000-step RK4 integration (`model` tests), far below the Taylor
+/// model's centimetres. With the RK4 model of n substeps, ⌈n/8⌉ (at most 4).
+pub const FIDELITY_PANELS: usize = 1;
 
-/// Substeps per tenth of a period of the accurate integration behind [`Fidelity`].
-fn fidelity_substeps(problem: &Problem) -> usize {
-    let per_step = match problem.spec().discretization {
-        Discretization::Taylor2 => FIDELITY_SUBSTEPS,
-        Discretization::Rk4 { substeps } => FIDELITY_SUBSTEPS.max(8 * substeps),
-    };
-    per_step.div_ceil(CHECKS_PER_STEP)
+/// Panels per tenth of a period of the accurate integration behind [`Fidelity`].
+fn fidelity_panels(problem: &Problem) -> usize {
+    match problem.spec().discretization {
+        Discretization::Taylor2 => FIDELITY_PANELS,
+        Discretization::Rk4 { substeps } => FIDELITY_PANELS.max(substeps.div_ceil(8)),
+    }
 }
 
 /// The fidelity of controls `u`, `ts` from `x0` against the discrete final state `planned`, and
@@ -87,12 +88,12 @@ pub fn fidelity(
 ) -> (Fidelity, Option<f64>) {
     let robot = problem.robot();
     let spec = problem.spec();
-    let sub = fidelity_substeps(problem);
+    let panels = fidelity_panels(problem);
     let mut x = *x0;
     let mut margin = (!spec.obstacles.is_empty()).then_some(f64::INFINITY);
     for (uk, &tk) in u.iter().zip(ts) {
         for _ in 0..CHECKS_PER_STEP {
-            x = robot.integrate(&x, *uk, tk / CHECKS_PER_STEP as f64, sub);
+            x = robot.integrate_exact(&x, *uk, tk / CHECKS_PER_STEP as f64, panels);
             if let Some(m) = margin.as_mut() {
                 *m = m.min(problem.obstacle_margin(x[0], x[1]));
             }
