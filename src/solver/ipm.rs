@@ -134,6 +134,10 @@ struct Workspace {
     barrier_cache: Option<(f64, f64)>,
     /// The same for the last trial point.
     trial_barrier: Option<(f64, f64)>,
+    /// θ (ℓ1 constraint violation) at the current point, once known.
+    theta_cache: Option<f64>,
+    /// The same for the last trial point, measured by [`Workspace::trial_measures`].
+    trial_theta: Option<f64>,
     zl: Vec<f64>,
     zu: Vec<f64>,
     dw: Vec<f64>,
@@ -301,6 +305,8 @@ impl<'a, P: Ocp> Solver<'a, P> {
             bgrad_w: vec![0.0; nw],
             barrier_cache: None,
             trial_barrier: None,
+            theta_cache: None,
+            trial_theta: None,
             zl: vec![0.0; nw],
             zu: vec![0.0; nw],
             dw: vec![0.0; nw],
@@ -434,6 +440,7 @@ impl<'a, P: Ocp> Solver<'a, P> {
         }
         ws.y.fill(0.0);
         ws.barrier_cache = None;
+        ws.theta_cache = None;
         for l in ws.lam.iter_mut() {
             *l = VecX::zeros();
         }
@@ -670,6 +677,8 @@ impl<'a, P: Ocp> Solver<'a, P> {
                 ws.s.copy_from_slice(&ws.best_s);
                 ws.lam.copy_from_slice(&ws.best_lam);
                 evaluate(problem, &ws.w, &ws.x0, &mut ws.evals, &mut ws.term);
+                ws.barrier_cache = None;
+                ws.theta_cache = None;
             }
             let metrics = ws.residuals(0.0);
             let st = match limit_status {
@@ -1160,9 +1169,12 @@ impl Workspace {
         a
     }
 
-    /// ℓ1 norm of the constraint residuals at the current point.
-    fn theta_current(&self) -> f64 {
-        theta(&self.w, &self.s, &self.evals, &self.term, &self.goff)
+    /// ℓ1 norm of the constraint residuals at the current point (that of the accepted trial
+    /// point when it was measured).
+    fn theta_current(&mut self) -> f64 {
+        *self
+            .theta_cache
+            .get_or_insert_with(|| theta(&self.w, &self.s, &self.evals, &self.term, &self.goff))
     }
 
     wide_twin! {
@@ -1207,6 +1219,7 @@ impl Workspace {
 
     fn trial<P: Ocp>(&mut self, problem: &P, alpha: f64) {
         self.trial_barrier = None;
+        self.trial_theta = None;
         for i in 0..self.w.len() {
             self.w_trial[i] = self.w[i] + alpha * self.dw[i];
         }
@@ -1231,16 +1244,15 @@ impl Workspace {
                 + barrier_value(&self.s_trial, &self.gl, &self.gu, 0..self.s.len(), mu);
             self.trial_barrier = Some((mu, barrier));
             let phi = f + barrier;
-            (
-                theta(
-                    &self.w_trial,
-                    &self.s_trial,
-                    &self.evals_trial,
-                    &self.term_trial,
-                    &self.goff,
-                ),
-                phi,
-            )
+            let th = theta(
+                &self.w_trial,
+                &self.s_trial,
+                &self.evals_trial,
+                &self.term_trial,
+                &self.goff,
+            );
+            self.trial_theta = Some(th);
+            (th, phi)
         }
     }
 
@@ -1320,6 +1332,7 @@ impl Workspace {
         /// Moves to the trial point and updates the multipliers.
         fn accept / accept_avx2 / accept_impl (&mut self, alpha: f64, alpha_d: f64, mu: f64) {
             self.barrier_cache = self.trial_barrier.take();
+            self.theta_cache = self.trial_theta.take();
             std::mem::swap(&mut self.w, &mut self.w_trial);
             std::mem::swap(&mut self.s, &mut self.s_trial);
             std::mem::swap(&mut self.evals, &mut self.evals_trial);
