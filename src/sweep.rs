@@ -28,7 +28,7 @@ pub const CONTINUATION_ROUNDS: usize = 4;
 /// [`multistart::DEFAULT_STARTS`], because continuation re-solves every point from its
 /// neighbours' plans, which supplies most of the diversity further starts would. On the paper's
 /// Example 3 grid, 2 starts per point end at or below the 4-start objectives at 23 of 25 points and
-/// at most 0.0025% above at the other 2, in 80–108 ms instead of 110–124 ms.
+/// at most 0.0025% above at the other 2, in 67 ms instead of 82 ms (medians of 9 runs).
 pub const SWEEP_DEFAULT_STARTS: usize = 2;
 
 /// Polishing rounds of each point's multi-start: none, where a single solve has
