@@ -245,11 +245,15 @@ pub fn solve(
     }
     // The time limit bounds the answer, not only the iterations: keep a reserve for what follows
     // the last iteration (assembling plans, the fidelity check, a figure, the response).
+    // The budget is also made an absolute deadline, which every solve below shares: the starts,
+    // both legs of a homotopy or a polishing step, and the goal headings one after another.
     let started = Instant::now();
     let limit = settings.limit_from(started);
+    let budget =
+        (limit - post_solve_reserve(limit, problem.spec().steps)).max(Duration::from_micros(1));
     let settings = &Settings {
-        time_limit: (limit - post_solve_reserve(limit, problem.spec().steps))
-            .max(Duration::from_micros(1)),
+        time_limit: budget,
+        deadline: Some(started + budget),
         ..settings.clone()
     };
     if problem.is_blocked() {

@@ -166,3 +166,33 @@ fn extreme_but_valid_requests_neither_crash_nor_hang() {
     req.solver.starts = None;
     solves_within_limit(&req).unwrap();
 }
+
+/// A request schemathesis generated (N = 1562, extreme poses and periods, heading wrap, default
+/// weights and starts): its solves hit the iteration limit before the deadline, so the goal
+/// headings' polishing ran, and each polishing step's second solve used to get the whole
+/// remaining budget again: 4.85 s for a 4 s limit. Every solve of a request now shares one
+/// deadline.
+#[test]
+fn polishing_and_heading_wrap_share_the_time_limit() {
+    let req: SolveRequest = serde_json::from_value(serde_json::json!({
+        "steps": 1562,
+        "start": {"v_l": 1.0416735802441844e-270, "heading": -1.1754943508222875e-38,
+                  "y": -2.2250738585072014e-308, "x": 206025.0520717767},
+        "sampling_period": {"max": 8931.506289975876, "min": 1.401298464324817e-45},
+        "goal": {"y": 144579.5949615098, "heading_wrap": true, "heading": 999999999.0,
+                 "x": 5.175372588535312e-53},
+        "solver": {"time_limit_ms": 4000},
+        "weights": {},
+    }))
+    .unwrap();
+    let job = req.to_job(CEILING).unwrap();
+    let limit = job.settings.time_limit;
+    let plan = multistart::solve(&job.problem, &job.settings, &job.strategy).unwrap();
+    // Checked between iterations and line-search trials, each a few milliseconds here.
+    assert!(
+        plan.solver.solve_time <= limit + Duration::from_millis(300),
+        "solve took {:?} for a limit of {:?}",
+        plan.solver.solve_time,
+        limit
+    );
+}
