@@ -367,11 +367,12 @@ fn solve_fixed(
     }
     let (winner, plan) = match best {
         Some((i, p)) => (i, p.clone()),
-        // Every start was skipped by the deadline: one default start with what is left (at
-        // least a millisecond) still returns a plan.
+        // Every start was skipped by the deadline: one default start of a millisecond past it
+        // still returns a plan.
         None => {
             let mut s = settings.clone();
             s.time_limit = Duration::from_millis(1);
+            s.deadline = None;
             report.ran = 1;
             names.insert(0, FAMILY[0].name());
             (0, plan::solve(problem, s, None)?)
