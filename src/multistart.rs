@@ -60,10 +60,7 @@ impl Start {
     fn applies(&self, problem: &Problem) -> bool {
         match self {
             Start::Recipe(_) => true,
-            Start::Homotopy(_) => {
-                let s = problem.spec();
-                s.energy_weight > 0.0 && s.time_weight > 0.0
-            }
+            Start::Homotopy(_) => problem.weighs_time_and_energy(),
         }
     }
 }
@@ -381,11 +378,7 @@ fn solve_fixed(
     report.winner = winner;
     report.winner_name = names.get(winner).cloned().unwrap_or_default();
     let mut plan = plan;
-    let polishable = {
-        let sp = problem.spec();
-        sp.energy_weight > 0.0 && sp.time_weight > 0.0
-    };
-    if polishable && report.ran > 1 {
+    if problem.weighs_time_and_energy() && report.ran > 1 {
         for _ in 0..strategy.polish_rounds.unwrap_or(POLISH_ROUNDS) {
             let tries: Vec<Option<Plan>> = POLISH_FACTORS
                 .par_iter()

@@ -365,6 +365,12 @@ impl Problem {
         self.spec.energy_weight > 0.0 || self.spec.time_weight > 0.0
     }
 
+    /// Whether both weights are positive. Otherwise the problem is pure time, pure energy or
+    /// without an objective, and the weights' size does not change its plan.
+    pub fn weighs_time_and_energy(&self) -> bool {
+        self.spec.energy_weight > 0.0 && self.spec.time_weight > 0.0
+    }
+
     /// The weights (α, β)/max(α, β) the solver uses: two problems with the same start, goal and
     /// settings and equal solver weights are the same NLP.
     pub fn solver_weights(&self) -> (f64, f64) {

@@ -46,8 +46,7 @@ pub const SWEEP_POLISH_ROUNDS: usize = 0;
 /// reached from the mixed-weight neighbours only by long re-solves: with 2 starts, 2 of 40 random
 /// 5×5 sweeps ended their pure-time row 5.7% and 8.1% above the standalone solve.
 fn default_starts(problem: &Problem) -> usize {
-    let s = problem.spec();
-    if (s.energy_weight == 0.0) != (s.time_weight == 0.0) {
+    if problem.has_objective() && !problem.weighs_time_and_energy() {
         multistart::DEFAULT_STARTS
     } else {
         SWEEP_DEFAULT_STARTS
