@@ -68,6 +68,18 @@ const DELTA_SKIP_ZERO: f64 = 1e-6;
 /// all 200 instead of 199; over the paper's seven cases, 387 instead of 544.
 const DELTA_GROWTH_FIRST: f64 = 4.0;
 const DELTA_GROWTH: f64 = 2.0;
+/// A step the line search cut below α_p / 2^SHORT_STEP_CUTS (the fraction-to-the-boundary step)
+/// was too long for the problem's nonlinearity, typically along a nearly flat direction of a
+/// barely convex Hessian (δ = 0): the next iteration's inertia correction then starts from at
+/// least max(SHORT_STEP_DELTA_GROWTH δ, SHORT_STEP_DELTA_MIN), which shortens the step and turns
+/// it towards descent, as shrinking a trust region would, instead of crawling at α ≈ 2⁻⁸ for
+/// a hundred iterations with θ growing like α². The δ then decays by a third per iteration as
+/// before. Measured with `bench/iterations.py` (one start per scenario, 200 scenarios each):
+/// 11582 → 10730 iterations at seed 11, 13273 → 12463 at seed 23, 12155 → 12136 at seed 37,
+/// 11285 → 11353 at seed 51, all optimal; Example 3 one start 61 → 48.
+const SHORT_STEP_CUTS: i32 = 3;
+const SHORT_STEP_DELTA_GROWTH: f64 = 2.0;
+const SHORT_STEP_DELTA_MIN: f64 = 1e-4;
 /// Smallest step tried by the line search.
 const ALPHA_MIN: f64 = 1e-12;
 
@@ -453,6 +465,8 @@ impl<'a, P: Ocp> Solver<'a, P> {
         let mut filter_mu = mu;
         let theta_init = ws.theta_current();
         let mut delta_last = 0.0_f64;
+        // The least δ the next factorisation starts from (after a short step), 0 for none.
+        let mut delta_floor = 0.0_f64;
         let mut iterations = 0;
         let mut status = None;
         let mut best = Best::default();
@@ -508,15 +522,25 @@ impl<'a, P: Ocp> Solver<'a, P> {
             let mut delta = 0.0;
             // After a regularised step the next Hessian is usually indefinite too: start from the
             // last δ/3 instead of paying for a failed factorisation at δ = 0.
-            let try_zero = delta_last <= DELTA_SKIP_ZERO;
+            let try_zero = delta_last <= DELTA_SKIP_ZERO && delta_floor == 0.0;
             let mut factored =
                 try_zero && ws.riccati.factor(&ws.kkt, &ws.H_N, 0.0, &UNIFORM).is_ok();
             if !factored {
-                delta = if delta_last == 0.0 {
+                let after_short_step = delta_floor > 0.0;
+                delta = if after_short_step {
+                    (delta_last / 3.0).max(delta_floor)
+                } else if delta_last == 0.0 {
                     1e-4
                 } else {
                     (delta_last / 3.0).max(1e-20)
                 };
+                // The floor counts as a regularised step for the growth.
+                let growth = if delta_last == 0.0 && !after_short_step {
+                    DELTA_GROWTH_FIRST
+                } else {
+                    DELTA_GROWTH
+                };
+                delta_floor = 0.0;
                 loop {
                     if ws
                         .riccati
@@ -526,11 +550,7 @@ impl<'a, P: Ocp> Solver<'a, P> {
                         factored = true;
                         break;
                     }
-                    delta *= if delta_last == 0.0 {
-                        DELTA_GROWTH_FIRST
-                    } else {
-                        DELTA_GROWTH
-                    };
+                    delta *= growth;
                     if delta > 1e40 {
                         break;
                     }
@@ -653,6 +673,9 @@ impl<'a, P: Ocp> Solver<'a, P> {
             }
             ws.accept(alpha, alpha_d, mu);
             iterations += 1;
+            if alpha < alpha_p * 0.5_f64.powi(SHORT_STEP_CUTS) {
+                delta_floor = (SHORT_STEP_DELTA_GROWTH * delta).max(SHORT_STEP_DELTA_MIN);
+            }
             if trace {
                 eprintln!(
                     "{iterations:4} mu={mu:.2e} err={:.2e} dual={:.2e} prim={:.2e} compl={:.2e} theta={theta:.2e} a={alpha:.2e} ap={alpha_p:.2e} ad={alpha_d:.2e} delta={delta:.1e} filt={} f={:.6}",
