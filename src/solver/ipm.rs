@@ -47,8 +47,18 @@ const THETA_MU: f64 = 1.5;
 const KAPPA_EPS: f64 = 1.0;
 /// Scaling threshold of the optimality error (IPOPT's s_max).
 const S_MAX: f64 = 100.0;
-/// Multipliers are kept within a factor κ_Σ of μ/slack.
+/// Multipliers are kept at most a factor κ_Σ above μ/slack (IPOPT's κ_Σ)...
 const KAPPA_SIGMA: f64 = 1e10;
+/// ... and at most a factor κ_Σ,low below it. IPOPT uses κ_Σ on both sides; a multiplier far
+/// below μ/slack leaves its bound out of the Newton step's barrier curvature, and the step then
+/// runs into that bound and is cut to α ≈ 1e-3–1e-6 for several iterations (seen on Example 1
+/// pure time at a sampling period's lower bound, z·slack ≈ 1e-9 at μ = 1e-3). With 1e3, one
+/// start takes 93 iterations there instead of 105; `bench/iterations.py` (200 scenarios, one
+/// start): 10730 → 10606 at seed 11, 12463 → 11815 at 23, 12136 → 11717 at 37, 11353 → 10906 at
+/// 51, all optimal. 1e2 cut more (74 on Example 1 pure time) but left default multi-starts of
+/// random scenarios up to 14% above the 1e10 ones; 1e3 stays within 0.35% either way, with
+/// the totals equal.
+const KAPPA_SIGMA_LOW: f64 = 1e3;
 /// Filter line search constants (IPOPT's defaults).
 const ETA: f64 = 1e-4;
 const GAMMA_THETA: f64 = 1e-5;
@@ -1368,7 +1378,7 @@ impl Workspace {
                 self.y[j] += alpha * self.dy[j];
             }
             let clamp = |z: f64, gap: f64| {
-                let lo = mu / (KAPPA_SIGMA * gap);
+                let lo = mu / (KAPPA_SIGMA_LOW * gap);
                 let hi = KAPPA_SIGMA * mu / gap;
                 z.max(lo).min(hi)
             };

@@ -50,11 +50,15 @@ pub fn example(name: &str) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 
-/// A request that keeps a solver busy for well over a second on this class of machine (Example 1
-/// with N = 2000 and the tightest tolerance; several hundred iterations), capped at `ms`.
+/// A request that keeps a solver busy for several seconds on this class of machine, capped at
+/// `ms`: Example 1 with N = 2000 on RK4 with 32 substeps per period, at the tightest tolerance.
+/// Its fastest start converges after 115 iterations of the costly RK4 derivatives, 10 s in a
+/// release build (on the Taylor model alone one start now reaches even this tolerance in under
+/// half a second).
 pub fn long_request(ms: u64) -> serde_json::Value {
     let mut req = example("example1-time-energy.json");
     req["steps"] = 2000.into();
+    req["discretization"] = serde_json::json!({"method": "rk4", "substeps": 32});
     req["solver"] =
         serde_json::json!({"tolerance": 1e-14, "max_iterations": 100000, "time_limit_ms": ms});
     req
