@@ -257,7 +257,12 @@ fn solve_group(
 ///
 /// A point without an objective (α = β = 0) whose plan has converged is not re-solved: any
 /// feasible plan is optimal there. Its plan is still offered to the neighbours: over 40 random
-/// 5×5 sweeps, not offering it left 3 pure-time rows higher, by up to 0.49%.
+/// 5×5 sweeps, not offering it left 3 pure-time rows higher, by up to 0.49%. It is offered as a
+/// cold start (μ and the bound multipliers of a fresh solve) rather than warm at
+/// [`NEIGHBOUR_MU_INIT`]: on the paper's Example 3 the pure-time points' re-solve from it takes
+/// 161 iterations instead of 346; over 30 random 5×5 sweeps (three seeds) 0.5–1% fewer
+/// iterations, objective sums slightly lower for each seed, and as many points as before above a
+/// standalone solve of theirs.
 fn improve(
     r: usize,
     group: &[SweepTask],
@@ -279,11 +284,16 @@ fn improve(
         .collect();
     let tries: Vec<Option<Plan>> = sources
         .par_iter()
-        .map(|&(_, from)| {
+        .map(|&(j, from)| {
             if halted() {
                 return None;
             }
-            let guess = warm_from(&task.problem, from, NEIGHBOUR_MU_INIT);
+            let mut guess = warm_from(&task.problem, from, NEIGHBOUR_MU_INIT);
+            if !group[j].problem.has_objective() {
+                // A plan without an objective is only feasible, not a neighbouring optimum:
+                // its multipliers say nothing, so it starts like any initial guess (cold).
+                guess.mu_init = None;
+            }
             plan::solve(&task.problem, settings.clone(), Some(&guess)).ok()
         })
         .collect();
