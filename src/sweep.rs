@@ -27,8 +27,8 @@ pub const CONTINUATION_ROUNDS: usize = 4;
 /// Starts per point when the request does not say: fewer than a single solve's
 /// [`multistart::DEFAULT_STARTS`], because continuation re-solves every point from its
 /// neighbours' plans, which supplies most of the diversity further starts would. On the paper's
-/// Example 3 grid, 2 starts per point end at or below the 4-start objectives at 23 of 25 points and
-/// at most 0.0025% above at the other 2, in 67 ms instead of 82 ms (medians of 9 runs).
+/// Example 3 grid, 2 starts per point end at or below the 4-start objectives at all 25 points, in
+/// 69 ms instead of 87 ms (`wheelopt sweep`, medians of 9 runs alternating, 2026-12-14).
 pub const SWEEP_DEFAULT_STARTS: usize = 2;
 
 /// Polishing rounds of each point's multi-start: none, where a single solve has
