@@ -143,8 +143,8 @@ fn spline(problem: &Problem, points: &[[f64; 2]], reverse: bool, tangent: f64) -
             // |dp| > 1e-12 · scale; the squared test settles the clear cases without hypot
             // (the same answer: a squared norm above 4× the squared threshold is a norm above
             // it whatever the rounding), hypot the rest.
-            let (floor, dp2) = (1e-12 * scale, dp[0] * dp[0] + dp[1] * dp[1]);
-            if dp2 > 4.0 * floor * floor || dp[0].hypot(dp[1]) > floor {
+            let (least, dp2) = (1e-12 * scale, dp[0] * dp[0] + dp[1] * dp[1]);
+            if dp2 > 4.0 * least * least || dp[0].hypot(dp[1]) > least {
                 let dir = (sign * dp[1]).atan2(sign * dp[0]);
                 // Unwrap relative to the previous heading.
                 let mut d = dir - heading;
