@@ -84,8 +84,9 @@ const DELTA_GROWTH: f64 = 2.0;
 /// least max(SHORT_STEP_DELTA_GROWTH δ, SHORT_STEP_DELTA_MIN), which shortens the step and turns
 /// it towards descent, as shrinking a trust region would, instead of crawling at α ≈ 2⁻⁸–2⁻¹¹
 /// with θ growing like α² (one start of Example 3's pure-energy point did for more than 60
-/// iterations, 176 in all; 52 with this rule). The δ then decays by a third per iteration as
-/// before. Measured with `bench/iterations.py` (one start per scenario, 200 scenarios each):
+/// iterations, 176 in all; 52 with this rule and [`KAPPA_SIGMA_LOW`]). The δ then decays by a
+/// third per iteration as before. Measured with `bench/iterations.py` (one start per scenario,
+/// 200 scenarios each):
 /// 11582 → 10730 iterations at seed 11, 13273 → 12463 at seed 23, 12155 → 12136 at seed 37,
 /// 11285 → 11353 at seed 51, all optimal; Example 3 one start 61 → 48.
 const SHORT_STEP_CUTS: i32 = 3;
