@@ -21,7 +21,8 @@ use std::time::{Duration, Instant};
 
 pub use ipm::{Guess, Solution, Solver};
 
-/// Solver settings. Every field has a documented default; [`Settings::problems`] lists the ones out of range.
+/// Solver settings. Every field has a documented default; [`Settings::problems`] lists the ones
+/// out of range.
 #[derive(Debug, Clone)]
 pub struct Settings {
     /// Iteration limit. Default 1000; at most [`Settings::MAX_ITERATIONS`].
