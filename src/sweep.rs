@@ -260,7 +260,7 @@ fn solve_group(
 /// 5×5 sweeps, not offering it left 3 pure-time rows higher, by up to 0.49%. It is offered as a
 /// cold start (μ and the bound multipliers of a fresh solve) rather than warm at
 /// [`NEIGHBOUR_MU_INIT`]: on the paper's Example 3 the pure-time points' re-solve from it takes
-/// 161 iterations instead of 346; over 30 random 5×5 sweeps (three seeds) 0.5–1% fewer
+/// 161 iterations instead of 346; over 30 random 5×5 sweeps (three seeds) 0.5–1.1% fewer
 /// iterations, objective sums slightly lower for each seed, and as many points as before above a
 /// standalone solve of theirs.
 fn improve(

@@ -230,7 +230,8 @@ fn sweep_pure_time_and_pure_energy_points_are_no_worse_than_a_standalone_solve()
     let plans = wheelopt::sweep::run(&tasks, &settings, starts, |_, _, _| true);
     let mut checked = 0;
     for (task, plan) in tasks.iter().zip(&plans) {
-        if (task.energy_weight == 0.0) == (task.time_weight == 0.0) {
+        // Pure-time and pure-energy points only.
+        if !task.problem.has_objective() || task.problem.weighs_time_and_energy() {
             continue;
         }
         let plan = plan.as_ref().unwrap();

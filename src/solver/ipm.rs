@@ -56,8 +56,8 @@ const KAPPA_SIGMA: f64 = 1e10;
 /// start takes 93 iterations there instead of 105; `bench/iterations.py` (200 scenarios, one
 /// start): 10730 → 10606 at seed 11, 12463 → 11815 at 23, 12136 → 11717 at 37, 11353 → 10906 at
 /// 51, all optimal. 1e2 cut more (74 on Example 1 pure time) but left default multi-starts of
-/// random scenarios up to 14% above the 1e10 ones; 1e3 stays within 0.35% either way, with
-/// the totals equal.
+/// random scenarios up to 14% above the 1e10 ones; 1e3 stays within 0.35% either way per
+/// scenario, the totals over 3 × 150 scenarios within 0.004%.
 const KAPPA_SIGMA_LOW: f64 = 1e3;
 /// Filter line search constants (IPOPT's defaults).
 const ETA: f64 = 1e-4;
@@ -86,9 +86,8 @@ const DELTA_GROWTH: f64 = 2.0;
 /// with θ growing like α² (one start of Example 3's pure-energy point did for more than 60
 /// iterations, 176 in all; 52 with this rule and [`KAPPA_SIGMA_LOW`]). The δ then decays by a
 /// third per iteration as before. Measured with `bench/iterations.py` (one start per scenario,
-/// 200 scenarios each):
-/// 11582 → 10730 iterations at seed 11, 13273 → 12463 at seed 23, 12155 → 12136 at seed 37,
-/// 11285 → 11353 at seed 51, all optimal; Example 3 one start 61 → 48.
+/// 200 scenarios each): 11582 → 10730 iterations at seed 11, 13273 → 12463 at seed 23,
+/// 12155 → 12136 at seed 37, 11285 → 11353 at seed 51, all optimal; Example 3 one start 61 → 48.
 const SHORT_STEP_CUTS: i32 = 3;
 const SHORT_STEP_DELTA_GROWTH: f64 = 2.0;
 const SHORT_STEP_DELTA_MIN: f64 = 1e-4;
