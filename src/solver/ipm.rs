@@ -153,6 +153,14 @@ struct Workspace {
     bounded: Vec<usize>,
     /// Barrier gradient over w at the current point (0 where unbounded).
     bgrad_w: Vec<f64>,
+    /// 1/(w − w_L) and 1/(w_U − w) at the current point (0 for an infinite side), kept by
+    /// [`Workspace::inverse_gaps`]: one division per side and iteration instead of one in every
+    /// barrier term, Σ and multiplier step.
+    iwl: Vec<f64>,
+    iwu: Vec<f64>,
+    /// The same for the slacks, 1/(s − g_L) and 1/(g_U − s).
+    isl: Vec<f64>,
+    isu: Vec<f64>,
     /// Barrier terms −μ Σ ln(gap) at the current point with the μ they were computed for.
     barrier_cache: Option<(f64, f64)>,
     /// The same for the last trial point.
@@ -326,6 +334,10 @@ impl<'a, P: Ocp> Solver<'a, P> {
             wu,
             bounded,
             bgrad_w: vec![0.0; nw],
+            iwl: vec![0.0; nw],
+            iwu: vec![0.0; nw],
+            isl: vec![0.0; m],
+            isu: vec![0.0; m],
             barrier_cache: None,
             trial_barrier: None,
             theta_cache: None,
@@ -468,6 +480,7 @@ impl<'a, P: Ocp> Solver<'a, P> {
             *l = VecX::zeros();
         }
 
+        ws.inverse_gaps();
         if warm.is_some() {
             ws.estimate_multipliers(problem, mu_init);
         }
@@ -964,25 +977,10 @@ impl Workspace {
         fn build_matrices / build_matrices_avx2 / build_matrices_impl (&mut self) {
             let n = self.n;
             for &i in &self.bounded {
-                let mut sg = 0.0;
-                if self.wl[i].is_finite() {
-                    sg += self.zl[i] / (self.w[i] - self.wl[i]);
-                }
-                if self.wu[i].is_finite() {
-                    sg += self.zu[i] / (self.wu[i] - self.w[i]);
-                }
-                self.sigma_w[i] = sg;
+                self.sigma_w[i] = self.zl[i].mul_add(self.iwl[i], self.zu[i] * self.iwu[i]);
             }
             for j in 0..self.s.len() {
-                let (s, lo, hi) = (self.s[j], self.gl[j], self.gu[j]);
-                let mut sg = 0.0;
-                if lo.is_finite() {
-                    sg += self.vl[j] / (s - lo);
-                }
-                if hi.is_finite() {
-                    sg += self.vu[j] / (hi - s);
-                }
-                self.sigma_s[j] = sg;
+                self.sigma_s[j] = self.vl[j].mul_add(self.isl[j], self.vu[j] * self.isu[j]);
             }
             for k in 0..n {
                 let e = &self.evals[k];
@@ -1018,18 +1016,11 @@ impl Workspace {
         fn build_rhs / build_rhs_avx2 / build_rhs_impl (&mut self, mu: f64) {
             let n = self.n;
             for &i in &self.bounded {
-                self.bgrad_w[i] = barrier_grad(&self.w, &self.wl, &self.wu, i, mu);
+                self.bgrad_w[i] = mu * (self.iwu[i] - self.iwl[i]);
             }
             for j in 0..self.s.len() {
-                let (s, lo, hi) = (self.s[j], self.gl[j], self.gu[j]);
-                let mut bg = 0.0;
-                if lo.is_finite() {
-                    bg -= mu / (s - lo);
-                }
-                if hi.is_finite() {
-                    bg += mu / (hi - s);
-                }
-                self.t[j] = self.sigma_s[j] * self.rg[j] + bg;
+                let bg = mu * (self.isu[j] - self.isl[j]);
+                self.t[j] = self.sigma_s[j].mul_add(self.rg[j], bg);
             }
             for k in 0..n {
                 let e = &self.evals[k];
@@ -1131,19 +1122,19 @@ impl Workspace {
                     };
                     let ds = lin + self.rg[j];
                     *ds_out = ds;
-                    let (s, lo, hi) = (self.s[j], self.gl[j], self.gu[j]);
+                    let (il, iu) = (self.isl[j], self.isu[j]);
                     let mut rs = -self.y[j];
                     *dvl = 0.0;
                     *dvu = 0.0;
-                    if lo.is_finite() {
-                        rs -= mu / (s - lo);
-                        *dvl = mu / (s - lo) - self.vl[j] - self.vl[j] / (s - lo) * ds;
+                    if self.gl[j].is_finite() {
+                        rs -= mu * il;
+                        *dvl = (-self.vl[j] * il).mul_add(ds, mu.mul_add(il, -self.vl[j]));
                     }
-                    if hi.is_finite() {
-                        rs += mu / (hi - s);
-                        *dvu = mu / (hi - s) - self.vu[j] + self.vu[j] / (hi - s) * ds;
+                    if self.gu[j].is_finite() {
+                        rs += mu * iu;
+                        *dvu = (self.vu[j] * iu).mul_add(ds, mu.mul_add(iu, -self.vu[j]));
                     }
-                    *dy = self.sigma_s[j] * ds + rs;
+                    *dy = self.sigma_s[j].mul_add(ds, rs);
                 }
             }
             for &i in &self.bounded {
@@ -1151,12 +1142,12 @@ impl Workspace {
                 self.dzl[i] = 0.0;
                 self.dzu[i] = 0.0;
                 if self.wl[i].is_finite() {
-                    let gap = self.w[i] - self.wl[i];
-                    self.dzl[i] = mu / gap - self.zl[i] - self.zl[i] / gap * d;
+                    let ig = self.iwl[i];
+                    self.dzl[i] = (-self.zl[i] * ig).mul_add(d, mu.mul_add(ig, -self.zl[i]));
                 }
                 if self.wu[i].is_finite() {
-                    let gap = self.wu[i] - self.w[i];
-                    self.dzu[i] = mu / gap - self.zu[i] + self.zu[i] / gap * d;
+                    let ig = self.iwu[i];
+                    self.dzu[i] = (self.zu[i] * ig).mul_add(d, mu.mul_add(ig, -self.zu[i]));
                 }
             }
         }
@@ -1242,10 +1233,10 @@ impl Workspace {
             self.barrier_cache = Some((mu, barrier));
             phi += barrier;
             for &i in &self.bounded {
-                dphi += barrier_grad(&self.w, &self.wl, &self.wu, i, mu) * self.dw[i];
+                dphi = (mu * (self.iwu[i] - self.iwl[i])).mul_add(self.dw[i], dphi);
             }
             for j in 0..self.s.len() {
-                dphi += barrier_grad(&self.s, &self.gl, &self.gu, j, mu) * self.ds[j];
+                dphi = (mu * (self.isu[j] - self.isl[j])).mul_add(self.ds[j], dphi);
             }
             (phi, dphi)
         }
@@ -1363,6 +1354,21 @@ impl Workspace {
     }
 
     wide_twin! {
+        /// Refreshes the reciprocal gaps (`iwl`, `iwu`, `isl`, `isu`) at the current point.
+        fn inverse_gaps / inverse_gaps_avx2 / inverse_gaps_impl (&mut self) {
+            let inv = |side: f64, gap: f64| if side.is_finite() { 1.0 / gap } else { 0.0 };
+            for &i in &self.bounded {
+                self.iwl[i] = inv(self.wl[i], self.w[i] - self.wl[i]);
+                self.iwu[i] = inv(self.wu[i], self.wu[i] - self.w[i]);
+            }
+            for j in 0..self.s.len() {
+                self.isl[j] = inv(self.gl[j], self.s[j] - self.gl[j]);
+                self.isu[j] = inv(self.gu[j], self.gu[j] - self.s[j]);
+            }
+        }
+    }
+
+    wide_twin! {
         /// Moves to the trial point and updates the multipliers.
         fn accept / accept_avx2 / accept_impl (&mut self, alpha: f64, alpha_d: f64, mu: f64) {
             self.barrier_cache = self.trial_barrier.take();
@@ -1378,25 +1384,24 @@ impl Workspace {
             for j in 0..self.s.len() {
                 self.y[j] += alpha * self.dy[j];
             }
-            let clamp = |z: f64, gap: f64| {
-                let lo = mu / (KAPPA_SIGMA_LOW * gap);
-                let hi = KAPPA_SIGMA * mu / gap;
-                z.max(lo).min(hi)
-            };
+            self.inverse_gaps_impl();
+            // Multipliers within [μ/(κ_Σ,low·gap), κ_Σ·μ/gap], from the reciprocal gaps.
+            let (mu_lo, mu_hi) = (mu / KAPPA_SIGMA_LOW, KAPPA_SIGMA * mu);
+            let clamp = |z: f64, inv_gap: f64| z.max(mu_lo * inv_gap).min(mu_hi * inv_gap);
             for &i in &self.bounded {
                 if self.wl[i].is_finite() {
-                    self.zl[i] = clamp(self.zl[i] + alpha_d * self.dzl[i], self.w[i] - self.wl[i]);
+                    self.zl[i] = clamp(alpha_d.mul_add(self.dzl[i], self.zl[i]), self.iwl[i]);
                 }
                 if self.wu[i].is_finite() {
-                    self.zu[i] = clamp(self.zu[i] + alpha_d * self.dzu[i], self.wu[i] - self.w[i]);
+                    self.zu[i] = clamp(alpha_d.mul_add(self.dzu[i], self.zu[i]), self.iwu[i]);
                 }
             }
             for j in 0..self.s.len() {
                 if self.gl[j].is_finite() {
-                    self.vl[j] = clamp(self.vl[j] + alpha_d * self.dvl[j], self.s[j] - self.gl[j]);
+                    self.vl[j] = clamp(alpha_d.mul_add(self.dvl[j], self.vl[j]), self.isl[j]);
                 }
                 if self.gu[j].is_finite() {
-                    self.vu[j] = clamp(self.vu[j] + alpha_d * self.dvu[j], self.gu[j] - self.s[j]);
+                    self.vu[j] = clamp(alpha_d.mul_add(self.dvu[j], self.vu[j]), self.isu[j]);
                 }
             }
         }
@@ -1413,8 +1418,9 @@ fn add_outer<const D: usize>(h: &mut SMatrix<f64, D, D>, r: &[f64], sigma: f64) 
         if ra == 0.0 {
             continue;
         }
+        let f = ra * sigma;
         for (c, &rb) in col.iter_mut().zip(r) {
-            *c += ra * rb * sigma;
+            *c = rb.mul_add(f, *c);
         }
     }
 }
@@ -1422,20 +1428,8 @@ fn add_outer<const D: usize>(h: &mut SMatrix<f64, D, D>, r: &[f64], sigma: f64) 
 /// y += r t (dense: the zeros of `r` add exact zeros).
 fn add_scaled(y: &mut [f64], r: &[f64], t: f64) {
     for (yi, &ri) in y.iter_mut().zip(r) {
-        *yi += ri * t;
+        *yi = ri.mul_add(t, *yi);
     }
-}
-
-/// Barrier gradient −μ/(v−lo) + μ/(hi−v) of component i (finite sides only).
-fn barrier_grad(v: &[f64], lo: &[f64], hi: &[f64], i: usize, mu: f64) -> f64 {
-    let mut g = 0.0;
-    if lo[i].is_finite() {
-        g -= mu / (v[i] - lo[i]);
-    }
-    if hi[i].is_finite() {
-        g += mu / (hi[i] - v[i]);
-    }
-    g
 }
 
 /// −μ Σ ln(gap) over the components `idx` (the bounded variables, or every slack), computed as

@@ -83,7 +83,7 @@ impl Chol3 {
         for j in 0..NU {
             let mut d = r[j][j];
             for p in 0..j {
-                d -= c.l[j][p] * c.l[j][p];
+                d = (-c.l[j][p]).mul_add(c.l[j][p], d);
             }
             if !(d > 0.0 && d.is_finite()) {
                 return None;
@@ -94,7 +94,7 @@ impl Chol3 {
             for i in j + 1..NU {
                 let mut s = r[i][j];
                 for p in 0..j {
-                    s -= c.l[i][p] * c.l[j][p];
+                    s = (-c.l[i][p]).mul_add(c.l[j][p], s);
                 }
                 c.l[i][j] = s * c.inv[j];
             }
@@ -109,7 +109,7 @@ impl Chol3 {
         for i in 0..NU {
             let mut s = b[i];
             for p in 0..i {
-                s -= self.l[i][p] * y[p];
+                s = (-self.l[i][p]).mul_add(y[p], s);
             }
             y[i] = s * self.inv[i];
         }
@@ -123,7 +123,7 @@ impl Chol3 {
         for i in (0..NU).rev() {
             let mut s = y[i];
             for p in i + 1..NU {
-                s -= self.l[p][i] * x[p];
+                s = (-self.l[p][i]).mul_add(x[p], s);
             }
             x[i] = s * self.inv[i];
         }
@@ -231,7 +231,7 @@ impl Riccati {
                     for j in i..NX {
                         let mut s = W[i][j];
                         for a in 0..NU {
-                            s -= Y[a][i] * Y[a][j];
+                            s = (-Y[a][i]).mul_add(Y[a][j], s);
                         }
                         P[i][j] = s;
                         P[j][i] = s;
@@ -271,7 +271,7 @@ impl Riccati {
                 for i in 0..NX {
                     let mut s = p[i];
                     for l in 0..NX {
-                        s += P[i][l] * st.c[l];
+                        s = P[i][l].mul_add(st.c[l], s);
                     }
                     hv[i] = s;
                 }
@@ -291,7 +291,7 @@ impl Riccati {
                     for i in 0..NX {
                         let mut s = r[i];
                         for a in 0..NU {
-                            s -= Y[a][i] * v[a];
+                            s = (-Y[a][i]).mul_add(v[a], s);
                         }
                         p[i] = s;
                     }
@@ -307,7 +307,7 @@ impl Riccati {
                 for a in 0..NU {
                     let mut s = kk[a];
                     for i in 0..NX {
-                        s += K[a][i] * z[i];
+                        s = K[a][i].mul_add(z[i], s);
                     }
                     z[NX + a] = s;
                 }
@@ -315,7 +315,7 @@ impl Riccati {
                 for i in 0..NX {
                     let mut s = st.c[i];
                     for j in 0..NZ {
-                        s += st.G[i][j] * z[j];
+                        s = st.G[i][j].mul_add(z[j], s);
                     }
                     xn[i] = s;
                 }
@@ -325,7 +325,7 @@ impl Riccati {
                 for i in 0..NX {
                     let mut s = pk[i];
                     for l in 0..NX {
-                        s += P[i][l] * xn[l];
+                        s = P[i][l].mul_add(xn[l], s);
                     }
                     lam[i] = s;
                 }
@@ -350,7 +350,7 @@ pub const UNIFORM: Weights = [1.0; NZ];
 #[inline(always)]
 fn axpy(y: &mut Row, a: f64, x: &Row) {
     for j in 0..NZ {
-        y[j] += a * x[j];
+        y[j] = a.mul_add(x[j], y[j]);
     }
 }
 

@@ -1,15 +1,17 @@
-//! AVX2 twins of the solver's hot code, chosen at run time.
+//! AVX2 + FMA twins of the solver's hot code, chosen at run time.
 //!
-//! [`wide_twin!`] defines a method three times over: the method itself, which runs the AVX2 build
-//! where the CPU has it ([`available`]) and the portable build elsewhere; the AVX2 build; and the
-//! code both inline. Only the target feature differs between the builds: the same operations in
-//! the same order and no fused multiply-adds, so the same results bit for bit, with the loops in
-//! wider registers. The Riccati kernels, the interior-point iteration's stage loops and the robot
+//! [`wide_twin!`] defines a method three times over: the method itself, which runs the AVX2 + FMA
+//! build where the CPU has both ([`available`]) and the portable build elsewhere; the AVX2 build;
+//! and the code both inline. Only the target features differ between the builds: the same
+//! operations in the same order, so the same results bit for bit, with the loops in wider
+//! registers. The compiler never fuses a multiply and an add by itself; the kernels ask for fused
+//! multiply-adds where they want them (`f64::mul_add`), which are exactly rounded in either build
+//! (one instruction with FMA, the C library's `fma` without). The Riccati kernels, the interior-point iteration's stage loops and the robot
 //! problem's stage evaluations use it; on Example 1 pure time with one start, the twins outside
 //! the Riccati kernels took the whole `wheelopt solve` process from 31.8M instructions to 28.7M.
 
-/// Whether the AVX2 builds can run here (detected once; tests may turn them off for the current
-/// thread with `force_portable`).
+/// Whether the AVX2 + FMA builds can run here (detected once; tests may turn them off for the
+/// current thread with `force_portable`).
 #[cfg(target_arch = "x86_64")]
 pub(crate) fn available() -> bool {
     static WIDE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
@@ -17,7 +19,9 @@ pub(crate) fn available() -> bool {
     if PORTABLE.with(|p| p.get()) {
         return false;
     }
-    *WIDE.get_or_init(|| std::arch::is_x86_feature_detected!("avx2"))
+    *WIDE.get_or_init(|| {
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+    })
 }
 
 #[cfg(test)]
@@ -32,7 +36,7 @@ pub(crate) fn force_portable(on: bool) {
 }
 
 /// `fn name / name_avx2 / name_impl (&self or &mut self, args) -> R { code }` defines `name`
-/// (dispatching), `name_avx2` (the AVX2 build) and `name_impl` (the code, inlined into both).
+/// (dispatching), `name_avx2` (the AVX2 + FMA build) and `name_impl` (the code, inlined into both).
 /// Attributes (docs included) go on all three.
 macro_rules! wide_twin {
     ($(#[$attr:meta])* $vis:vis fn $name:ident / $wide:ident / $body:ident
@@ -52,14 +56,14 @@ macro_rules! wide_twin {
         $vis fn $name($($recv)* $(, $a: $t)*) $($ret)* {
             #[cfg(target_arch = "x86_64")]
             if $crate::solver::wide::available() {
-                // SAFETY: the CPU has AVX2 (checked at run time).
+                // SAFETY: the CPU has AVX2 and FMA (checked at run time).
                 return unsafe { $self.$wide($($a),*) };
             }
             $self.$body($($a),*)
         }
         $($attr)*
         #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2")]
+        #[target_feature(enable = "avx2,fma")]
         fn $wide($($recv)* $(, $a: $t)*) $($ret)* {
             $self.$body($($a),*)
         }
