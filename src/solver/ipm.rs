@@ -15,7 +15,7 @@
 #![allow(non_snake_case)]
 
 use super::ocp::{NU, NX, NZ, Ocp, StageEval, TerminalEval, VecU, VecX, VecZ};
-use super::riccati::{KktStage, Riccati, UNIFORM, Weights};
+use super::riccati::{KktStage, Riccati, UNIFORM, Weights, refill};
 use super::wide::wide_twin;
 use super::{Settings, Status};
 use nalgebra::SMatrix;
@@ -142,6 +142,7 @@ pub struct Solver<'a, P: Ocp> {
 #[error("invalid solver settings: {}", .0.iter().map(|(f, m)| format!("{f}: {m}")).collect::<Vec<_>>().join("; "))]
 pub struct SettingsError(pub Vec<(&'static str, String)>);
 
+#[derive(Default)]
 struct Workspace {
     n: usize,
     x0: VecX,
@@ -218,6 +219,7 @@ struct Workspace {
 }
 
 /// A Newton step and the residuals it was computed from ([`Workspace::save_step`]).
+#[derive(Default)]
 struct SavedStep {
     dw: Vec<f64>,
     ds: Vec<f64>,
@@ -281,126 +283,57 @@ fn push_inside_by(v: f64, lo: f64, hi: f64, push: f64) -> f64 {
     v
 }
 
+/// Workspaces of finished solves, kept per thread for the next solve there (a multi-start's
+/// starts and polishing legs, a sweep's points, a server's requests on its blocking threads): a
+/// solve then allocates nothing. A reused workspace is reset to exactly what a new one holds, so
+/// results do not depend on it.
+const POOL_SIZE: usize = 4;
+/// Horizons above this are not kept (a workspace grows by about 3.5 kB per step).
+const POOL_MAX_STEPS: usize = 400;
+
+thread_local! {
+    static POOL: std::cell::RefCell<Vec<Workspace>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+#[cfg(test)]
+thread_local! {
+    static NO_POOL: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// A workspace from this thread's pool (or a new, empty one).
+fn pooled() -> Workspace {
+    #[cfg(test)]
+    if NO_POOL.with(|p| p.get()) {
+        return Workspace::default();
+    }
+    POOL.with(|p| p.borrow_mut().pop()).unwrap_or_default()
+}
+
+impl<P: Ocp> Drop for Solver<'_, P> {
+    fn drop(&mut self) {
+        let ws = std::mem::take(&mut self.ws);
+        if ws.n <= POOL_MAX_STEPS {
+            // During thread teardown the pool may be gone already: the workspace is then freed.
+            let _ = POOL.try_with(|p| {
+                let mut p = p.borrow_mut();
+                if p.len() < POOL_SIZE {
+                    p.push(ws);
+                }
+            });
+        }
+    }
+}
+
 impl<'a, P: Ocp> Solver<'a, P> {
-    /// Checks the settings and allocates the workspace for `problem`.
+    /// Checks the settings and sets up the workspace for `problem` (one from this thread's pool
+    /// when there is one).
     pub fn new(problem: &'a P, settings: Settings) -> Result<Self, SettingsError> {
         let issues = settings.problems();
         if !issues.is_empty() {
             return Err(SettingsError(issues));
         }
-        let n = problem.horizon();
-        let nw = n * NS;
-        let mut goff = Vec::with_capacity(n + 2);
-        let mut m = 0;
-        for k in 0..n {
-            goff.push(m);
-            m += problem.stage_constraint_count(k);
-        }
-        goff.push(m);
-        m += problem.terminal_constraint_count();
-        goff.push(m);
-        let mut gl = vec![0.0; m];
-        let mut gu = vec![0.0; m];
-        for k in 0..=n {
-            let (a, b) = (goff[k], goff[k + 1]);
-            problem.constraint_bounds(k, &mut gl[a..b], &mut gu[a..b]);
-        }
-        let mut wl = vec![f64::NEG_INFINITY; nw];
-        let mut wu = vec![f64::INFINITY; nw];
-        for k in 0..n {
-            let (lo, hi) = problem.control_bounds(k);
-            wl[ui(k)..ui(k) + NU].copy_from_slice(lo.as_slice());
-            wu[ui(k)..ui(k) + NU].copy_from_slice(hi.as_slice());
-            let (lo, hi) = problem.state_bounds(k + 1);
-            wl[xi(k + 1)..xi(k + 1) + NX].copy_from_slice(lo.as_slice());
-            wu[xi(k + 1)..xi(k + 1) + NX].copy_from_slice(hi.as_slice());
-        }
-        let evals: Vec<_> = (0..n)
-            .map(|k| StageEval::new(problem.stage_constraint_count(k)))
-            .collect();
-        let mt = problem.terminal_constraint_count();
-        let term = TerminalEval {
-            g: vec![0.0; mt],
-            jg: vec![VecX::zeros(); mt],
-        };
-        let bounded = (0..nw)
-            .filter(|&i| wl[i].is_finite() || wu[i].is_finite())
-            .collect();
-        let ws = Workspace {
-            n,
-            x0: problem.initial_state(),
-            w: vec![0.0; nw],
-            wl,
-            wu,
-            bounded,
-            bgrad_w: vec![0.0; nw],
-            iwl: vec![0.0; nw],
-            iwu: vec![0.0; nw],
-            isl: vec![0.0; m],
-            isu: vec![0.0; m],
-            barrier_cache: None,
-            trial_barrier: None,
-            theta_cache: None,
-            trial_theta: None,
-            zl: vec![0.0; nw],
-            zu: vec![0.0; nw],
-            dw: vec![0.0; nw],
-            dzl: vec![0.0; nw],
-            dzu: vec![0.0; nw],
-            w_trial: vec![0.0; nw],
-            sigma_w: vec![0.0; nw],
-            rw: vec![0.0; nw],
-            goff,
-            s: vec![0.0; m],
-            gl,
-            gu,
-            y: vec![0.0; m],
-            vl: vec![0.0; m],
-            vu: vec![0.0; m],
-            ds: vec![0.0; m],
-            dy: vec![0.0; m],
-            dvl: vec![0.0; m],
-            dvu: vec![0.0; m],
-            s_trial: vec![0.0; m],
-            sigma_s: vec![0.0; m],
-            t: vec![0.0; m],
-            rg: vec![0.0; m],
-            defect: vec![VecX::zeros(); n],
-            best_s: vec![0.0; m],
-            lam: vec![VecX::zeros(); n],
-            lam_qp: vec![VecX::zeros(); n],
-            evals_trial: evals.clone(),
-            evals,
-            term_trial: term.clone(),
-            term,
-            hess_N: MatX::zeros(),
-            kkt: (0..n).map(|_| KktStage::zeros()).collect(),
-            H_N: MatX::zeros(),
-            q_N: VecX::zeros(),
-            riccati: Riccati::new(n),
-            reg_weights: {
-                let (wx, wu) = problem.regularization_weights();
-                std::array::from_fn(|i| if i < NX { wx[i] } else { wu[i - NX] })
-            },
-            dx: vec![VecX::zeros(); n + 1],
-            du: vec![VecU::zeros(); n],
-            best_w: vec![0.0; nw],
-            best_lam: vec![VecX::zeros(); n],
-            saved: SavedStep {
-                dw: vec![0.0; nw],
-                ds: vec![0.0; m],
-                dy: vec![0.0; m],
-                dzl: vec![0.0; nw],
-                dzu: vec![0.0; nw],
-                dvl: vec![0.0; m],
-                dvu: vec![0.0; m],
-                lam_qp: vec![VecX::zeros(); n],
-                dx: vec![VecX::zeros(); n + 1],
-                du: vec![VecU::zeros(); n],
-                defect: vec![VecX::zeros(); n],
-                rg: vec![0.0; m],
-            },
-        };
+        let mut ws = pooled();
+        ws.prepare(problem);
         Ok(Self {
             problem,
             settings,
@@ -833,6 +766,127 @@ fn constraint_value(
 }
 
 impl Workspace {
+    /// Sizes and fills the workspace for `problem` exactly as a new allocation would hold it
+    /// (bounds, layout and zeros), keeping the buffers it has.
+    fn prepare<P: Ocp>(&mut self, problem: &P) {
+        let n = problem.horizon();
+        let nw = n * NS;
+        self.n = n;
+        self.x0 = problem.initial_state();
+        self.goff.clear();
+        let mut m = 0;
+        for k in 0..n {
+            self.goff.push(m);
+            m += problem.stage_constraint_count(k);
+        }
+        self.goff.push(m);
+        let mt = problem.terminal_constraint_count();
+        m += mt;
+        self.goff.push(m);
+        refill(&mut self.gl, m, 0.0);
+        refill(&mut self.gu, m, 0.0);
+        for k in 0..=n {
+            let (a, b) = (self.goff[k], self.goff[k + 1]);
+            problem.constraint_bounds(k, &mut self.gl[a..b], &mut self.gu[a..b]);
+        }
+        refill(&mut self.wl, nw, f64::NEG_INFINITY);
+        refill(&mut self.wu, nw, f64::INFINITY);
+        for k in 0..n {
+            let (lo, hi) = problem.control_bounds(k);
+            self.wl[ui(k)..ui(k) + NU].copy_from_slice(lo.as_slice());
+            self.wu[ui(k)..ui(k) + NU].copy_from_slice(hi.as_slice());
+            let (lo, hi) = problem.state_bounds(k + 1);
+            self.wl[xi(k + 1)..xi(k + 1) + NX].copy_from_slice(lo.as_slice());
+            self.wu[xi(k + 1)..xi(k + 1) + NX].copy_from_slice(hi.as_slice());
+        }
+        self.bounded.clear();
+        let (wl, wu) = (&self.wl, &self.wu);
+        self.bounded
+            .extend((0..nw).filter(|&i| wl[i].is_finite() || wu[i].is_finite()));
+        for evals in [&mut self.evals, &mut self.evals_trial] {
+            evals.truncate(n);
+            evals.resize_with(n, || StageEval::new(0));
+            for (k, e) in evals.iter_mut().enumerate() {
+                e.reset(problem.stage_constraint_count(k));
+            }
+        }
+        self.term.reset(mt);
+        self.term_trial.reset(mt);
+        for v in [
+            &mut self.w,
+            &mut self.bgrad_w,
+            &mut self.iwl,
+            &mut self.iwu,
+            &mut self.zl,
+            &mut self.zu,
+            &mut self.dw,
+            &mut self.dzl,
+            &mut self.dzu,
+            &mut self.w_trial,
+            &mut self.sigma_w,
+            &mut self.rw,
+            &mut self.best_w,
+            &mut self.saved.dw,
+            &mut self.saved.dzl,
+            &mut self.saved.dzu,
+        ] {
+            refill(v, nw, 0.0);
+        }
+        for v in [
+            &mut self.s,
+            &mut self.y,
+            &mut self.vl,
+            &mut self.vu,
+            &mut self.ds,
+            &mut self.dy,
+            &mut self.dvl,
+            &mut self.dvu,
+            &mut self.s_trial,
+            &mut self.sigma_s,
+            &mut self.t,
+            &mut self.rg,
+            &mut self.isl,
+            &mut self.isu,
+            &mut self.best_s,
+            &mut self.saved.ds,
+            &mut self.saved.dy,
+            &mut self.saved.dvl,
+            &mut self.saved.dvu,
+            &mut self.saved.rg,
+        ] {
+            refill(v, m, 0.0);
+        }
+        for v in [
+            &mut self.defect,
+            &mut self.lam,
+            &mut self.lam_qp,
+            &mut self.best_lam,
+            &mut self.saved.lam_qp,
+            &mut self.saved.defect,
+        ] {
+            refill(v, n, VecX::zeros());
+        }
+        for v in [&mut self.dx, &mut self.saved.dx] {
+            refill(v, n + 1, VecX::zeros());
+        }
+        for v in [&mut self.du, &mut self.saved.du] {
+            refill(v, n, VecU::zeros());
+        }
+        self.barrier_cache = None;
+        self.trial_barrier = None;
+        self.theta_cache = None;
+        self.trial_theta = None;
+        self.hess_N = MatX::zeros();
+        refill(&mut self.kkt, n, KktStage::zeros());
+        self.H_N = MatX::zeros();
+        self.q_N = VecX::zeros();
+        self.riccati.reset(n);
+        self.reg_weights = {
+            let (wx, wu) = problem.regularization_weights();
+            std::array::from_fn(|i| if i < NX { wx[i] } else { wu[i - NX] })
+        };
+    }
+
     wide_twin! {
         /// Dual infeasibility, constraint violation and complementarity at μ (unscaled ∞-norms) with
         /// IPOPT's scaling factors.
@@ -1546,6 +1600,63 @@ mod tests {
             assert_eq!(wide.x, portable.x);
             assert_eq!(wide.lambda, portable.lambda);
         }
+    }
+
+    /// A workspace reused from the thread's pool, after solves of other horizons and constraint
+    /// counts, gives the same solve bit for bit as a new one.
+    #[test]
+    fn a_pooled_workspace_solves_like_a_new_one() {
+        let half_pi = std::f64::consts::FRAC_PI_2;
+        let example1 = ProblemSpec {
+            start: Pose {
+                x: 7.0,
+                y: 1.0,
+                heading: half_pi,
+            },
+            goal: Pose {
+                x: -7.0,
+                y: -1.0,
+                heading: -half_pi,
+            },
+            ..ProblemSpec::default()
+        };
+        let longer = ProblemSpec {
+            steps: 55,
+            obstacles: vec![crate::problem::Obstacle {
+                x: 0.0,
+                y: 0.0,
+                radius: 1.0,
+            }],
+            ..example1.clone()
+        };
+        let shorter = ProblemSpec {
+            steps: 20,
+            time_weight: 0.0,
+            ..example1.clone()
+        };
+        let solve = |spec: &ProblemSpec| {
+            let problem = Problem::new(spec.clone()).unwrap();
+            let guess = crate::guess::default_guess(&problem);
+            Solver::new(&problem, Settings::default())
+                .unwrap()
+                .solve(&guess)
+        };
+        super::NO_POOL.with(|p| p.set(true));
+        let fresh = solve(&example1);
+        super::NO_POOL.with(|p| p.set(false));
+        // Each solve of Example 1 takes the workspace the solve before it left in the pool: a
+        // longer horizon with obstacle constraints, a shorter one, then Example 1's own.
+        for prior in [&longer, &shorter, &example1] {
+            let _ = solve(prior);
+            let again = solve(&example1);
+            assert_eq!(again.status, fresh.status);
+            assert_eq!(again.iterations, fresh.iterations);
+            assert_eq!(again.objective.to_bits(), fresh.objective.to_bits());
+            assert_eq!(again.u, fresh.u);
+            assert_eq!(again.x, fresh.x);
+            assert_eq!(again.lambda, fresh.lambda);
+        }
+        assert!(super::POOL.with(|p| !p.borrow().is_empty()));
     }
 
     /// −μ Σ ln(gap), one logarithm per gap.

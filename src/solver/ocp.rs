@@ -58,25 +58,50 @@ pub struct StageEval {
 impl StageEval {
     /// A zeroed evaluation with room for `m` stage constraints.
     pub fn new(m: usize) -> Self {
-        Self {
+        let mut e = Self {
             f: VecX::zeros(),
             jf: JacF::zeros(),
             cost: 0.0,
             grad: VecZ::zeros(),
-            g: vec![0.0; m],
-            jg: vec![VecZ::zeros(); m],
+            g: Vec::new(),
+            jg: Vec::new(),
             aux: [0.0; 2],
-        }
+        };
+        e.reset(m);
+        e
+    }
+
+    /// Makes this the same as [`StageEval::new`]`(m)`, keeping the allocations.
+    pub fn reset(&mut self, m: usize) {
+        self.f = VecX::zeros();
+        self.jf = JacF::zeros();
+        self.cost = 0.0;
+        self.grad = VecZ::zeros();
+        self.g.clear();
+        self.g.resize(m, 0.0);
+        self.jg.clear();
+        self.jg.resize(m, VecZ::zeros());
+        self.aux = [0.0; 2];
     }
 }
 
 /// Terminal constraint values and Jacobian rows (over x_N).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct TerminalEval {
     /// g_N(x_N).
     pub g: Vec<f64>,
     /// Rows of ∂g_N/∂x.
     pub jg: Vec<VecX>,
+}
+
+impl TerminalEval {
+    /// Zeroed values and rows for `m` terminal constraints, keeping the allocations.
+    pub fn reset(&mut self, m: usize) {
+        self.g.clear();
+        self.g.resize(m, 0.0);
+        self.jg.clear();
+        self.jg.resize(m, VecX::zeros());
+    }
 }
 
 /// A stage-structured NLP (see the module header).

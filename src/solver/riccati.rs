@@ -132,7 +132,7 @@ impl Chol3 {
 }
 
 /// Workspace of the recursion for a horizon N, allocated once.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct Riccati {
     P: Vec<Sym>,
     p: Vec<[f64; NX]>,
@@ -149,15 +149,20 @@ pub struct Riccati {
 impl Riccati {
     /// Workspace for horizon `n`.
     pub fn new(n: usize) -> Self {
-        Self {
-            P: vec![[[0.0; NX]; NX]; n + 1],
-            p: vec![[0.0; NX]; n + 1],
-            Y: vec![[[0.0; NX]; NU]; n],
-            K: vec![[[0.0; NX]; NU]; n],
-            kk: vec![[0.0; NU]; n],
-            chol: vec![Chol3::default(); n],
-            ready: false,
-        }
+        let mut r = Self::default();
+        r.reset(n);
+        r
+    }
+
+    /// Makes this the same as [`Riccati::new`]`(n)`, keeping the allocations.
+    pub fn reset(&mut self, n: usize) {
+        refill(&mut self.P, n + 1, [[0.0; NX]; NX]);
+        refill(&mut self.p, n + 1, [0.0; NX]);
+        refill(&mut self.Y, n, [[0.0; NX]; NU]);
+        refill(&mut self.K, n, [[0.0; NX]; NU]);
+        refill(&mut self.kk, n, [0.0; NU]);
+        refill(&mut self.chol, n, Chol3::default());
+        self.ready = false;
     }
 
     wide_twin! {
@@ -346,6 +351,12 @@ pub type Weights = [f64; NZ];
 
 /// δ on every variable alike.
 pub const UNIFORM: Weights = [1.0; NZ];
+
+/// `v` as `len` copies of `value`, reusing its allocation (grown if too small).
+pub(crate) fn refill<T: Clone>(v: &mut Vec<T>, len: usize, value: T) {
+    v.clear();
+    v.resize(len, value);
+}
 
 #[inline(always)]
 fn axpy(y: &mut Row, a: f64, x: &Row) {
