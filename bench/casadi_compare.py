@@ -9,7 +9,9 @@ Hessian, tolerance 1e-9, objective scaled by 1/max(alpha, beta) as wheelopt does
 Each CasADi solver runs from six initial guesses (straight line between the poses, wheel speeds 0 or
 ±0.1 rad/s, uniform periods of 0.3, 0.5 or 0.8 s); the median wall time (CasADi's t_wall_total) over
 the converged starts is reported, with their median iterations and best objective. wheelopt is
-measured by `wheelopt bench` twice: one start from its default guess, and the default multi-start.
+measured by `wheelopt bench` (one start from its default guess, and the default multi-start) right
+before and right after each case's CasADi solves, and the mean of the two medians is reported, so
+that both sides of a ratio come from the same minutes.
 
     python3 -m venv /tmp/cas && /tmp/cas/bin/pip install casadi numpy
     cargo build --release
@@ -186,7 +188,14 @@ def main():
         out = subprocess.check_output(
             [args.wheelopt, "bench", "--json", "--repeat", "21", "--starts", str(starts)])
         return {r["case"]: r for r in json.loads(out)}
-    one, ours = bench(1), bench(0)
+    def around(name, work):
+        # This VM's speed drifts within minutes: wheelopt is benchmarked right before and right
+        # after each case's CasADi solves, and the mean of the two medians is reported.
+        before = (bench(1)[name], bench(0)[name])
+        result = work()
+        after = (bench(1)[name], bench(0)[name])
+        mean = lambda a, b: {**a, "median_ms": (a["median_ms"] + b["median_ms"]) / 2}
+        return mean(before[0], after[0]), mean(before[1], after[1]), result
     print("wheelopt: 1 = one start from the default guess (one thread); "
           "default = the default multi-start (4 starts + polishing, all cores)")
     print(f"{'case':<14} {'1: ms':>7} {'it':>4} {'z':>9} | {'default: ms':>11} {'z':>9} | "
@@ -194,9 +203,8 @@ def main():
           f"{'FATROP/1':>8} {'FATROP/default':>14}")
     for name, file in CASES:
         spec = spec_of(json.loads((ROOT / "examples" / file).read_text()))
-        ip = run_casadi(spec, "ipopt", args.repeat)
-        fa = run_casadi(spec, "fatrop", args.repeat)
-        o, d = one[name], ours[name]
+        o, d, (ip, fa) = around(name, lambda: (
+            run_casadi(spec, "ipopt", args.repeat), run_casadi(spec, "fatrop", args.repeat)))
         print(f"{name:<14} {o['median_ms']:>7.2f} {o['iterations']:>4} {o['objective']:>9.3f} | "
               f"{d['median_ms']:>11.2f} {d['objective']:>9.3f} | "
               f"{ip['ms']:>9.2f} {ip['iters']:>4} {ip['obj']:>9.3f} | "
