@@ -288,7 +288,8 @@ fn push_inside_by(v: f64, lo: f64, hi: f64, push: f64) -> f64 {
 /// solve then allocates nothing. A reused workspace is reset to exactly what a new one holds, so
 /// results do not depend on it.
 const POOL_SIZE: usize = 4;
-/// Horizons above this are not kept (a workspace grows by about 3.5 kB per step).
+/// Horizons above this are not kept: a workspace takes about 4.5 kB per step without obstacles
+/// (more with them), so a thread keeps at most a few MB.
 const POOL_MAX_STEPS: usize = 400;
 
 thread_local! {
