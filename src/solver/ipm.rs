@@ -288,9 +288,11 @@ fn push_inside_by(v: f64, lo: f64, hi: f64, push: f64) -> f64 {
 /// solve then allocates nothing. A reused workspace is reset to exactly what a new one holds, so
 /// results do not depend on it.
 const POOL_SIZE: usize = 4;
-/// Horizons above this are not kept: a workspace takes about 4.5 kB per step without obstacles
-/// (more with them), so a thread keeps at most a few MB.
+/// Workspaces for longer horizons or more constraints are not kept. A workspace takes about
+/// 4.5 kB per step and 0.3 kB per constraint (obstacle checks included), so each kept one is below
+/// 3 MB; an N = 400 horizon with 32 obstacles checked 10 times a step would take about 43 MB.
 const POOL_MAX_STEPS: usize = 400;
+const POOL_MAX_CONSTRAINTS: usize = 4000;
 
 thread_local! {
     static POOL: std::cell::RefCell<Vec<Workspace>> = const { std::cell::RefCell::new(Vec::new()) };
@@ -313,7 +315,7 @@ fn pooled() -> Workspace {
 impl<P: Ocp> Drop for Solver<'_, P> {
     fn drop(&mut self) {
         let ws = std::mem::take(&mut self.ws);
-        if ws.n <= POOL_MAX_STEPS {
+        if ws.n <= POOL_MAX_STEPS && ws.s.len() <= POOL_MAX_CONSTRAINTS {
             // During thread teardown the pool may be gone already: the workspace is then freed.
             let _ = POOL.try_with(|p| {
                 let mut p = p.borrow_mut();
