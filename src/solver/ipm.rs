@@ -289,8 +289,8 @@ fn push_inside_by(v: f64, lo: f64, hi: f64, push: f64) -> f64 {
 /// results do not depend on it.
 const POOL_SIZE: usize = 4;
 /// Workspaces for longer horizons or more constraints are not kept. A workspace takes about
-/// 4.5 kB per step and 0.3 kB per constraint (obstacle checks included), so each kept one is below
-/// 3 MB; an N = 400 horizon with 32 obstacles checked 10 times a step would take about 43 MB.
+/// 5 kB per step and 0.31 kB per constraint (each obstacle is checked 10 times a step), so each
+/// kept one is below 3.3 MB; the largest problems the validation admits would take about 22 MB.
 const POOL_MAX_STEPS: usize = 400;
 const POOL_MAX_CONSTRAINTS: usize = 4000;
 
