@@ -15,9 +15,9 @@
 #![allow(non_snake_case)]
 
 use super::ocp::{NU, NX, NZ, Ocp, StageEval, TerminalEval, VecU, VecX, VecZ};
-use super::riccati::{KktStage, Riccati, UNIFORM, Weights, refill};
+use super::riccati::{KktStage, Riccati, UNIFORM, Weights};
 use super::wide::wide_twin;
-use super::{Settings, Status};
+use super::{Settings, Status, refill};
 use nalgebra::SMatrix;
 use std::time::{Duration, Instant};
 

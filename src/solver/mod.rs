@@ -6,7 +6,8 @@
 //! IPOPT's filter line search with fraction-to-the-boundary rules and a second-order correction;
 //! inertia is corrected by adding δ (times the problem's per-variable
 //! [`ocp::Ocp::regularization_weights`]) to the Hessian's diagonal until every reduced stage
-//! Hessian is positive definite. Hot loops have AVX2 twins chosen at run time (`solver/wide.rs`).
+//! Hessian is positive definite. Hot loops have AVX2 + FMA twins chosen at run time
+//! (`solver/wide.rs`).
 //!
 //! Not converging is a [`Status`], never an error: every exit returns the best iterate found.
 
@@ -20,6 +21,13 @@ use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
 pub use ipm::{Guess, Solution, Solver};
+
+/// `v` as `len` copies of `value`, reusing its allocation (grown if too small): how the
+/// workspaces are reset for the next solve.
+pub(crate) fn refill<T: Clone>(v: &mut Vec<T>, len: usize, value: T) {
+    v.clear();
+    v.resize(len, value);
+}
 
 /// Solver settings. Every field has a documented default; [`Settings::problems`] lists the ones
 /// out of range.

@@ -77,10 +77,8 @@ impl StageEval {
         self.jf = JacF::zeros();
         self.cost = 0.0;
         self.grad = VecZ::zeros();
-        self.g.clear();
-        self.g.resize(m, 0.0);
-        self.jg.clear();
-        self.jg.resize(m, VecZ::zeros());
+        super::refill(&mut self.g, m, 0.0);
+        super::refill(&mut self.jg, m, VecZ::zeros());
         self.aux = [0.0; 2];
     }
 }
@@ -97,10 +95,8 @@ pub struct TerminalEval {
 impl TerminalEval {
     /// Zeroed values and rows for `m` terminal constraints, keeping the allocations.
     pub fn reset(&mut self, m: usize) {
-        self.g.clear();
-        self.g.resize(m, 0.0);
-        self.jg.clear();
-        self.jg.resize(m, VecX::zeros());
+        super::refill(&mut self.g, m, 0.0);
+        super::refill(&mut self.jg, m, VecX::zeros());
     }
 }
 

@@ -21,6 +21,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::ocp::{HessZ, JacF, NU, NX, NZ, VecU, VecX, VecZ};
+use super::refill;
 use super::wide::wide_twin;
 use nalgebra::SMatrix;
 
@@ -351,12 +352,6 @@ pub type Weights = [f64; NZ];
 
 /// δ on every variable alike.
 pub const UNIFORM: Weights = [1.0; NZ];
-
-/// `v` as `len` copies of `value`, reusing its allocation (grown if too small).
-pub(crate) fn refill<T: Clone>(v: &mut Vec<T>, len: usize, value: T) {
-    v.clear();
-    v.resize(len, value);
-}
 
 #[inline(always)]
 fn axpy(y: &mut Row, a: f64, x: &Row) {

@@ -6,9 +6,10 @@
 //! operations in the same order, so the same results bit for bit, with the loops in wider
 //! registers. The compiler never fuses a multiply and an add by itself; the kernels ask for fused
 //! multiply-adds where they want them (`f64::mul_add`), which are exactly rounded in either build
-//! (one instruction with FMA, the C library's `fma` without). The Riccati kernels, the interior-point iteration's stage loops and the robot
-//! problem's stage evaluations use it; on Example 1 pure time with one start, the twins outside
-//! the Riccati kernels took the whole `wheelopt solve` process from 31.8M instructions to 28.7M.
+//! (one instruction with FMA, the C library's `fma` without). The Riccati kernels, the
+//! interior-point iteration's stage loops and the robot problem's stage evaluations use it; on
+//! Example 1 pure time with one start, the twins outside the Riccati kernels took the whole
+//! `wheelopt solve` process from 31.8M instructions to 28.7M (before the fused multiply-adds).
 
 /// Whether the AVX2 + FMA builds can run here (detected once; tests may turn them off for the
 /// current thread with `force_portable`).
@@ -36,7 +37,8 @@ pub(crate) fn force_portable(on: bool) {
 }
 
 /// `fn name / name_avx2 / name_impl (&self or &mut self, args) -> R { code }` defines `name`
-/// (dispatching), `name_avx2` (the AVX2 + FMA build) and `name_impl` (the code, inlined into both).
+/// (dispatching), `name_avx2` (the AVX2 + FMA build) and `name_impl` (the code, inlined into
+/// both).
 /// Attributes (docs included) go on all three.
 macro_rules! wide_twin {
     ($(#[$attr:meta])* $vis:vis fn $name:ident / $wide:ident / $body:ident
