@@ -30,8 +30,12 @@ use std::time::{Duration, Instant};
 
 /// Energy-weight factors of the polishing homotopies.
 pub const POLISH_FACTORS: [f64; 2] = [0.5, 2.0];
-/// Most polishing rounds.
-pub const POLISH_ROUNDS: usize = 2;
+/// Most polishing rounds. One: over 120 random scenarios (seed 11 of `bench/iterations.py`'s
+/// generator, default multi-start) a second round lowered 3 objectives, by at most 0.014%, and
+/// none of the paper cases', while it took 7% of all iterations (36795 against 34116) and a
+/// further two solves on the critical path whenever the first round had improved the plan.
+/// Dropping polishing altogether left 25 of those 120 objectives higher, by up to 0.44%.
+pub const POLISH_ROUNDS: usize = 1;
 
 /// Default number of starts.
 pub const DEFAULT_STARTS: usize = 4;
