@@ -37,6 +37,14 @@ pub const POLISH_FACTORS: [f64; 2] = [0.5, 2.0];
 /// Dropping polishing altogether left 25 of those 120 objectives higher, by up to 0.44%.
 pub const POLISH_ROUNDS: usize = 1;
 
+/// Tolerance of a homotopy start's first solve (the request's, where that is looser): its plan
+/// only starts the real problem's solve, which then runs to the request's tolerance. Over 120
+/// random scenarios each at seeds 11 and 23 (default multi-start) that takes 1.6% and 1.7% fewer
+/// iterations than the full tolerance (34116 → 33574, 34666 → 34069), with objective sums
+/// +0.001% and −0.006% and no objective higher by more than 0.086%; on the paper's five weighted
+/// cases the homotopy starts take 10–30 fewer iterations.
+pub const HOMOTOPY_SIDE_TOLERANCE: f64 = 1e-4;
+
 /// Default number of starts.
 pub const DEFAULT_STARTS: usize = 4;
 /// Largest number of starts a request may ask for.
@@ -176,7 +184,11 @@ fn run_start(problem: &Problem, settings: &Settings, start: &Start) -> Result<Pl
                 return plan::solve(problem, settings.clone(), None);
             };
             let t0 = Instant::now();
-            let first = plan::solve(&side, settings.clone(), None)?;
+            let loose = Settings {
+                tolerance: settings.tolerance.max(HOMOTOPY_SIDE_TOLERANCE),
+                ..settings.clone()
+            };
+            let first = plan::solve(&side, loose, None)?;
             let mut rest = settings.clone();
             rest.time_limit = rest.time_limit.saturating_sub(t0.elapsed());
             if rest.time_limit.is_zero() {
