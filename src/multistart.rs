@@ -3,10 +3,11 @@
 //!
 //! The family ([`FAMILY`]) mixes path shapes (the Hermite curve driven either way and with short or
 //! long tangents, the straight segment), timings (slow, moderate and fast rest-to-rest profiles,
-//! uniform periods) and weight homotopies (solve with the energy weight scaled, then re-solve the
-//! real problem from there). A solve with `starts = n` runs the first n members that apply (a
-//! homotopy does not apply to a pure-time or pure-energy problem, whose plan the weights' size
-//! cannot change), plus the caller's warm start if there is one.
+//! uniform periods) and weight homotopies (solve with the energy weight scaled, to the looser
+//! [`HOMOTOPY_SIDE_TOLERANCE`], then re-solve the real problem from there). A solve with
+//! `starts = n` runs the first n members that apply (a homotopy does not apply to a pure-time or
+//! pure-energy problem, whose plan the weights' size cannot change), plus the caller's warm start
+//! if there is one.
 //!
 //! With more than one start, the winner is then polished: for each factor of [`POLISH_FACTORS`],
 //! the problem with the energy weight scaled by it is solved from the winner and the real problem
