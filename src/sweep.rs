@@ -14,7 +14,6 @@
 use crate::multistart::{self, Strategy, compare, warm_from};
 use crate::plan::{self, Plan};
 use crate::problem::Problem;
-use crate::solver::ipm::NEIGHBOUR_MU_INIT;
 use crate::solver::{Settings, Status};
 use rayon::prelude::*;
 use std::cmp::Ordering;
@@ -23,6 +22,17 @@ use std::time::Instant;
 
 /// Most continuation rounds per scenario.
 pub const CONTINUATION_ROUNDS: usize = 4;
+
+/// Initial barrier parameter of a continuation re-solve from a neighbour's plan, larger than a
+/// single solve's [`NEIGHBOUR_MU_INIT`](crate::solver::ipm::NEIGHBOUR_MU_INIT): the neighbour's
+/// optimum is further from this point's than a polishing step's, and a larger μ lets the re-solve
+/// move before it tightens. Measured with callgrind over whole `wheelopt sweep` processes, against
+/// 1e-4 (2026-12-15): Example 3's grid 1128M → 1078M instructions with the objective sum
+/// 9855.130 → 9855.036; six random 5×5 sweeps (`bench/casadi_unseen.py`'s generator for start,
+/// goal, robot and N) 8259M → 7793M at seed 5 and 9454M → 7857M at seed 9, objective sums 0.008%
+/// and 0.003% lower, every status the same. 1e-3 gave 1100M and 8087M, 1e-2 1186M and 8355M,
+/// 1e-5 1292M (Example 3, seed 5).
+pub const CONTINUATION_MU_INIT: f64 = 3e-3;
 
 /// Starts per point when the request does not say: fewer than a single solve's
 /// [`multistart::DEFAULT_STARTS`], because continuation re-solves every point from its
@@ -258,11 +268,12 @@ fn solve_group(
 /// A point without an objective (α = β = 0) whose plan has converged is not re-solved: any
 /// feasible plan is optimal there. Its plan is still offered to the neighbours: over 40 random
 /// 5×5 sweeps, not offering it left 3 pure-time rows higher, by up to 0.49%. It is offered as a
-/// cold start (μ and the bound multipliers of a fresh solve) rather than warm at
-/// [`NEIGHBOUR_MU_INIT`]: on the paper's Example 3 the pure-time points' re-solve from it takes
-/// 161 iterations instead of 346; over 30 random 5×5 sweeps (three seeds) 0.5–1.1% fewer
-/// iterations, objective sums slightly lower for each seed, and as many points as before above a
-/// standalone solve of theirs.
+/// cold start (μ and the bound multipliers of a fresh solve) rather than warm like the other
+/// neighbours' plans ([`CONTINUATION_MU_INIT`]). Measured when those started at
+/// [`NEIGHBOUR_MU_INIT`](crate::solver::ipm::NEIGHBOUR_MU_INIT): on the paper's Example 3 the
+/// pure-time points' re-solve from it took 161 iterations instead of 346; over 30 random 5×5
+/// sweeps (three seeds) 0.5–1.1% fewer iterations, objective sums slightly lower for each seed,
+/// and as many points as before above a standalone solve of theirs.
 fn improve(
     r: usize,
     group: &[SweepTask],
@@ -288,7 +299,7 @@ fn improve(
             if halted() {
                 return None;
             }
-            let mut guess = warm_from(&task.problem, from, NEIGHBOUR_MU_INIT);
+            let mut guess = warm_from(&task.problem, from, CONTINUATION_MU_INIT);
             if !group[j].problem.has_objective() {
                 // A plan without an objective is only feasible, not a neighbouring optimum:
                 // its multipliers say nothing, so it starts like any initial guess (cold).
