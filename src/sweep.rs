@@ -23,11 +23,10 @@ use std::time::Instant;
 /// Most continuation rounds per scenario.
 pub const CONTINUATION_ROUNDS: usize = 4;
 
-/// Initial barrier parameter of a continuation re-solve from a neighbour's plan, larger than a
-/// single solve's [`NEIGHBOUR_MU_INIT`](crate::solver::ipm::NEIGHBOUR_MU_INIT): the neighbour's
-/// optimum is further from this point's than a polishing step's, and a larger μ lets the re-solve
-/// move before it tightens. Measured with callgrind over whole `wheelopt sweep` processes, against
-/// 1e-4 (2026-12-15): Example 3's grid 1128M → 1078M instructions with the objective sum
+/// Initial barrier parameter of a continuation re-solve from a neighbour's plan, larger than the
+/// [`NEIGHBOUR_MU_INIT`](crate::solver::ipm::NEIGHBOUR_MU_INIT) that a single solve's polishing
+/// legs keep (started at 3e-3 they took 1.9% more iterations over 120 random scenarios). Measured
+/// with callgrind over whole `wheelopt sweep` processes, against 1e-4 (2026-12-15): Example 3's grid 1128M → 1078M instructions with the objective sum
 /// 9855.130 → 9855.036; six random 5×5 sweeps (`bench/casadi_unseen.py`'s generator for start,
 /// goal, robot and N) 8259M → 7793M at seed 5 and 9454M → 7857M at seed 9, objective sums 0.008%
 /// and 0.003% lower, every status the same. 1e-3 gave 1100M and 8087M, 1e-2 1186M and 8355M,
