@@ -618,9 +618,129 @@ fn interval(c: &mut Checker, name: &str, iv: Interval, must_hold_zero: bool) -> 
     true
 }
 
+/// The Taylor step's stage evaluation in two parts, values and first derivatives, which the
+/// `wide_twin!`s below inline.
+impl Problem {
+    /// Values of the Taylor step's stage (f, cost, g's torque rows, and sin φ, cos φ into `aux`),
+    /// the part of [`Problem::eval_stage_impl`] a line-search trial point needs.
+    #[inline(always)]
+    fn taylor2_values(&self, x: &VecX, u: &VecU, out: &mut StageEval) {
+        let (r, b) = (self.robot.r(), self.robot.b());
+        let (phi, vr, vl) = (x[2], x[3], x[4]);
+        let (ur, ul, ts) = (u[0], u[1], u[2]);
+        let (sn, cs) = phi.sin_cos();
+        out.aux = [sn, cs];
+        let (diff, udiff) = (vr - vl, ur - ul);
+        let t2 = ts * ts;
+        let (a1, a2, _, _) = self.displacement(x, u);
+
+        let f = &mut out.f;
+        f[0] = x[0] + a1 * cs - a2 * sn;
+        f[1] = x[1] + a1 * sn + a2 * cs;
+        f[2] = phi + r / (2.0 * b) * ts * diff + r / (4.0 * b) * t2 * udiff;
+        f[3] = vr + ts * ur;
+        f[4] = vl + ts * ul;
+
+        // Cost ℓ = σ T_s (α (τᵀτ + E_KE) + β).
+        let (alpha, beta) = self.weights;
+        let (tau, _) = self.torque_with_grad(x, u);
+        let (ke, _, _) = self.kinetic(vr, vl);
+        let g = alpha * (tau[0] * tau[0] + tau[1] * tau[1] + ke) + beta;
+        out.cost = ts * g;
+        out.g[0] = tau[0];
+        out.g[1] = tau[1];
+    }
+
+    /// First derivatives of the Taylor step's stage (∂f/∂z, ∇ℓ, the torque rows of ∂g/∂z) at the
+    /// point whose values [`Problem::taylor2_values`] wrote into `out` (its `aux` included).
+    #[inline(always)]
+    fn taylor2_derivatives(&self, x: &VecX, u: &VecU, out: &mut StageEval) {
+        let (r, b) = (self.robot.r(), self.robot.b());
+        let (vr, vl) = (x[3], x[4]);
+        let (ur, ul, ts) = (u[0], u[1], u[2]);
+        let [sn, cs] = out.aux;
+        let (diff, udiff) = (vr - vl, ur - ul);
+        let t2 = ts * ts;
+        let (a1, a2, da1, da2) = self.displacement(x, u);
+
+        let jf = &mut out.jf;
+        jf.fill(0.0);
+        for j in 3..8 {
+            jf[(0, j)] = da1[j] * cs - da2[j] * sn;
+            jf[(1, j)] = da1[j] * sn + da2[j] * cs;
+        }
+        jf[(0, 0)] = 1.0;
+        jf[(1, 1)] = 1.0;
+        jf[(0, 2)] = -a1 * sn - a2 * cs;
+        jf[(1, 2)] = a1 * cs - a2 * sn;
+        let rb = r / (2.0 * b);
+        jf[(2, 2)] = 1.0;
+        jf[(2, 3)] = rb * ts;
+        jf[(2, 4)] = -rb * ts;
+        jf[(2, 5)] = rb / 2.0 * t2;
+        jf[(2, 6)] = -rb / 2.0 * t2;
+        jf[(2, 7)] = rb * diff + rb * ts * udiff;
+        jf[(3, 3)] = 1.0;
+        jf[(3, 5)] = ts;
+        jf[(3, 7)] = ur;
+        jf[(4, 4)] = 1.0;
+        jf[(4, 6)] = ts;
+        jf[(4, 7)] = ul;
+
+        let (alpha, beta) = self.weights;
+        let (tau, dtau) = self.torque_with_grad(x, u);
+        let (ke, dke, _) = self.kinetic(vr, vl);
+        let g = alpha * (tau[0] * tau[0] + tau[1] * tau[1] + ke) + beta;
+        let mut dg = (dtau[0] * (2.0 * alpha * tau[0])) + (dtau[1] * (2.0 * alpha * tau[1]));
+        dg[3] += alpha * dke[0];
+        dg[4] += alpha * dke[1];
+        out.grad = dg * ts;
+        out.grad[7] = g;
+        out.jg[0] = dtau[0];
+        out.jg[1] = dtau[1];
+    }
+
+    /// Whether a stage's evaluation has more than the Taylor step's torque rows: RK4 dynamics or
+    /// obstacle checkpoints.
+    fn beyond_taylor2(&self) -> bool {
+        self.spec.discretization != Discretization::Taylor2 || !self.spec.obstacles.is_empty()
+    }
+}
+
 /// The stage evaluations behind [`Ocp::eval_stage`] and [`Ocp::stage_hessian`], as
 /// `wide_twin!`s (AVX2 builds where the CPU has it, the same values bit for bit).
 impl Problem {
+    wide_twin! {
+        /// [`Ocp::eval_stage_values`]: the values alone for the Taylor step without obstacles,
+        /// otherwise the whole evaluation.
+        fn eval_values_dispatch / eval_values_avx2 / eval_values_impl (
+            &self,
+            k: usize,
+            x: &VecX,
+            u: &VecU,
+            out: &mut StageEval,
+        ) -> bool {
+            if self.beyond_taylor2() {
+                self.eval_stage_impl(k, x, u, out);
+                return true;
+            }
+            self.taylor2_values(x, u, out);
+            false
+        }
+    }
+
+    wide_twin! {
+        /// [`Ocp::eval_stage_derivatives`] after values-only [`Problem::eval_values_impl`].
+        fn eval_derivatives_dispatch / eval_derivatives_avx2 / eval_derivatives_impl (
+            &self,
+            x: &VecX,
+            u: &VecU,
+            out: &mut StageEval,
+        ) {
+            self.taylor2_derivatives(x, u, out);
+        }
+    }
+
     wide_twin! {
         fn eval_stage_dispatch / eval_stage_avx2 / eval_stage_impl (
             &self,
@@ -629,63 +749,10 @@ impl Problem {
             u: &VecU,
             out: &mut StageEval,
         ) {
-            let (r, b) = (self.robot.r(), self.robot.b());
-            let (phi, vr, vl) = (x[2], x[3], x[4]);
-            let (ur, ul, ts) = (u[0], u[1], u[2]);
-            let (sn, cs) = phi.sin_cos();
-            out.aux = [sn, cs];
-            let (diff, udiff) = (vr - vl, ur - ul);
-            let t2 = ts * ts;
-            let (a1, a2, da1, da2) = self.displacement(x, u);
-
+            self.taylor2_values(x, u, out);
+            self.taylor2_derivatives(x, u, out);
             let f = &mut out.f;
-            f[0] = x[0] + a1 * cs - a2 * sn;
-            f[1] = x[1] + a1 * sn + a2 * cs;
-            f[2] = phi + r / (2.0 * b) * ts * diff + r / (4.0 * b) * t2 * udiff;
-            f[3] = vr + ts * ur;
-            f[4] = vl + ts * ul;
-
             let jf = &mut out.jf;
-            jf.fill(0.0);
-            for j in 3..8 {
-                jf[(0, j)] = da1[j] * cs - da2[j] * sn;
-                jf[(1, j)] = da1[j] * sn + da2[j] * cs;
-            }
-            jf[(0, 0)] = 1.0;
-            jf[(1, 1)] = 1.0;
-            jf[(0, 2)] = -a1 * sn - a2 * cs;
-            jf[(1, 2)] = a1 * cs - a2 * sn;
-            let rb = r / (2.0 * b);
-            jf[(2, 2)] = 1.0;
-            jf[(2, 3)] = rb * ts;
-            jf[(2, 4)] = -rb * ts;
-            jf[(2, 5)] = rb / 2.0 * t2;
-            jf[(2, 6)] = -rb / 2.0 * t2;
-            jf[(2, 7)] = rb * diff + rb * ts * udiff;
-            jf[(3, 3)] = 1.0;
-            jf[(3, 5)] = ts;
-            jf[(3, 7)] = ur;
-            jf[(4, 4)] = 1.0;
-            jf[(4, 6)] = ts;
-            jf[(4, 7)] = ul;
-
-            // Cost ℓ = σ T_s (α (τᵀτ + E_KE) + β).
-            let (alpha, beta) = self.weights;
-            let (tau, dtau) = self.torque_with_grad(x, u);
-            let (ke, dke, _) = self.kinetic(vr, vl);
-            let g = alpha * (tau[0] * tau[0] + tau[1] * tau[1] + ke) + beta;
-            let mut dg = (dtau[0] * (2.0 * alpha * tau[0])) + (dtau[1] * (2.0 * alpha * tau[1]));
-            dg[3] += alpha * dke[0];
-            dg[4] += alpha * dke[1];
-            out.cost = ts * g;
-            out.grad = dg * ts;
-            out.grad[7] = g;
-
-            out.g[0] = tau[0];
-            out.g[1] = tau[1];
-            out.jg[0] = dtau[0];
-            out.jg[1] = dtau[1];
-
             let rk4 = self.spec.discretization != Discretization::Taylor2;
             let obstacles = !self.spec.obstacles.is_empty();
             if !(rk4 || obstacles) {
@@ -951,6 +1018,14 @@ impl Ocp for Problem {
 
     fn eval_stage(&self, k: usize, x: &VecX, u: &VecU, out: &mut StageEval) {
         self.eval_stage_dispatch(k, x, u, out)
+    }
+
+    fn eval_stage_values(&self, k: usize, x: &VecX, u: &VecU, out: &mut StageEval) -> bool {
+        self.eval_values_dispatch(k, x, u, out)
+    }
+
+    fn eval_stage_derivatives(&self, _k: usize, x: &VecX, u: &VecU, out: &mut StageEval) {
+        self.eval_derivatives_dispatch(x, u, out)
     }
 
     fn eval_terminal(&self, x: &VecX, out: &mut TerminalEval) {

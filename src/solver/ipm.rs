@@ -203,6 +203,10 @@ struct Workspace {
     term: TerminalEval,
     evals_trial: Vec<StageEval>,
     term_trial: TerminalEval,
+    // Whether `evals_trial` holds values only (`Ocp::eval_stage_values`), and `evals` after
+    // `accept` until `complete_derivatives`.
+    trial_partial: bool,
+    evals_partial: bool,
     hess_N: MatX,
     kkt: Vec<KktStage>,
     H_N: MatX,
@@ -400,6 +404,7 @@ impl<'a, P: Ocp> Solver<'a, P> {
             ws.zu[i] = z_init(ws.wu[i] - ws.w[i]);
         }
         evaluate(problem, &ws.w, &ws.x0, &mut ws.evals, &mut ws.term);
+        ws.evals_partial = false;
         for k in 0..=n {
             for j in ws.goff[k]..ws.goff[k + 1] {
                 let g = constraint_value(&ws.evals, &ws.term, &ws.goff, k, j);
@@ -619,6 +624,7 @@ impl<'a, P: Ocp> Solver<'a, P> {
                     ws.trial(problem, alpha);
                     if failed_searches >= 10 {
                         ws.accept(alpha, alpha_d, mu);
+                        ws.complete_derivatives(problem);
                         iterations += 1;
                         let metrics = ws.residuals(0.0);
                         best.offer(&metrics, ws);
@@ -632,6 +638,7 @@ impl<'a, P: Ocp> Solver<'a, P> {
                 }
             }
             ws.accept(alpha, alpha_d, mu);
+            ws.complete_derivatives(problem);
             iterations += 1;
             if alpha < alpha_p * 0.5_f64.powi(SHORT_STEP_CUTS) {
                 delta_floor = (SHORT_STEP_DELTA_GROWTH * delta).max(SHORT_STEP_DELTA_MIN);
@@ -660,6 +667,7 @@ impl<'a, P: Ocp> Solver<'a, P> {
                 ws.s.copy_from_slice(&ws.best_s);
                 ws.lam.copy_from_slice(&ws.best_lam);
                 evaluate(problem, &ws.w, &ws.x0, &mut ws.evals, &mut ws.term);
+                ws.evals_partial = false;
                 ws.barrier_cache = None;
                 ws.theta_cache = None;
             }
@@ -815,6 +823,8 @@ impl Workspace {
         }
         self.term.reset(mt);
         self.term_trial.reset(mt);
+        self.trial_partial = false;
+        self.evals_partial = false;
         for v in [
             &mut self.w,
             &mut self.bgrad_w,
@@ -1308,13 +1318,27 @@ impl Workspace {
         for j in 0..self.s.len() {
             self.s_trial[j] = self.s[j] + alpha * self.ds[j];
         }
-        evaluate(
-            problem,
-            &self.w_trial,
-            &self.x0,
-            &mut self.evals_trial,
-            &mut self.term_trial,
-        );
+        // Values only: most trial points are rejected, and an accepted one gets its derivatives
+        // in `complete_derivatives`.
+        let mut partial = false;
+        for (k, e) in self.evals_trial.iter_mut().enumerate() {
+            let (x, u) = (state(&self.w_trial, &self.x0, k), control(&self.w_trial, k));
+            partial |= !problem.eval_stage_values(k, &x, &u, e);
+        }
+        self.trial_partial = partial;
+        problem.eval_terminal(&state(&self.w_trial, &self.x0, self.n), &mut self.term_trial);
+    }
+
+    /// The first derivatives at the point `accept` moved to, where its trial evaluation left them
+    /// out.
+    fn complete_derivatives<P: Ocp>(&mut self, problem: &P) {
+        if !std::mem::take(&mut self.evals_partial) {
+            return;
+        }
+        for (k, e) in self.evals.iter_mut().enumerate() {
+            let (x, u) = (state(&self.w, &self.x0, k), control(&self.w, k));
+            problem.eval_stage_derivatives(k, &x, &u, e);
+        }
     }
 
     wide_twin! {
@@ -1434,6 +1458,7 @@ impl Workspace {
             std::mem::swap(&mut self.s, &mut self.s_trial);
             std::mem::swap(&mut self.evals, &mut self.evals_trial);
             std::mem::swap(&mut self.term, &mut self.term_trial);
+            std::mem::swap(&mut self.evals_partial, &mut self.trial_partial);
             for k in 0..self.n {
                 let step = (self.lam_qp[k] - self.lam[k]) * alpha;
                 self.lam[k] += step;

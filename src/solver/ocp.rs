@@ -125,6 +125,19 @@ pub trait Ocp {
     }
     /// Values and first derivatives of stage k.
     fn eval_stage(&self, k: usize, x: &VecX, u: &VecU, out: &mut StageEval);
+    /// The values of stage k alone (f_k, ℓ_k, g_k and `aux`), for the line search's trial points,
+    /// most of which are rejected. Returns whether `out` got the first derivatives too; when it
+    /// did not, [`Ocp::eval_stage_derivatives`] completes it if the point is accepted. The two
+    /// together must give what [`Ocp::eval_stage`] gives. Default: the whole evaluation.
+    fn eval_stage_values(&self, k: usize, x: &VecX, u: &VecU, out: &mut StageEval) -> bool {
+        self.eval_stage(k, x, u, out);
+        true
+    }
+    /// The first derivatives of stage k at the point whose values [`Ocp::eval_stage_values`]
+    /// wrote into `out` (and returned `false`). Default: the whole evaluation.
+    fn eval_stage_derivatives(&self, k: usize, x: &VecX, u: &VecU, out: &mut StageEval) {
+        self.eval_stage(k, x, u, out);
+    }
     /// Terminal constraint values and Jacobian.
     fn eval_terminal(&self, x: &VecX, out: &mut TerminalEval);
     /// Hessian over z of σ ℓ_k + λᵀ f_k + yᵀ g_k (the stage's part of the Lagrangian), at the
