@@ -721,7 +721,8 @@ impl Problem {
             out: &mut StageEval,
         ) -> bool {
             if self.beyond_taylor2() {
-                self.eval_stage_impl(k, x, u, out);
+                // Called, not inlined: this twin stays small for the common case.
+                self.eval_stage_dispatch(k, x, u, out);
                 return true;
             }
             self.taylor2_values(x, u, out);
