@@ -1158,6 +1158,49 @@ mod tests {
         );
     }
 
+    /// Bits of everything a stage evaluation holds, for exact comparisons.
+    fn eval_bits(e: &StageEval) -> Vec<u64> {
+        let mut v: Vec<u64> = e.f.iter().chain(e.jf.iter()).map(|x| x.to_bits()).collect();
+        v.extend(e.grad.iter().chain(&e.g).chain(&e.aux).map(|x| x.to_bits()));
+        v.extend(e.jg.iter().flat_map(|r| r.iter()).map(|x| x.to_bits()));
+        v.push(e.cost.to_bits());
+        v
+    }
+
+    #[test]
+    fn values_then_derivatives_give_the_whole_evaluation_bit_for_bit() {
+        let mut seed = 5;
+        let mut split_seen = false;
+        for p in problems() {
+            for _ in 0..20 {
+                let (x, u) = random_point(&mut seed);
+                let m = p.stage_constraint_count(K);
+                let mut whole = StageEval::new(m);
+                p.eval_stage(K, &x, &u, &mut whole);
+                // Start from another point's evaluation, as a reused trial buffer does.
+                let (x2, u2) = random_point(&mut seed);
+                let mut parts = StageEval::new(m);
+                p.eval_stage(K, &x2, &u2, &mut parts);
+                let complete = p.eval_stage_values(K, &x, &u, &mut parts);
+                assert_eq!(complete, p.beyond_taylor2());
+                assert_eq!(parts.f, whole.f);
+                assert_eq!(parts.cost.to_bits(), whole.cost.to_bits());
+                assert_eq!(parts.g, whole.g);
+                if !complete {
+                    split_seen = true;
+                    assert_ne!(
+                        eval_bits(&parts),
+                        eval_bits(&whole),
+                        "derivatives left stale"
+                    );
+                    p.eval_stage_derivatives(K, &x, &u, &mut parts);
+                }
+                assert_eq!(eval_bits(&parts), eval_bits(&whole));
+            }
+        }
+        assert!(split_seen);
+    }
+
     #[test]
     fn first_derivatives_match_central_differences() {
         let mut seed = 11;

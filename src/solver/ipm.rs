@@ -1326,7 +1326,10 @@ impl Workspace {
             partial |= !problem.eval_stage_values(k, &x, &u, e);
         }
         self.trial_partial = partial;
-        problem.eval_terminal(&state(&self.w_trial, &self.x0, self.n), &mut self.term_trial);
+        problem.eval_terminal(
+            &state(&self.w_trial, &self.x0, self.n),
+            &mut self.term_trial,
+        );
     }
 
     /// The first derivatives at the point `accept` moved to, where its trial evaluation left them
