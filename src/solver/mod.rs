@@ -6,8 +6,9 @@
 //! IPOPT's filter line search with fraction-to-the-boundary rules and a second-order correction;
 //! inertia is corrected by adding δ (times the problem's per-variable
 //! [`ocp::Ocp::regularization_weights`]) to the Hessian's diagonal until every reduced stage
-//! Hessian is positive definite. Hot loops have AVX2 + FMA twins chosen at run time
-//! (`solver/wide.rs`).
+//! Hessian is positive definite. The line search's trial points get their values alone
+//! ([`ocp::Ocp::eval_stage_values`]); only the accepted one gets its derivatives. Hot loops have
+//! AVX2 + FMA twins chosen at run time (`solver/wide.rs`).
 //!
 //! Not converging is a [`Status`], never an error: every exit returns the best iterate found.
 
