@@ -1318,8 +1318,8 @@ impl Workspace {
         for j in 0..self.s.len() {
             self.s_trial[j] = self.s[j] + alpha * self.ds[j];
         }
-        // Values only: most trial points are rejected, and an accepted one gets its derivatives
-        // in `complete_derivatives`.
+        // Values only: many trial points are rejected (a third on the paper's cases), and an
+        // accepted one gets its derivatives in `complete_derivatives`.
         let mut partial = false;
         for (k, e) in self.evals_trial.iter_mut().enumerate() {
             let (x, u) = (state(&self.w_trial, &self.x0, k), control(&self.w_trial, k));

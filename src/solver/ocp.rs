@@ -126,7 +126,7 @@ pub trait Ocp {
     /// Values and first derivatives of stage k.
     fn eval_stage(&self, k: usize, x: &VecX, u: &VecU, out: &mut StageEval);
     /// The values of stage k alone (f_k, ℓ_k, g_k and `aux`), for the line search's trial points,
-    /// most of which are rejected. Returns whether `out` got the first derivatives too; when it
+    /// of which a third are rejected on the paper's cases. Returns whether `out` got the first derivatives too; when it
     /// did not, [`Ocp::eval_stage_derivatives`] completes it if the point is accepted. The two
     /// together must give what [`Ocp::eval_stage`] gives. Default: the whole evaluation.
     fn eval_stage_values(&self, k: usize, x: &VecX, u: &VecU, out: &mut StageEval) -> bool {
