@@ -752,13 +752,15 @@ impl Problem {
         ) {
             self.taylor2_values(x, u, out);
             self.taylor2_derivatives(x, u, out);
+            // The same test as the values-only twin's: there the split is taken exactly when
+            // nothing below runs.
+            if !self.beyond_taylor2() {
+                return;
+            }
             let f = &mut out.f;
             let jf = &mut out.jf;
             let rk4 = self.spec.discretization != Discretization::Taylor2;
             let obstacles = !self.spec.obstacles.is_empty();
-            if !(rk4 || obstacles) {
-                return;
-            }
             // RK4: duals of the position change, at the checkpoints too.
             let mut dual_store;
             let duals: &[[Dual; 2]] = if rk4 {
