@@ -27,6 +27,7 @@ use crate::solver::ipm::{NEIGHBOUR_MU_INIT, SettingsError};
 use crate::solver::{Guess, Settings, Status};
 use rayon::prelude::*;
 use std::cmp::Ordering;
+use std::sync::atomic::{AtomicU64, Ordering as AtomicOrdering};
 use std::time::{Duration, Instant};
 
 /// Energy-weight factors of the polishing homotopies.
@@ -172,6 +173,43 @@ fn remaining(settings: &Settings, started: Instant) -> Option<Settings> {
         time_limit: left,
         ..settings.clone()
     })
+}
+
+/// The least wall time per iteration (its setup counted as one more) that the solves of one
+/// multi-start have taken so far. A solve is not begun with less time left than that: it could
+/// not finish an iteration, and its setup would only delay the answer past the deadline.
+struct Pace(AtomicU64);
+
+impl Pace {
+    fn new() -> Self {
+        Self(AtomicU64::new(u64::MAX))
+    }
+
+    /// [`remaining`], or `None` when less time is left than one iteration at this pace.
+    fn remaining(&self, settings: &Settings, started: Instant) -> Option<Settings> {
+        let s = remaining(settings, started)?;
+        let pace = self.0.load(AtomicOrdering::Relaxed);
+        (pace == u64::MAX || s.time_limit.as_nanos() >= u128::from(pace)).then_some(s)
+    }
+
+    /// Runs `work` and records its pace from the iterations of the plan it returns.
+    fn measure(&self, work: impl FnOnce() -> Option<Plan>) -> Option<Plan> {
+        let t0 = Instant::now();
+        let plan = work();
+        if let Some(p) = &plan {
+            self.record(t0, p);
+        }
+        plan
+    }
+
+    /// Records the pace of `plan`, begun at `t0`.
+    fn record(&self, t0: Instant, plan: &Plan) {
+        let per = t0.elapsed().as_nanos() / (plan.solver.iterations as u128 + 1);
+        self.0.fetch_min(
+            u64::try_from(per).unwrap_or(u64::MAX),
+            AtomicOrdering::Relaxed,
+        );
+    }
 }
 
 fn run_start(problem: &Problem, settings: &Settings, start: &Start) -> Result<Plan, SettingsError> {
@@ -330,19 +368,23 @@ fn solve_fixed(
         .filter(|s| s.applies(problem))
         .take(strategy.family_count())
         .collect();
+    let pace = Pace::new();
     let mut names: Vec<String> = Vec::new();
     let mut results: Vec<Option<Plan>> = Vec::new();
     if let Some(w) = &strategy.warm {
         names.push("warm".into());
-        results.push(Some(plan::solve(problem, settings.clone(), Some(w))?));
+        let t0 = Instant::now();
+        let p = plan::solve(problem, settings.clone(), Some(w))?;
+        pace.record(t0, &p);
+        results.push(Some(p));
     }
     names.extend(family.iter().map(Start::name));
     let family_results: Vec<Option<Plan>> = if problem.has_objective() {
         family
             .par_iter()
             .map(|start| {
-                let s = remaining(settings, started)?;
-                run_start(problem, &s, start).ok()
+                let s = pace.remaining(settings, started)?;
+                pace.measure(|| run_start(problem, &s, start).ok())
             })
             .collect()
     } else {
@@ -357,7 +399,9 @@ fn solve_fixed(
             if done {
                 break;
             }
-            let p = remaining(settings, started).and_then(|s| run_start(problem, &s, start).ok());
+            let p = pace
+                .remaining(settings, started)
+                .and_then(|s| pace.measure(|| run_start(problem, &s, start).ok()));
             done = p
                 .as_ref()
                 .is_some_and(|p| plan::converged(problem, p.status));
@@ -400,8 +444,8 @@ fn solve_fixed(
             let tries: Vec<Option<Plan>> = POLISH_FACTORS
                 .par_iter()
                 .map(|&f| {
-                    let s = remaining(settings, started)?;
-                    polish(problem, &s, &plan, f)
+                    let s = pace.remaining(settings, started)?;
+                    pace.measure(|| polish(problem, &s, &plan, f))
                 })
                 .collect();
             let mut improved = false;
@@ -426,4 +470,49 @@ fn solve_fixed(
     plan.solver.starts = report;
     // Fidelity for the winner only (each start's plan skips it).
     Ok(plan::with_fidelity(problem, plan))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::problem::ProblemSpec;
+
+    #[test]
+    fn no_solve_begins_with_less_time_left_than_an_iteration_at_the_pace_so_far() {
+        let within = |limit: Duration| Settings {
+            time_limit: limit,
+            ..Settings::default()
+        };
+        let pace = Pace::new();
+        let started = Instant::now();
+        assert!(
+            pace.remaining(&within(Duration::from_millis(1)), started)
+                .is_some(),
+            "with nothing measured, any time left will do"
+        );
+        // A plan of 9 iterations that took at least 20 ms: at least 2 ms per iteration.
+        let problem = Problem::new(ProblemSpec::default()).unwrap();
+        let mut p = plan::of_default_guess(&problem, Status::TimeLimit);
+        p.solver.iterations = 9;
+        let t0 = Instant::now();
+        std::thread::sleep(Duration::from_millis(20));
+        pace.record(t0, &p);
+        assert!(pace.0.load(AtomicOrdering::Relaxed) >= 2_000_000);
+        let started = Instant::now();
+        assert!(
+            pace.remaining(&within(Duration::from_millis(1)), started)
+                .is_none()
+        );
+        let s = pace.remaining(&within(Duration::from_secs(3600)), started);
+        assert!(s.is_some_and(|s| s.time_limit > Duration::from_secs(3599)));
+        // A faster solve lowers the pace; a slower one leaves it.
+        let before = pace.0.load(AtomicOrdering::Relaxed);
+        pace.record(Instant::now(), &p);
+        let fast = pace.0.load(AtomicOrdering::Relaxed);
+        assert!(fast < before);
+        let t0 = Instant::now();
+        std::thread::sleep(Duration::from_millis(5));
+        pace.record(t0, &p);
+        assert_eq!(pace.0.load(AtomicOrdering::Relaxed), fast);
+    }
 }

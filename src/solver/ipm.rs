@@ -289,14 +289,16 @@ fn push_inside_by(v: f64, lo: f64, hi: f64, push: f64) -> f64 {
 
 /// Workspaces of finished solves, kept per thread for the next solve there (a multi-start's
 /// starts and polishing legs, a sweep's points, a server's requests on its blocking threads): a
-/// solve then allocates nothing. A reused workspace is reset to exactly what a new one holds, so
-/// results do not depend on it.
+/// solve then allocates nothing, and touches no fresh memory. A reused workspace is reset to
+/// exactly what a new one holds, so results do not depend on it.
 const POOL_SIZE: usize = 4;
-/// Workspaces for longer horizons or more constraints are not kept. A workspace takes about
-/// 5 kB per step and 0.31 kB per constraint (each obstacle is checked 10 times a step), so each
-/// kept one is below 3.3 MB; the largest problems the validation admits would take about 22 MB.
-const POOL_MAX_STEPS: usize = 400;
-const POOL_MAX_CONSTRAINTS: usize = 4000;
+/// The most memory a thread's pool keeps (by [`Workspace::footprint`]). A workspace takes about
+/// 5 kB per step and 0.31 kB per constraint (each obstacle is checked 10 times a step): Example 1
+/// takes 0.2 MB at N = 40 and 10.0 MB at the largest N, 2000, which is kept; with two obstacles
+/// at N = 2000 it takes 22.2 MB, which is not. Keeping the
+/// memory matters at large N: a fresh workspace of N = 2000 costs some 2500 page faults, 7–14 ms
+/// on a slow VM (`perf stat`, 2026-12-16), more than the rest of a time-limited solve's setup.
+const POOL_MAX_BYTES: usize = 16 << 20;
 
 thread_local! {
     static POOL: std::cell::RefCell<Vec<Workspace>> = const { std::cell::RefCell::new(Vec::new()) };
@@ -307,27 +309,32 @@ thread_local! {
     static NO_POOL: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
 }
 
-/// A workspace from this thread's pool (or a new, empty one).
+/// The largest workspace from this thread's pool (or a new, empty one): its buffers hold any
+/// smaller problem without reallocating.
 fn pooled() -> Workspace {
     #[cfg(test)]
     if NO_POOL.with(|p| p.get()) {
         return Workspace::default();
     }
-    POOL.with(|p| p.borrow_mut().pop()).unwrap_or_default()
+    POOL.with(|p| {
+        let mut p = p.borrow_mut();
+        let largest = (0..p.len()).max_by_key(|&i| p[i].footprint())?;
+        Some(p.swap_remove(largest))
+    })
+    .unwrap_or_default()
 }
 
 impl<P: Ocp> Drop for Solver<'_, P> {
     fn drop(&mut self) {
         let ws = std::mem::take(&mut self.ws);
-        if ws.n <= POOL_MAX_STEPS && ws.s.len() <= POOL_MAX_CONSTRAINTS {
-            // During thread teardown the pool may be gone already: the workspace is then freed.
-            let _ = POOL.try_with(|p| {
-                let mut p = p.borrow_mut();
-                if p.len() < POOL_SIZE {
-                    p.push(ws);
-                }
-            });
-        }
+        // During thread teardown the pool may be gone already: the workspace is then freed.
+        let _ = POOL.try_with(|p| {
+            let mut p = p.borrow_mut();
+            let kept: usize = p.iter().map(Workspace::footprint).sum();
+            if p.len() < POOL_SIZE && kept + ws.footprint() <= POOL_MAX_BYTES {
+                p.push(ws);
+            }
+        });
     }
 }
 
@@ -779,6 +786,82 @@ fn constraint_value(
 impl Workspace {
     /// Sizes and fills the workspace for `problem` exactly as a new allocation would hold it
     /// (bounds, layout and zeros), keeping the buffers it has.
+    /// Heap bytes this workspace holds (its buffers' capacities), for the pool's budget.
+    fn footprint(&self) -> usize {
+        fn b<T>(v: &Vec<T>) -> usize {
+            v.capacity() * std::mem::size_of::<T>()
+        }
+        let f64s = [
+            &self.w,
+            &self.wl,
+            &self.wu,
+            &self.bgrad_w,
+            &self.iwl,
+            &self.iwu,
+            &self.isl,
+            &self.isu,
+            &self.zl,
+            &self.zu,
+            &self.dw,
+            &self.dzl,
+            &self.dzu,
+            &self.w_trial,
+            &self.sigma_w,
+            &self.rw,
+            &self.s,
+            &self.gl,
+            &self.gu,
+            &self.y,
+            &self.vl,
+            &self.vu,
+            &self.ds,
+            &self.dy,
+            &self.dvl,
+            &self.dvu,
+            &self.s_trial,
+            &self.sigma_s,
+            &self.t,
+            &self.rg,
+            &self.best_s,
+            &self.best_w,
+            &self.saved.dw,
+            &self.saved.ds,
+            &self.saved.dy,
+            &self.saved.dzl,
+            &self.saved.dzu,
+            &self.saved.dvl,
+            &self.saved.dvu,
+            &self.saved.rg,
+        ];
+        let states = [
+            &self.defect,
+            &self.lam,
+            &self.lam_qp,
+            &self.best_lam,
+            &self.dx,
+            &self.saved.lam_qp,
+            &self.saved.dx,
+            &self.saved.defect,
+        ];
+        let rows: usize = self
+            .evals
+            .iter()
+            .chain(&self.evals_trial)
+            .map(|e| b(&e.g) + b(&e.jg))
+            .sum();
+        f64s.iter().map(|v| b(v)).sum::<usize>()
+            + states.iter().map(|v| b(v)).sum::<usize>()
+            + b(&self.bounded)
+            + b(&self.goff)
+            + b(&self.du)
+            + b(&self.saved.du)
+            + b(&self.evals)
+            + b(&self.evals_trial)
+            + rows
+            + b(&self.kkt)
+            + self.riccati.footprint()
+    }
+
     fn prepare<P: Ocp>(&mut self, problem: &P) {
         let n = problem.horizon();
         let nw = n * NS;
@@ -1688,6 +1771,61 @@ mod tests {
             assert_eq!(again.lambda, fresh.lambda);
         }
         assert!(super::POOL.with(|p| !p.borrow().is_empty()));
+    }
+
+    #[test]
+    fn the_pool_keeps_the_largest_horizon_and_not_past_its_memory_budget() {
+        use crate::problem::{MAX_STEPS, Obstacle, Problem, ProblemSpec};
+        let largest = ProblemSpec {
+            steps: MAX_STEPS,
+            ..ProblemSpec::default()
+        };
+        let with_obstacles = ProblemSpec {
+            obstacles: vec![
+                Obstacle {
+                    x: 3.0,
+                    y: 3.0,
+                    radius: 0.5,
+                },
+                Obstacle {
+                    x: 5.0,
+                    y: 1.0,
+                    radius: 0.5,
+                },
+            ],
+            ..largest.clone()
+        };
+        let footprint_after = |spec: &ProblemSpec| {
+            let problem = Problem::new(spec.clone()).unwrap();
+            let solver = Solver::new(&problem, Settings::default()).unwrap();
+            let bytes = solver.ws.footprint();
+            drop(solver);
+            bytes
+        };
+        super::POOL.with(|p| p.borrow_mut().clear());
+        // N = 2000: about 10 MB, kept, and the next solve of that size takes it.
+        let bytes = footprint_after(&largest);
+        assert!((8 << 20..super::POOL_MAX_BYTES).contains(&bytes), "{bytes}");
+        let kept = || {
+            super::POOL.with(|p| {
+                p.borrow()
+                    .iter()
+                    .map(super::Workspace::footprint)
+                    .sum::<usize>()
+            })
+        };
+        assert_eq!(kept(), bytes);
+        let problem = Problem::new(largest.clone()).unwrap();
+        let solver = Solver::new(&problem, Settings::default()).unwrap();
+        assert_eq!(kept(), 0, "the solve took the kept workspace");
+        assert_eq!(solver.ws.footprint(), bytes, "and reallocated nothing");
+        drop(solver);
+        // Two obstacles at N = 2000: over the budget, so the pool gives its workspace (the
+        // largest) and takes back none.
+        let bytes = footprint_after(&with_obstacles);
+        assert!(bytes > super::POOL_MAX_BYTES, "{bytes}");
+        assert_eq!(kept(), 0);
+        super::POOL.with(|p| p.borrow_mut().clear());
     }
 
     /// −μ Σ ln(gap), one logarithm per gap.

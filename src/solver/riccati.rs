@@ -155,6 +155,14 @@ impl Riccati {
         r
     }
 
+    /// Heap bytes held (the buffers' capacities).
+    pub fn footprint(&self) -> usize {
+        fn b<T>(v: &Vec<T>) -> usize {
+            v.capacity() * std::mem::size_of::<T>()
+        }
+        b(&self.P) + b(&self.p) + b(&self.Y) + b(&self.K) + b(&self.kk) + b(&self.chol)
+    }
+
     /// Makes this the same as [`Riccati::new`]`(n)`, keeping the allocations.
     pub fn reset(&mut self, n: usize) {
         refill(&mut self.P, n + 1, [[0.0; NX]; NX]);
