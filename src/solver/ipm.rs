@@ -295,9 +295,9 @@ const POOL_SIZE: usize = 4;
 /// The most memory a thread's pool keeps (by [`Workspace::footprint`]). A workspace takes about
 /// 5 kB per step and 0.31 kB per constraint (each obstacle is checked 10 times a step): Example 1
 /// takes 0.2 MB at N = 40 and 10.0 MB at the largest N, 2000, which is kept; with two obstacles
-/// at N = 2000 it takes 22.2 MB, which is not. Keeping the
-/// memory matters at large N: a fresh workspace of N = 2000 costs some 2500 page faults, 7–14 ms
-/// on a slow VM (`perf stat`, 2026-12-16), more than the rest of a time-limited solve's setup.
+/// at N = 2000 it takes 22.2 MB, which is not. Keeping the memory matters at large N: a fresh
+/// workspace of N = 2000 costs some 2500 page faults, 7–14 ms on 2026-12-16's slow VM (`perf`),
+/// more than the rest of a time-limited solve's setup.
 const POOL_MAX_BYTES: usize = 16 << 20;
 
 thread_local! {
@@ -784,8 +784,6 @@ fn constraint_value(
 }
 
 impl Workspace {
-    /// Sizes and fills the workspace for `problem` exactly as a new allocation would hold it
-    /// (bounds, layout and zeros), keeping the buffers it has.
     /// Heap bytes this workspace holds (its buffers' capacities), for the pool's budget.
     fn footprint(&self) -> usize {
         fn b<T>(v: &Vec<T>) -> usize {
@@ -862,6 +860,8 @@ impl Workspace {
             + self.riccati.footprint()
     }
 
+    /// Sizes and fills the workspace for `problem` exactly as a new allocation would hold it
+    /// (bounds, layout and zeros), keeping the buffers it has.
     fn prepare<P: Ocp>(&mut self, problem: &P) {
         let n = problem.horizon();
         let nw = n * NS;
