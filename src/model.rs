@@ -417,7 +417,9 @@ impl RobotParams {
             let robot = Robot::new(*self);
             let m = robot.M;
             // M = [[p, q], [q, p]] is positive definite iff p > |q|; well conditioned enough to invert.
-            if !(m[(0, 0)] - m[(0, 1)].abs() > 1e-9 * m[(0, 0)].abs().max(1e-300)) {
+            // Written so that NaN entries fail the test too.
+            let definite = m[(0, 0)] - m[(0, 1)].abs() > 1e-9 * m[(0, 0)].abs().max(1e-300);
+            if !definite {
                 out.push((
                     "body_inertia",
                     "the inertia matrix M is not positive definite (give the body some inertia)"

@@ -1,5 +1,6 @@
 //! Beyond the paper: replanning from a moving start, heading wrap, the model's fidelity and the
 //! RK4 discretization, and obstacles.
+use std::f64::consts::FRAC_PI_2;
 use std::time::Duration;
 use wheelopt::api::dto::SolveRequest;
 use wheelopt::multistart;
@@ -20,8 +21,8 @@ fn solve(req: serde_json::Value) -> (wheelopt::api::dto::SolveJob, Plan) {
 #[test]
 fn a_replan_from_a_moving_start_continues_the_previous_plan() {
     let (_, first) = solve(serde_json::json!({
-        "start": {"x": 7, "y": 1, "heading": 1.5707963267948966},
-        "goal": {"x": -7, "y": -1, "heading": -1.5707963267948966},
+        "start": {"x": 7, "y": 1, "heading": FRAC_PI_2},
+        "goal": {"x": -7, "y": -1, "heading": -FRAC_PI_2},
     }));
     assert_eq!(first.status, Status::Optimal);
     let k = 10;
@@ -33,7 +34,7 @@ fn a_replan_from_a_moving_start_continues_the_previous_plan() {
     let n = first.ts.len() - k;
     let (again_job, again) = solve(serde_json::json!({
         "start": {"x": s[0], "y": s[1], "heading": s[2], "v_r": s[5], "v_l": s[6]},
-        "goal": {"x": -7, "y": -1, "heading": -1.5707963267948966},
+        "goal": {"x": -7, "y": -1, "heading": -FRAC_PI_2},
         "steps": n,
     }));
     assert_eq!(again.status, Status::Optimal);
@@ -85,8 +86,8 @@ fn heading_wrap_picks_the_shorter_turn() {
 #[test]
 fn fidelity_of_example_1_is_reported() {
     let (_, p) = solve(serde_json::json!({
-        "start": {"x": 7, "y": 1, "heading": 1.5707963267948966},
-        "goal": {"x": -7, "y": -1, "heading": -1.5707963267948966},
+        "start": {"x": 7, "y": 1, "heading": FRAC_PI_2},
+        "goal": {"x": -7, "y": -1, "heading": -FRAC_PI_2},
     }));
     let f = p.fidelity;
     println!(
@@ -97,8 +98,8 @@ fn fidelity_of_example_1_is_reported() {
     assert!(f.heading_error.is_finite());
     // A plan of short steps is more faithful than one of long steps (Taylor error grows with T_s).
     let (_, fine) = solve(serde_json::json!({
-        "start": {"x": 7, "y": 1, "heading": 1.5707963267948966},
-        "goal": {"x": -7, "y": -1, "heading": -1.5707963267948966},
+        "start": {"x": 7, "y": 1, "heading": FRAC_PI_2},
+        "goal": {"x": -7, "y": -1, "heading": -FRAC_PI_2},
         "steps": 400,
         "sampling_period": {"min": 0.01, "max": 0.2},
         "solver": {"starts": 1},
@@ -108,8 +109,8 @@ fn fidelity_of_example_1_is_reported() {
 
 fn example1() -> serde_json::Value {
     serde_json::json!({
-        "start": {"x": 7, "y": 1, "heading": 1.5707963267948966},
-        "goal": {"x": -7, "y": -1, "heading": -1.5707963267948966},
+        "start": {"x": 7, "y": 1, "heading": FRAC_PI_2},
+        "goal": {"x": -7, "y": -1, "heading": -FRAC_PI_2},
     })
 }
 

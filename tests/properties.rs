@@ -96,8 +96,8 @@ proptest! {
     ) {
         let mut req = request((0.0, 0.0, 0.0), (3.0, 1.0, 0.5), (10.0, 10.0), 40, 1000);
         let field = match which {
-            0 => { req.weights.energy = if bad >= 0.0 && bad <= 1e6 { -1.0 } else { bad }; "weights.energy" }
-            1 => { req.weights.time = if bad >= 0.0 && bad <= 1e6 { -2.0 } else { bad }; "weights.time" }
+            0 => { req.weights.energy = if (0.0..=1e6).contains(&bad) { -1.0 } else { bad }; "weights.energy" }
+            1 => { req.weights.time = if (0.0..=1e6).contains(&bad) { -2.0 } else { bad }; "weights.time" }
             2 => { req.tolerances.position = if bad > 0.0 && bad <= 1e6 { 0.0 } else { bad }; "tolerances.position" }
             3 => { req.solver.tolerance = if (1e-14..=1e-2).contains(&bad) { 1.0 } else { bad }; "solver.tolerance" }
             4 => { req.start.x = if bad.abs() <= 1e6 { 2e6 } else { bad }; "start.x" }
@@ -143,8 +143,8 @@ fn extreme_but_valid_requests_neither_crash_nor_hang() {
         (
             "N = 2000",
             request(
-                (7.0, 1.0, 1.5707963267948966),
-                (-7.0, -1.0, -1.5707963267948966),
+                (7.0, 1.0, std::f64::consts::FRAC_PI_2),
+                (-7.0, -1.0, -std::f64::consts::FRAC_PI_2),
                 (20.0, 20.0),
                 2000,
                 3000,
@@ -156,8 +156,8 @@ fn extreme_but_valid_requests_neither_crash_nor_hang() {
     }
     // The tightest tolerance, with the default multi-start.
     let mut req = request(
-        (7.0, 1.0, 1.5707963267948966),
-        (-7.0, -1.0, -1.5707963267948966),
+        (7.0, 1.0, std::f64::consts::FRAC_PI_2),
+        (-7.0, -1.0, -std::f64::consts::FRAC_PI_2),
         (20.0, 20.0),
         40,
         3000,

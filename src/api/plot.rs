@@ -13,7 +13,7 @@ use std::time::Duration;
 #[derive(Debug, Clone)]
 pub enum PlotJob {
     /// Draw this plan (re-simulated from the given controls) of this problem.
-    Draw(Problem, Box<Plan>),
+    Draw(Box<Problem>, Box<Plan>),
     /// Solve, then draw.
     Solve(Box<SolveJob>),
 }
@@ -42,7 +42,7 @@ pub fn solve_plot_job(
                     if p.solver.constraint_violation > j.settings.tolerance.max(1e-6) {
                         p.status = Status::Infeasible;
                     }
-                    Ok(PlotJob::Draw(j.problem, Box::new(p)))
+                    Ok(PlotJob::Draw(Box::new(j.problem), Box::new(p)))
                 }
                 Ok(_) => Err(ValidationError(errors)),
                 Err(e) => {
