@@ -72,6 +72,17 @@ pub struct Config {
         default_value_t = 10
     )]
     pub shutdown_grace_s: u64,
+    /// Horizon of the solver workspace that each solver thread is given at start-up, so that the
+    /// first solves up to that size touch no fresh memory (about 5 kB a step and thread; at most
+    /// 2000, the largest N; 0 for none). A fresh workspace of N = 2000 costs some 2500 page
+    /// faults, which on a slow VM are more than a 20 ms time limit leaves for the whole setup.
+    #[arg(
+        long,
+        global = true,
+        env = "WHEELOPT_PREWARM_STEPS",
+        default_value_t = crate::problem::MAX_STEPS
+    )]
+    pub prewarm_steps: usize,
     /// Log format.
     #[arg(long, global = true, env = "WHEELOPT_LOG_FORMAT", value_enum, default_value_t = LogFormat::Text)]
     pub log_format: LogFormat,
@@ -96,6 +107,7 @@ impl Default for Config {
             max_sweep_points: 2_500,
             max_scenarios: 100,
             shutdown_grace_s: 10,
+            prewarm_steps: crate::problem::MAX_STEPS,
             log_format: LogFormat::Text,
             api_token: None,
         }

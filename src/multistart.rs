@@ -164,6 +164,23 @@ pub fn post_solve_reserve(limit: Duration, steps: usize) -> Duration {
     ((limit / 50).min(Duration::from_millis(200)) + per_step).min(limit / 2)
 }
 
+/// Gives every thread of the current rayon pool (the one the starts run on) a workspace for a
+/// problem of `steps` steps (at most [`crate::problem::MAX_STEPS`]; 0 for none), as
+/// [`crate::solver::ipm::prewarm`] does for one thread: a server calls this once at start-up.
+pub fn prewarm(steps: usize) {
+    let steps = steps.min(crate::problem::MAX_STEPS);
+    if steps == 0 {
+        return;
+    }
+    let spec = crate::problem::ProblemSpec {
+        steps,
+        ..crate::problem::ProblemSpec::default()
+    };
+    if let Ok(problem) = Problem::new(spec) {
+        rayon::broadcast(|_| crate::solver::ipm::prewarm(&problem));
+    }
+}
+
 /// Settings for a start beginning `elapsed` into the solve: the same deadline for all.
 fn remaining(settings: &Settings, started: Instant) -> Option<Settings> {
     let left = settings
@@ -476,6 +493,32 @@ fn solve_fixed(
 mod tests {
     use super::*;
     use crate::problem::ProblemSpec;
+
+    #[test]
+    fn prewarming_leaves_a_workspace_of_that_horizon_in_every_thread_of_the_pool() {
+        use crate::solver::ipm::pooled_bytes;
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        let kept = || pool.broadcast(|_| pooled_bytes());
+        assert_eq!(kept(), [0, 0]);
+        pool.install(|| prewarm(0));
+        assert_eq!(kept(), [0, 0]);
+        // Past the largest horizon: that of the largest, about 10 MB.
+        pool.install(|| prewarm(usize::MAX));
+        for bytes in kept() {
+            assert!((8 << 20..16 << 20).contains(&bytes), "{bytes}");
+        }
+        // A smaller solve on such a thread takes the kept workspace and gives it back, its
+        // buffers still that large (only the per-stage rows past its horizon are freed).
+        let problem = Problem::new(ProblemSpec::default()).unwrap();
+        let p = pool.install(|| plan::solve(&problem, Settings::default(), None).unwrap());
+        assert_eq!(p.status, Status::Optimal);
+        for bytes in kept() {
+            assert!(bytes >= 8 << 20, "{bytes}");
+        }
+    }
 
     #[test]
     fn no_solve_begins_with_less_time_left_than_an_iteration_at_the_pace_so_far() {

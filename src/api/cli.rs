@@ -320,6 +320,14 @@ pub async fn serve(config: Config) -> Result<(), CliError> {
         .await
         .map_err(|e| CliError::Serve(format!("cannot listen on {}: {e}", config.addr)))?;
     let grace = Duration::from_secs(config.shutdown_grace_s);
+    let steps = config.prewarm_steps;
+    if tokio::task::spawn_blocking(move || crate::multistart::prewarm(steps))
+        .await
+        .is_ok()
+        && steps > 0
+    {
+        tracing::info!(steps, "solver workspaces prewarmed");
+    }
     let state = AppState::new(config);
     tracing::info!(addr = %listener.local_addr().map(|a| a.to_string()).unwrap_or_default(), slots = state.config.slots(), "wheelopt listening");
     let router = app(state.clone());

@@ -324,6 +324,18 @@ fn pooled() -> Workspace {
     .unwrap_or_default()
 }
 
+/// Leaves a workspace sized for `problem` in this thread's pool (when it fits
+/// [`POOL_MAX_BYTES`]), its memory touched, so that the thread's next solves up to that size
+/// fault in no fresh pages.
+pub fn prewarm<P: Ocp>(problem: &P) {
+    drop(Solver::new(problem, Settings::default()));
+}
+
+/// Bytes kept in this thread's pool.
+pub fn pooled_bytes() -> usize {
+    POOL.with(|p| p.borrow().iter().map(Workspace::footprint).sum())
+}
+
 impl<P: Ocp> Drop for Solver<'_, P> {
     fn drop(&mut self) {
         let ws = std::mem::take(&mut self.ws);
