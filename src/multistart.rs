@@ -229,6 +229,15 @@ impl Pace {
     }
 }
 
+/// Whether `settings` leave time for one iteration at the pace of `first`, a solve begun at `t0`
+/// (its setup counted as an iteration): the second leg of a homotopy or a polishing step is not
+/// begun otherwise, since its setup alone would carry the answer past the deadline.
+fn time_for_an_iteration(settings: &Settings, t0: Instant, first: &Plan) -> bool {
+    let pace = t0.elapsed() / u32::try_from(first.solver.iterations + 1).unwrap_or(u32::MAX);
+    let left = settings.limit_from(Instant::now());
+    !left.is_zero() && left >= pace
+}
+
 fn run_start(problem: &Problem, settings: &Settings, start: &Start) -> Result<Plan, SettingsError> {
     match start {
         Start::Recipe(r) => plan::solve(problem, settings.clone(), Some(&guess_from(problem, r))),
@@ -247,7 +256,7 @@ fn run_start(problem: &Problem, settings: &Settings, start: &Start) -> Result<Pl
             let first = plan::solve(&side, loose, None)?;
             let mut rest = settings.clone();
             rest.time_limit = rest.time_limit.saturating_sub(t0.elapsed());
-            if rest.time_limit.is_zero() {
+            if !time_for_an_iteration(&rest, t0, &first) {
                 return Ok(first_as(problem, &first));
             }
             let guess = warm_from(problem, &first, NEIGHBOUR_MU_INIT);
@@ -264,12 +273,16 @@ fn polish(problem: &Problem, settings: &Settings, from: &Plan, factor: f64) -> O
     let mut spec = problem.spec().clone();
     spec.energy_weight *= factor;
     let side = Problem::new(spec).ok()?;
+    let t0 = Instant::now();
     let a = plan::solve(
         &side,
         settings.clone(),
         Some(&warm_from(&side, from, NEIGHBOUR_MU_INIT)),
     )
     .ok()?;
+    if !time_for_an_iteration(settings, t0, &a) {
+        return None;
+    }
     let mut b = plan::solve(
         problem,
         settings.clone(),
@@ -518,6 +531,36 @@ mod tests {
         for bytes in kept() {
             assert!(bytes >= 8 << 20, "{bytes}");
         }
+    }
+
+    #[test]
+    fn a_second_leg_needs_time_for_an_iteration_at_the_first_legs_pace() {
+        let problem = Problem::new(ProblemSpec::default()).unwrap();
+        let mut first = plan::of_default_guess(&problem, Status::TimeLimit);
+        first.solver.iterations = 9;
+        let t0 = Instant::now();
+        std::thread::sleep(Duration::from_millis(20));
+        // At least 2 ms per iteration so far.
+        let within = |limit: Duration| Settings {
+            time_limit: limit,
+            ..Settings::default()
+        };
+        assert!(!time_for_an_iteration(
+            &within(Duration::from_millis(1)),
+            t0,
+            &first
+        ));
+        assert!(time_for_an_iteration(
+            &within(Duration::from_secs(3600)),
+            t0,
+            &first
+        ));
+        // A deadline already passed leaves no time, whatever the limit.
+        let passed = Settings {
+            deadline: Some(Instant::now()),
+            ..within(Duration::from_secs(3600))
+        };
+        assert!(!time_for_an_iteration(&passed, t0, &first));
     }
 
     #[test]
