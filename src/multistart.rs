@@ -221,21 +221,25 @@ impl Pace {
 
     /// Records the pace of `plan`, begun at `t0`.
     fn record(&self, t0: Instant, plan: &Plan) {
-        let per = t0.elapsed().as_nanos() / (plan.solver.iterations as u128 + 1);
         self.0.fetch_min(
-            u64::try_from(per).unwrap_or(u64::MAX),
+            u64::try_from(nanos_per_iteration(t0, plan)).unwrap_or(u64::MAX),
             AtomicOrdering::Relaxed,
         );
     }
+}
+
+/// Wall time per iteration of `plan`, a solve begun at `t0`, its setup counted as one more (ns).
+fn nanos_per_iteration(t0: Instant, plan: &Plan) -> u128 {
+    t0.elapsed().as_nanos() / (plan.solver.iterations as u128 + 1)
 }
 
 /// Whether `settings` leave time for one iteration at the pace of `first`, a solve begun at `t0`
 /// (its setup counted as an iteration): the second leg of a homotopy or a polishing step is not
 /// begun otherwise, since its setup alone would carry the answer past the deadline.
 fn time_for_an_iteration(settings: &Settings, t0: Instant, first: &Plan) -> bool {
-    let pace = t0.elapsed() / u32::try_from(first.solver.iterations + 1).unwrap_or(u32::MAX);
+    let pace = nanos_per_iteration(t0, first);
     let left = settings.limit_from(Instant::now());
-    !left.is_zero() && left >= pace
+    !left.is_zero() && left.as_nanos() >= pace
 }
 
 fn run_start(problem: &Problem, settings: &Settings, start: &Start) -> Result<Plan, SettingsError> {

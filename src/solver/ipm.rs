@@ -333,7 +333,11 @@ pub fn prewarm<P: Ocp>(problem: &P) {
 
 /// Bytes kept in this thread's pool.
 pub fn pooled_bytes() -> usize {
-    POOL.with(|p| p.borrow().iter().map(Workspace::footprint).sum())
+    POOL.with(|p| kept_bytes(&p.borrow()))
+}
+
+fn kept_bytes(pool: &[Workspace]) -> usize {
+    pool.iter().map(Workspace::footprint).sum()
 }
 
 impl<P: Ocp> Drop for Solver<'_, P> {
@@ -342,8 +346,7 @@ impl<P: Ocp> Drop for Solver<'_, P> {
         // During thread teardown the pool may be gone already: the workspace is then freed.
         let _ = POOL.try_with(|p| {
             let mut p = p.borrow_mut();
-            let kept: usize = p.iter().map(Workspace::footprint).sum();
-            if p.len() < POOL_SIZE && kept + ws.footprint() <= POOL_MAX_BYTES {
+            if p.len() < POOL_SIZE && kept_bytes(&p) + ws.footprint() <= POOL_MAX_BYTES {
                 p.push(ws);
             }
         });
@@ -1818,14 +1821,7 @@ mod tests {
         // N = 2000: about 10 MB, kept, and the next solve of that size takes it.
         let bytes = footprint_after(&largest);
         assert!((8 << 20..super::POOL_MAX_BYTES).contains(&bytes), "{bytes}");
-        let kept = || {
-            super::POOL.with(|p| {
-                p.borrow()
-                    .iter()
-                    .map(super::Workspace::footprint)
-                    .sum::<usize>()
-            })
-        };
+        let kept = super::pooled_bytes;
         assert_eq!(kept(), bytes);
         let problem = Problem::new(largest.clone()).unwrap();
         let solver = Solver::new(&problem, Settings::default()).unwrap();
