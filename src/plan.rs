@@ -60,14 +60,41 @@ pub struct Fidelity {
     pub heading_error: f64,
 }
 
-/// Gauss–Legendre panels per tenth of a period in the fidelity check's integration
-/// ([`crate::model::Robot::integrate_exact`]) with the Taylor model: 1. Only the position is
-/// integrated numerically, with an error of O(h⁶): over a 2 s period at wheel accelerations of
-/// 2–3 rad/s², 6e-11 m from a 4000-step RK4 integration (`model` tests), far below the Taylor
-/// model's centimetres. With the RK4 model of n substeps, ⌈n/8⌉ (at most 4).
+/// Gauss–Legendre panels per part of a period (see [`FIDELITY_PART_TURN`]) in the fidelity
+/// check's integration ([`crate::model::Robot::integrate_exact`]) with the Taylor model: 1.
+/// Only the position is integrated numerically, with an error of O(h⁶): over a 2 s period in
+/// ten parts at wheel accelerations of 2–3 rad/s², 6e-11 m from a 4000-step RK4 integration
+/// (`model` tests), far below the Taylor model's centimetres. With the RK4 model of n
+/// substeps, ⌈n/8⌉ (at most 4).
 pub const FIDELITY_PANELS: usize = 1;
 
-/// Panels per tenth of a period of the accurate integration behind [`Fidelity`].
+/// The most a part of a period may turn the heading (rad) when the fidelity check integrates a
+/// period in fewer than ten parts: 0.002. A Gauss–Legendre panel's error is O((φ' h)⁶) of its
+/// length, so the integration stays at roundoff (within 1e-12 m over Example 1's default guess
+/// at N = 40, 400 and 2000 of a reference ten times finer; unit test) while periods that turn
+/// the robot little, as the short ones of a long horizon do, take as few as one part.
+pub const FIDELITY_PART_TURN: f64 = 0.002;
+
+/// Parts, 1 to [`CHECKS_PER_STEP`], in which the fidelity check integrates a period of `t` from
+/// `x` under `u`: enough that none turns the heading by more than [`FIDELITY_PART_TURN`], at most
+/// ten. With obstacles, always ten: the margin is sampled at the end of each part.
+fn fidelity_parts(problem: &Problem, x: &State, u: [f64; 2], t: f64) -> usize {
+    if !problem.spec().obstacles.is_empty() {
+        return CHECKS_PER_STEP;
+    }
+    let robot = problem.robot();
+    // φ' = r/(2b) (v_R − v_L + (u_R − u_L) t) is linear in t: its largest size is at an end.
+    let (diff, udiff) = (x[5] - x[6], u[0] - u[1]);
+    let rate = robot.r() / (2.0 * robot.b()) * diff.abs().max((diff + udiff * t).abs());
+    let parts = (rate * t / FIDELITY_PART_TURN).ceil();
+    if parts.is_finite() && parts < CHECKS_PER_STEP as f64 {
+        (parts as usize).max(1)
+    } else {
+        CHECKS_PER_STEP
+    }
+}
+
+/// Panels per part of a period of the accurate integration behind [`Fidelity`].
 fn fidelity_panels(problem: &Problem) -> usize {
     match problem.spec().discretization {
         Discretization::Taylor2 => FIDELITY_PANELS,
@@ -92,8 +119,9 @@ pub fn fidelity(
     let mut x = *x0;
     let mut margin = (!spec.obstacles.is_empty()).then_some(f64::INFINITY);
     for (uk, &tk) in u.iter().zip(ts) {
-        for _ in 0..CHECKS_PER_STEP {
-            x = robot.integrate_exact(&x, *uk, tk / CHECKS_PER_STEP as f64, panels);
+        let parts = fidelity_parts(problem, &x, *uk, tk);
+        for _ in 0..parts {
+            x = robot.integrate_exact(&x, *uk, tk / parts as f64, panels);
             if let Some(m) = margin.as_mut() {
                 *m = m.min(problem.obstacle_margin(x[0], x[1]));
             }
@@ -412,4 +440,97 @@ pub fn finish(problem: &Problem, sol: crate::solver::Solution) -> Plan {
         kkt_residual: sol.kkt_residual,
         starts: StartsReport::default(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::problem::{Pose, ProblemSpec};
+
+    fn example1() -> ProblemSpec {
+        let half_pi = std::f64::consts::FRAC_PI_2;
+        ProblemSpec {
+            start: Pose {
+                x: 7.0,
+                y: 1.0,
+                heading: half_pi,
+            },
+            goal: Pose {
+                x: -7.0,
+                y: -1.0,
+                heading: -half_pi,
+            },
+            ..ProblemSpec::default()
+        }
+    }
+
+    /// The final pose integrated in ten parts of eight panels per period: a reference far finer
+    /// than the fidelity check's.
+    fn fine_final_pose(problem: &Problem, x0: &State, u: &[[f64; 2]], ts: &[f64]) -> State {
+        let robot = problem.robot();
+        let mut x = *x0;
+        for (uk, &tk) in u.iter().zip(ts) {
+            for _ in 0..CHECKS_PER_STEP {
+                x = robot.integrate_exact(&x, *uk, tk / CHECKS_PER_STEP as f64, 8);
+            }
+        }
+        x
+    }
+
+    #[test]
+    fn the_fidelity_check_integrates_little_turning_periods_in_fewer_parts_as_accurately() {
+        for steps in [40, 400, 2000] {
+            let problem = Problem::new(ProblemSpec {
+                steps,
+                ..example1()
+            })
+            .unwrap();
+            let g = default_guess(&problem);
+            let u: Vec<[f64; 2]> = g.u.iter().map(|c| [c[0], c[1]]).collect();
+            let ts: Vec<f64> = g.u.iter().map(|c| c[2]).collect();
+            let ev = evaluate(&problem, &u, &ts);
+            let x0 = ev.trajectory[0].state;
+            let planned = ev.trajectory[steps].state;
+            let (f, _) = fidelity(&problem, &x0, &u, &ts, &planned);
+            let x = fine_final_pose(&problem, &x0, &u, &ts);
+            let reference = (x[0] - planned[0]).hypot(x[1] - planned[1]);
+            assert!(
+                (f.position_error - reference).abs() <= 1e-12,
+                "N = {steps}: {} against {reference}",
+                f.position_error
+            );
+            // The parts actually used: fewer than ten on most periods of a long horizon.
+            let mut xs = x0;
+            let mut fewer = 0;
+            for (uk, &tk) in u.iter().zip(&ts) {
+                fewer += usize::from(fidelity_parts(&problem, &xs, *uk, tk) < CHECKS_PER_STEP);
+                xs = problem.robot().integrate_exact(&xs, *uk, tk, 8);
+            }
+            if steps >= 400 {
+                assert!(
+                    fewer * 2 > steps,
+                    "N = {steps}: {fewer} periods in fewer parts"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn with_obstacles_the_fidelity_check_keeps_ten_parts_per_period() {
+        let spec: ProblemSpec = ProblemSpec {
+            steps: 400,
+            obstacles: vec![crate::problem::Obstacle {
+                x: 0.0,
+                y: 20.0,
+                radius: 1.0,
+            }],
+            ..example1()
+        };
+        let problem = Problem::new(spec).unwrap();
+        let x = [0.0; 7];
+        assert_eq!(
+            fidelity_parts(&problem, &x, [0.0, 0.0], 0.05),
+            CHECKS_PER_STEP
+        );
+    }
 }
