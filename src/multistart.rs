@@ -297,10 +297,12 @@ fn polish(problem: &Problem, settings: &Settings, from: &Plan, factor: f64) -> O
     Some(b)
 }
 
-/// A plan of another problem re-evaluated as a plan of `problem` (same controls).
+/// A plan of another problem (differing in its weights) re-evaluated as a plan of `problem` (same
+/// controls), unfinished. Its fidelity is left uncomputed, as for every start: only the winner's
+/// is.
 fn first_as(problem: &Problem, other: &Plan) -> Plan {
-    let mut p = plan::from_controls(problem, &other.u, &other.ts, Status::TimeLimit);
-    p.solver = other.solver.clone();
+    let mut p = plan::reweighted(problem, other);
+    p.status = Status::TimeLimit;
     p
 }
 
