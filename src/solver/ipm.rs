@@ -459,6 +459,11 @@ impl<'a, P: Ocp> Solver<'a, P> {
         let mut best = Best::default();
         let mut failed_searches = 0;
         let trace = std::env::var_os("WHEELOPT_TRACE").is_some();
+        // Checked between the stages of an iteration as well as before it: an iteration of a long
+        // horizon takes milliseconds, and one begun just before the deadline is abandoned at
+        // its next stage rather than finished past it (the point stays that of the last
+        // accepted step).
+        let past_deadline = || start.elapsed() >= time_limit || settings.cancelled();
 
         loop {
             // Residuals at the current point.
@@ -529,6 +534,9 @@ impl<'a, P: Ocp> Solver<'a, P> {
                 };
                 delta_floor = 0.0;
                 loop {
+                    if past_deadline() {
+                        break;
+                    }
                     if ws
                         .riccati
                         .factor(&ws.kkt, &ws.H_N, delta, &ws.reg_weights)
@@ -543,6 +551,10 @@ impl<'a, P: Ocp> Solver<'a, P> {
                     }
                 }
                 delta_last = delta;
+            }
+            if past_deadline() {
+                status = Some(Status::TimeLimit);
+                break;
             }
             if !factored {
                 status = Some(Status::NumericalError);
@@ -589,8 +601,9 @@ impl<'a, P: Ocp> Solver<'a, P> {
             let mut best_theta = (f64::INFINITY, alpha_p);
             let mut out_of_time = false;
             while alpha >= ALPHA_MIN {
-                if !first && (start.elapsed() >= time_limit || settings.cancelled()) {
-                    // The deadline passed during the search: stop at the current point.
+                if past_deadline() {
+                    // The deadline passed during the step's computation or the search: stop at
+                    // the current point.
                     out_of_time = true;
                     break;
                 }
@@ -684,7 +697,7 @@ impl<'a, P: Ocp> Solver<'a, P> {
         let (status, metrics) = if limit_status == Status::Optimal {
             (Status::Optimal, final_metrics)
         } else {
-            if best.metrics.is_some_and(|b| b.better_than(&final_metrics)) {
+            let metrics = if best.metrics.is_some_and(|b| b.better_than(&final_metrics)) {
                 ws.w.copy_from_slice(&ws.best_w);
                 ws.s.copy_from_slice(&ws.best_s);
                 ws.lam.copy_from_slice(&ws.best_lam);
@@ -692,8 +705,10 @@ impl<'a, P: Ocp> Solver<'a, P> {
                 ws.evals_partial = false;
                 ws.barrier_cache = None;
                 ws.theta_cache = None;
-            }
-            let metrics = ws.residuals(0.0);
+                ws.residuals(0.0)
+            } else {
+                final_metrics
+            };
             let st = match limit_status {
                 Status::IterationLimit | Status::TimeLimit if metrics.primal <= tol => {
                     Status::Feasible
@@ -1682,7 +1697,7 @@ const _: () = assert!(NZ == NX + NU);
 
 #[cfg(test)]
 mod tests {
-    use super::{Solver, barrier_value};
+    use super::{NX, Ocp, SMatrix, Solver, StageEval, TerminalEval, VecU, VecX, barrier_value};
     use crate::problem::{Pose, Problem, ProblemSpec};
     use crate::solver::Settings;
 
@@ -1786,6 +1801,119 @@ mod tests {
             assert_eq!(again.lambda, fresh.lambda);
         }
         assert!(super::POOL.with(|p| !p.borrow().is_empty()));
+    }
+
+    /// Example 1 as an [`Ocp`] that raises a cancellation flag (as a deadline passing does) in
+    /// the `at`-th Hessian evaluation: in the middle of an iteration, after its barrier update
+    /// and before its factorisation and line search.
+    struct CancelledMidway {
+        problem: Problem,
+        hessians: std::cell::Cell<usize>,
+        at: usize,
+        flag: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    }
+
+    impl Ocp for CancelledMidway {
+        fn horizon(&self) -> usize {
+            self.problem.horizon()
+        }
+        fn initial_state(&self) -> VecX {
+            self.problem.initial_state()
+        }
+        fn control_bounds(&self, k: usize) -> (VecU, VecU) {
+            self.problem.control_bounds(k)
+        }
+        fn state_bounds(&self, k: usize) -> (VecX, VecX) {
+            self.problem.state_bounds(k)
+        }
+        fn stage_constraint_count(&self, k: usize) -> usize {
+            self.problem.stage_constraint_count(k)
+        }
+        fn terminal_constraint_count(&self) -> usize {
+            self.problem.terminal_constraint_count()
+        }
+        fn constraint_bounds(&self, k: usize, lo: &mut [f64], hi: &mut [f64]) {
+            self.problem.constraint_bounds(k, lo, hi)
+        }
+        fn regularization_weights(&self) -> (VecX, VecU) {
+            self.problem.regularization_weights()
+        }
+        fn eval_stage(&self, k: usize, x: &VecX, u: &VecU, out: &mut StageEval) {
+            self.problem.eval_stage(k, x, u, out)
+        }
+        fn eval_stage_values(&self, k: usize, x: &VecX, u: &VecU, out: &mut StageEval) -> bool {
+            self.problem.eval_stage_values(k, x, u, out)
+        }
+        fn eval_stage_derivatives(&self, k: usize, x: &VecX, u: &VecU, out: &mut StageEval) {
+            self.problem.eval_stage_derivatives(k, x, u, out)
+        }
+        fn eval_terminal(&self, x: &VecX, out: &mut TerminalEval) {
+            self.problem.eval_terminal(x, out)
+        }
+        fn stage_hessian(
+            &self,
+            k: usize,
+            x: &VecX,
+            u: &VecU,
+            eval: &StageEval,
+            sigma: f64,
+            lambda: &VecX,
+            y: &[f64],
+            out: &mut super::super::ocp::HessZ,
+        ) {
+            self.hessians.set(self.hessians.get() + 1);
+            if self.hessians.get() == self.at {
+                self.flag.store(true, std::sync::atomic::Ordering::Relaxed);
+            }
+            self.problem
+                .stage_hessian(k, x, u, eval, sigma, lambda, y, out)
+        }
+        fn terminal_hessian(&self, x: &VecX, y: &[f64], out: &mut SMatrix<f64, NX, NX>) {
+            self.problem.terminal_hessian(x, y, out)
+        }
+    }
+
+    #[test]
+    fn an_iteration_during_which_the_deadline_passes_is_abandoned_at_its_next_stage() {
+        let half_pi = std::f64::consts::FRAC_PI_2;
+        let problem = Problem::new(ProblemSpec {
+            start: Pose {
+                x: 7.0,
+                y: 1.0,
+                heading: half_pi,
+            },
+            goal: Pose {
+                x: -7.0,
+                y: -1.0,
+                heading: -half_pi,
+            },
+            ..ProblemSpec::default()
+        })
+        .unwrap();
+        let n = problem.horizon();
+        let guess = crate::guess::default_guess(&problem);
+        let uncancelled = Solver::new(&problem, Settings::default())
+            .unwrap()
+            .solve(&guess);
+        assert!(uncancelled.iterations > 10);
+        // Raised during the Hessians of iteration `i` (0-based): that iteration takes no step.
+        for i in [0, 3] {
+            let flag = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+            let ocp = CancelledMidway {
+                problem: problem.clone(),
+                hessians: std::cell::Cell::new(0),
+                at: i * n + 1,
+                flag: flag.clone(),
+            };
+            let settings = Settings {
+                cancel: vec![flag],
+                ..Settings::default()
+            };
+            let sol = Solver::new(&ocp, settings).unwrap().solve(&guess);
+            assert_eq!(sol.iterations, i, "raised in iteration {i}");
+            assert_eq!(sol.status, crate::solver::Status::TimeLimit);
+            assert!(sol.objective.is_finite());
+        }
     }
 
     #[test]
