@@ -459,10 +459,11 @@ impl<'a, P: Ocp> Solver<'a, P> {
         let mut best = Best::default();
         let mut failed_searches = 0;
         let trace = std::env::var_os("WHEELOPT_TRACE").is_some();
-        // Checked between the stages of an iteration as well as before it: an iteration of a long
-        // horizon takes milliseconds, and one begun just before the deadline is abandoned at
-        // its next stage rather than finished past it (the point stays that of the last
-        // accepted step).
+        // Checked between the stages of an iteration as well as before it (after the Newton
+        // matrices are built, before each factorisation, after the last, before a second-order
+        // correction and before each trial point): an iteration of a long horizon takes
+        // milliseconds, and one begun just before the deadline is abandoned at its next stage
+        // rather than finished past it (the point stays that of the last accepted step).
         let past_deadline = || start.elapsed() >= time_limit || settings.cancelled();
 
         loop {
@@ -511,6 +512,10 @@ impl<'a, P: Ocp> Solver<'a, P> {
             ws.hessians(problem);
             ws.fill_rhs();
             ws.build_kkt(mu);
+            if past_deadline() {
+                status = Some(Status::TimeLimit);
+                break;
+            }
             let mut delta = 0.0;
             // After a regularised step the next Hessian is usually indefinite too: start from the
             // last δ/3 instead of paying for a failed factorisation at δ = 0.
@@ -616,7 +621,7 @@ impl<'a, P: Ocp> Solver<'a, P> {
                     accepted = Some(f_type);
                     break;
                 }
-                if first && th >= theta && th.is_finite() {
+                if first && th >= theta && th.is_finite() && !past_deadline() {
                     // Second-order correction of the constraint residuals, same factorisation.
                     ws.save_step();
                     ws.soc_rhs(alpha);
