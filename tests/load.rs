@@ -178,7 +178,7 @@ async fn a_20_ms_time_limit_returns_within_40_ms_with_the_best_iterate() {
         .send()
         .await
         .unwrap();
-    let mut worst = Duration::ZERO;
+    let mut times = Vec::new();
     for _ in 0..5 {
         let t0 = Instant::now();
         let resp = client
@@ -190,12 +190,13 @@ async fn a_20_ms_time_limit_returns_within_40_ms_with_the_best_iterate() {
         let bytes = resp.bytes().await.unwrap();
         let took = t0.elapsed();
         let body: Value = serde_json::from_slice(&bytes).unwrap();
-        worst = worst.max(took);
+        times.push(took);
         assert_eq!(body["status"], "time_limit", "{}", body["status"]);
         assert_eq!(body["u"].as_array().unwrap().len(), 2000);
         assert!(body["objective"].as_f64().unwrap().is_finite());
     }
-    println!("time limit 20 ms: slowest response {worst:?}");
+    let worst = times.iter().copied().max().unwrap_or_default();
+    println!("time limit 20 ms: slowest response {worst:?} of {times:?}");
     assert!(worst <= Duration::from_millis(40), "took {worst:?}");
 }
 
