@@ -445,24 +445,7 @@ pub fn finish(problem: &Problem, sol: crate::solver::Solution) -> Plan {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::problem::{Pose, ProblemSpec};
-
-    fn example1() -> ProblemSpec {
-        let half_pi = std::f64::consts::FRAC_PI_2;
-        ProblemSpec {
-            start: Pose {
-                x: 7.0,
-                y: 1.0,
-                heading: half_pi,
-            },
-            goal: Pose {
-                x: -7.0,
-                y: -1.0,
-                heading: -half_pi,
-            },
-            ..ProblemSpec::default()
-        }
-    }
+    use crate::problem::{ProblemSpec, example1};
 
     /// The final pose integrated in ten parts of eight panels per period: a reference far finer
     /// than the fidelity check's.

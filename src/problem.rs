@@ -128,6 +128,26 @@ pub struct ProblemSpec {
     pub discretization: Discretization,
 }
 
+/// The paper's Example 1, (7 m, 1 m, π/2) to (−7 m, −1 m, −π/2) with the default weights: the
+/// unit tests' common case.
+#[cfg(test)]
+pub(crate) fn example1() -> ProblemSpec {
+    let half_pi = std::f64::consts::FRAC_PI_2;
+    ProblemSpec {
+        start: Pose {
+            x: 7.0,
+            y: 1.0,
+            heading: half_pi,
+        },
+        goal: Pose {
+            x: -7.0,
+            y: -1.0,
+            heading: -half_pi,
+        },
+        ..ProblemSpec::default()
+    }
+}
+
 impl Default for ProblemSpec {
     fn default() -> Self {
         Self {

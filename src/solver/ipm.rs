@@ -1703,7 +1703,7 @@ const _: () = assert!(NZ == NX + NU);
 #[cfg(test)]
 mod tests {
     use super::{NX, Ocp, SMatrix, Solver, StageEval, TerminalEval, VecU, VecX, barrier_value};
-    use crate::problem::{Pose, Problem, ProblemSpec};
+    use crate::problem::{Problem, ProblemSpec, example1};
     use crate::solver::Settings;
 
     /// The AVX2 builds of the iteration's loops give the portable builds' solve bit for bit.
@@ -1714,22 +1714,10 @@ mod tests {
             return;
         }
         for (energy, time) in [(20.0, 20.0), (0.0, 20.0)] {
-            // The paper's Example 1.
-            let half_pi = std::f64::consts::FRAC_PI_2;
             let spec = ProblemSpec {
-                start: Pose {
-                    x: 7.0,
-                    y: 1.0,
-                    heading: half_pi,
-                },
-                goal: Pose {
-                    x: -7.0,
-                    y: -1.0,
-                    heading: -half_pi,
-                },
                 energy_weight: energy,
                 time_weight: time,
-                ..ProblemSpec::default()
+                ..example1()
             };
             let problem = Problem::new(spec).unwrap();
             let guess = crate::guess::default_guess(&problem);
@@ -1755,20 +1743,7 @@ mod tests {
     /// counts, gives the same solve bit for bit as a new one.
     #[test]
     fn a_pooled_workspace_solves_like_a_new_one() {
-        let half_pi = std::f64::consts::FRAC_PI_2;
-        let example1 = ProblemSpec {
-            start: Pose {
-                x: 7.0,
-                y: 1.0,
-                heading: half_pi,
-            },
-            goal: Pose {
-                x: -7.0,
-                y: -1.0,
-                heading: -half_pi,
-            },
-            ..ProblemSpec::default()
-        };
+        let example1 = example1();
         let longer = ProblemSpec {
             steps: 55,
             obstacles: vec![crate::problem::Obstacle {
@@ -1880,21 +1855,7 @@ mod tests {
 
     #[test]
     fn an_iteration_during_which_the_deadline_passes_is_abandoned_at_its_next_stage() {
-        let half_pi = std::f64::consts::FRAC_PI_2;
-        let problem = Problem::new(ProblemSpec {
-            start: Pose {
-                x: 7.0,
-                y: 1.0,
-                heading: half_pi,
-            },
-            goal: Pose {
-                x: -7.0,
-                y: -1.0,
-                heading: -half_pi,
-            },
-            ..ProblemSpec::default()
-        })
-        .unwrap();
+        let problem = Problem::new(example1()).unwrap();
         let n = problem.horizon();
         let guess = crate::guess::default_guess(&problem);
         let uncancelled = Solver::new(&problem, Settings::default())
