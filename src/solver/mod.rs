@@ -43,8 +43,9 @@ pub struct Settings {
     /// An absolute deadline shared by several solves (a sweep's budget): a solve stops at
     /// whichever of it and `time_limit` comes first. Default none.
     pub deadline: Option<Instant>,
-    /// Cancellation flags: when any is set by another thread, the solve stops at its next
-    /// iteration with [`Status::TimeLimit`] (or `feasible` if its best iterate is). Default none.
+    /// Cancellation flags: when any is set by another thread, the solve stops at the next stage
+    /// of its iteration (as at the time limit) with [`Status::TimeLimit`] (or `feasible` if its
+    /// best iterate is). Default none.
     pub cancel: Vec<Arc<AtomicBool>>,
 }
 
