@@ -83,9 +83,9 @@ fn fidelity_parts(problem: &Problem, x: &State, u: [f64; 2], t: f64) -> usize {
         return CHECKS_PER_STEP;
     }
     let robot = problem.robot();
-    // φ' = r/(2b) (v_R − v_L + (u_R − u_L) t) is linear in t: its largest size is at an end.
-    let (diff, udiff) = (x[5] - x[6], u[0] - u[1]);
-    let rate = robot.r() / (2.0 * robot.b()) * diff.abs().max((diff + udiff * t).abs());
+    // φ' is linear in t (the wheel speeds are): its largest size is at an end of the period.
+    let rate_at = |t: f64| robot.heading_rate(x[5] + u[0] * t, x[6] + u[1] * t).abs();
+    let rate = rate_at(0.0).max(rate_at(t));
     let parts = (rate * t / FIDELITY_PART_TURN).ceil();
     if parts.is_finite() && parts < CHECKS_PER_STEP as f64 {
         (parts as usize).max(1)
