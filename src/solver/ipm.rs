@@ -1285,6 +1285,7 @@ impl Workspace {
                 dw[..NU].copy_from_slice(du.as_slice());
                 dw[NU..].copy_from_slice(dx.as_slice());
             }
+            // The constraint rows' linearised change J Δz, stage by stage, into ds.
             for k in 0..=n {
                 let (a, b) = (self.goff[k], self.goff[k + 1]);
                 if a == b {
@@ -1295,44 +1296,54 @@ impl Workspace {
                 if k < n {
                     dz.fixed_rows_mut::<NU>(NX).copy_from(&self.du[k]);
                 }
-                let rows = (a..b).zip(&mut self.ds[a..b]);
-                let rows = rows.zip(self.dvl[a..b].iter_mut().zip(&mut self.dvu[a..b]));
-                let rows = rows.zip(&mut self.dy[a..b]);
-                for (((j, ds_out), (dvl, dvu)), dy) in rows {
-                    let i = j - a;
-                    let lin = if k == n {
+                for (i, ds) in self.ds[a..b].iter_mut().enumerate() {
+                    *ds = if k == n {
                         self.term.jg[i].dot(&self.dx[n])
                     } else {
                         self.evals[k].jg[i].dot(&dz)
                     };
-                    let ds = lin + self.rg[j];
-                    *ds_out = ds;
-                    let (il, iu) = (self.isl[j], self.isu[j]);
-                    let mut rs = -self.y[j];
-                    *dvl = 0.0;
-                    *dvu = 0.0;
-                    if self.gl[j].is_finite() {
-                        rs -= mu * il;
-                        *dvl = (-self.vl[j] * il).mul_add(ds, mu.mul_add(il, -self.vl[j]));
-                    }
-                    if self.gu[j].is_finite() {
-                        rs += mu * iu;
-                        *dvu = (self.vu[j] * iu).mul_add(ds, mu.mul_add(iu, -self.vu[j]));
-                    }
-                    *dy = self.sigma_s[j].mul_add(ds, rs);
                 }
             }
-            for &i in &self.bounded {
-                let d = self.dw[i];
-                self.dzl[i] = 0.0;
-                self.dzu[i] = 0.0;
-                if self.wl[i].is_finite() {
-                    let ig = self.iwl[i];
-                    self.dzl[i] = (-self.zl[i] * ig).mul_add(d, mu.mul_add(ig, -self.zl[i]));
+            // Slacks and their multipliers, row by row (the slices have one length, so the
+            // indexing below is checked once).
+            let m = self.ds.len();
+            let (rg, y, gl, gu) = (&self.rg[..m], &self.y[..m], &self.gl[..m], &self.gu[..m]);
+            let (vl, vu, isl, isu) = (&self.vl[..m], &self.vu[..m], &self.isl[..m], &self.isu[..m]);
+            let sigma_s = &self.sigma_s[..m];
+            let (ds_all, dvl_all) = (&mut self.ds[..m], &mut self.dvl[..m]);
+            let (dvu_all, dy_all) = (&mut self.dvu[..m], &mut self.dy[..m]);
+            for j in 0..m {
+                let ds = ds_all[j] + rg[j];
+                ds_all[j] = ds;
+                let (il, iu) = (isl[j], isu[j]);
+                let mut rs = -y[j];
+                dvl_all[j] = 0.0;
+                dvu_all[j] = 0.0;
+                if gl[j].is_finite() {
+                    rs -= mu * il;
+                    dvl_all[j] = (-vl[j] * il).mul_add(ds, mu.mul_add(il, -vl[j]));
                 }
-                if self.wu[i].is_finite() {
-                    let ig = self.iwu[i];
-                    self.dzu[i] = (self.zu[i] * ig).mul_add(d, mu.mul_add(ig, -self.zu[i]));
+                if gu[j].is_finite() {
+                    rs += mu * iu;
+                    dvu_all[j] = (vu[j] * iu).mul_add(ds, mu.mul_add(iu, -vu[j]));
+                }
+                dy_all[j] = sigma_s[j].mul_add(ds, rs);
+            }
+            let nw = self.dw.len();
+            let (dw, wl, wu) = (&self.dw[..nw], &self.wl[..nw], &self.wu[..nw]);
+            let (zl, zu, iwl, iwu) = (&self.zl[..nw], &self.zu[..nw], &self.iwl[..nw], &self.iwu[..nw]);
+            let (dzl, dzu) = (&mut self.dzl[..nw], &mut self.dzu[..nw]);
+            for &i in &self.bounded {
+                let d = dw[i];
+                dzl[i] = 0.0;
+                dzu[i] = 0.0;
+                if wl[i].is_finite() {
+                    let ig = iwl[i];
+                    dzl[i] = (-zl[i] * ig).mul_add(d, mu.mul_add(ig, -zl[i]));
+                }
+                if wu[i].is_finite() {
+                    let ig = iwu[i];
+                    dzu[i] = (zu[i] * ig).mul_add(d, mu.mul_add(ig, -zu[i]));
                 }
             }
         }
