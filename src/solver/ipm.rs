@@ -249,6 +249,18 @@ fn xi(k: usize) -> usize {
     (k - 1) * NS + NU
 }
 
+/// `v` as stage blocks [u_k, x_{k+1}] (a trailing part shorter than a block left out).
+#[inline(always)]
+fn blocks(v: &[f64]) -> &[[f64; NS]] {
+    v.as_chunks::<NS>().0
+}
+
+/// [`blocks`], mutable.
+#[inline(always)]
+fn blocks_mut(v: &mut [f64]) -> &mut [[f64; NS]] {
+    v.as_chunks_mut::<NS>().0
+}
+
 fn state(w: &[f64], x0: &VecX, k: usize) -> VecX {
     if k == 0 {
         *x0
@@ -1024,67 +1036,78 @@ impl Workspace {
         fn residuals / residuals_avx2 / residuals_impl (&mut self, mu: f64) -> Metrics {
             let n = self.n;
             let nw = n * NS;
+            let m = self.s.len();
             self.rw.fill(0.0);
+            // Stage blocks [u_k, x_{k+1}] and slices of one length: the indexing is checked once
+            // per stage or row.
+            let (y, s) = (&self.y[..m], &self.s[..m]);
+            let rw = blocks_mut(&mut self.rw[..nw]);
+            let w = blocks(&self.w[..nw]);
             let mut primal = 0.0_f64;
             for k in 0..n {
                 let e = &self.evals[k];
+                let lam = &self.lam[k];
                 let off = self.goff[k];
-                let mut gz = e.grad + e.jf.transpose() * self.lam[k];
+                let mut gz = e.grad + e.jf.transpose() * lam;
                 for (j, row) in e.jg.iter().enumerate() {
-                    add_scaled(gz.as_mut_slice(), row.as_slice(), self.y[off + j]);
-                    primal = primal.max((e.g[j] - self.s[off + j]).abs());
+                    add_scaled(gz.as_mut_slice(), row.as_slice(), y[off + j]);
+                    primal = primal.max((e.g[j] - s[off + j]).abs());
                 }
                 for i in 0..NU {
-                    self.rw[ui(k) + i] += gz[NX + i];
+                    rw[k][i] += gz[NX + i];
                 }
                 if k > 0 {
                     for i in 0..NX {
-                        self.rw[xi(k) + i] += gz[i];
+                        rw[k - 1][NU + i] += gz[i];
                     }
                 }
+                let (blk, wb) = (&mut rw[k], &w[k]);
                 for i in 0..NX {
-                    self.rw[xi(k + 1) + i] -= self.lam[k][i];
-                    primal = primal.max((e.f[i] - self.w[xi(k + 1) + i]).abs());
+                    blk[NU + i] -= lam[i];
+                    primal = primal.max((e.f[i] - wb[NU + i]).abs());
                 }
             }
             let off = self.goff[n];
             for (j, row) in self.term.jg.iter().enumerate() {
                 for i in 0..NX {
-                    self.rw[xi(n) + i] += row[i] * self.y[off + j];
+                    rw[n - 1][NU + i] += row[i] * y[off + j];
                 }
-                primal = primal.max((self.term.g[j] - self.s[off + j]).abs());
+                primal = primal.max((self.term.g[j] - s[off + j]).abs());
             }
             let mut dual = 0.0_f64;
             let mut compl = 0.0_f64;
             let mut sum_z = 0.0;
             let mut count_z = 0usize;
-            for i in 0..nw {
-                dual = dual.max((self.rw[i] - self.zl[i] + self.zu[i]).abs());
+            let (zl, zu) = (&self.zl[..nw], &self.zu[..nw]);
+            for ((r, l), u) in self.rw[..nw].iter().zip(zl).zip(zu) {
+                dual = dual.max((r - l + u).abs());
             }
+            let (w, wl, wu) = (&self.w[..nw], &self.wl[..nw], &self.wu[..nw]);
             for &i in &self.bounded {
-                if self.wl[i].is_finite() {
-                    compl = compl.max(((self.w[i] - self.wl[i]) * self.zl[i] - mu).abs());
-                    sum_z += self.zl[i];
+                if wl[i].is_finite() {
+                    compl = compl.max(((w[i] - wl[i]) * zl[i] - mu).abs());
+                    sum_z += zl[i];
                     count_z += 1;
                 }
-                if self.wu[i].is_finite() {
-                    compl = compl.max(((self.wu[i] - self.w[i]) * self.zu[i] - mu).abs());
-                    sum_z += self.zu[i];
+                if wu[i].is_finite() {
+                    compl = compl.max(((wu[i] - w[i]) * zu[i] - mu).abs());
+                    sum_z += zu[i];
                     count_z += 1;
                 }
             }
             let mut sum_y = 0.0;
-            for j in 0..self.s.len() {
-                dual = dual.max((-self.y[j] - self.vl[j] + self.vu[j]).abs());
-                sum_y += self.y[j].abs();
-                if self.gl[j].is_finite() {
-                    compl = compl.max(((self.s[j] - self.gl[j]) * self.vl[j] - mu).abs());
-                    sum_z += self.vl[j];
+            let (gl, gu, vl, vu) = (&self.gl[..m], &self.gu[..m], &self.vl[..m], &self.vu[..m]);
+            for j in 0..m {
+                dual = dual.max((-y[j] - vl[j] + vu[j]).abs());
+                sum_y += y[j].abs();
+                if gl[j].is_finite() {
+                    compl = compl.max(((s[j] - gl[j]) * vl[j] - mu).abs());
+                    sum_z += vl[j];
                     count_z += 1;
                 }
-                if self.gu[j].is_finite() {
-                    compl = compl.max(((self.gu[j] - self.s[j]) * self.vu[j] - mu).abs());
-                    sum_z += self.vu[j];
+                if gu[j].is_finite() {
+                    compl = compl.max(((gu[j] - s[j]) * vu[j] - mu).abs());
+                    sum_z += vu[j];
                     count_z += 1;
                 }
             }
