@@ -1374,22 +1374,26 @@ impl Workspace {
 
     fn max_primal_step(&self, tau: f64) -> f64 {
         let mut a = 1.0_f64;
+        let nw = self.w.len();
+        let (w, wl, wu, dw) = (&self.w[..nw], &self.wl[..nw], &self.wu[..nw], &self.dw[..nw]);
         for &i in &self.bounded {
-            let d = self.dw[i];
-            if d < 0.0 && self.wl[i].is_finite() {
-                a = a.min(-tau * (self.w[i] - self.wl[i]) / d);
+            let d = dw[i];
+            if d < 0.0 && wl[i].is_finite() {
+                a = a.min(-tau * (w[i] - wl[i]) / d);
             }
-            if d > 0.0 && self.wu[i].is_finite() {
-                a = a.min(tau * (self.wu[i] - self.w[i]) / d);
+            if d > 0.0 && wu[i].is_finite() {
+                a = a.min(tau * (wu[i] - w[i]) / d);
             }
         }
-        for j in 0..self.s.len() {
-            let d = self.ds[j];
-            if d < 0.0 && self.gl[j].is_finite() {
-                a = a.min(-tau * (self.s[j] - self.gl[j]) / d);
+        let m = self.s.len();
+        let (sv, gl, gu, ds) = (&self.s[..m], &self.gl[..m], &self.gu[..m], &self.ds[..m]);
+        for j in 0..m {
+            let d = ds[j];
+            if d < 0.0 && gl[j].is_finite() {
+                a = a.min(-tau * (sv[j] - gl[j]) / d);
             }
-            if d > 0.0 && self.gu[j].is_finite() {
-                a = a.min(tau * (self.gu[j] - self.s[j]) / d);
+            if d > 0.0 && gu[j].is_finite() {
+                a = a.min(tau * (gu[j] - sv[j]) / d);
             }
         }
         a
@@ -1402,13 +1406,17 @@ impl Workspace {
                 a = a.min(-tau * v / d);
             }
         };
+        let nw = self.w.len();
+        let (zl, zu, dzl, dzu) = (&self.zl[..nw], &self.zu[..nw], &self.dzl[..nw], &self.dzu[..nw]);
         for &i in &self.bounded {
-            limit(self.zl[i], self.dzl[i]);
-            limit(self.zu[i], self.dzu[i]);
+            limit(zl[i], dzl[i]);
+            limit(zu[i], dzu[i]);
         }
-        for j in 0..self.s.len() {
-            limit(self.vl[j], self.dvl[j]);
-            limit(self.vu[j], self.dvu[j]);
+        let m = self.s.len();
+        let (vl, vu, dvl, dvu) = (&self.vl[..m], &self.vu[..m], &self.dvl[..m], &self.dvu[..m]);
+        for j in 0..m {
+            limit(vl[j], dvl[j]);
+            limit(vu[j], dvu[j]);
         }
         a
     }
@@ -1426,14 +1434,15 @@ impl Workspace {
         fn barrier_merit / barrier_merit_avx2 / barrier_merit_impl (&mut self, mu: f64) -> (f64, f64) {
             let mut phi: f64 = self.evals.iter().map(|e| e.cost).sum();
             let mut dphi = 0.0;
+            let dwb = blocks(&self.dw);
             for k in 0..self.n {
                 let g = &self.evals[k].grad;
                 for i in 0..NU {
-                    dphi += g[NX + i] * self.dw[ui(k) + i];
+                    dphi += g[NX + i] * dwb[k][i];
                 }
                 if k > 0 {
                     for i in 0..NX {
-                        dphi += g[i] * self.dw[xi(k) + i];
+                        dphi += g[i] * dwb[k - 1][NU + i];
                     }
                 }
             }
@@ -1451,11 +1460,13 @@ impl Workspace {
             };
             self.barrier_cache = Some((mu, barrier));
             phi += barrier;
+            let nw = self.w.len();
+            let (iwl, iwu, dw) = (&self.iwl[..nw], &self.iwu[..nw], &self.dw[..nw]);
             for &i in &self.bounded {
-                dphi = (mu * (self.iwu[i] - self.iwl[i])).mul_add(self.dw[i], dphi);
+                dphi = (mu * (iwu[i] - iwl[i])).mul_add(dw[i], dphi);
             }
-            for j in 0..self.s.len() {
-                dphi = (mu * (self.isu[j] - self.isl[j])).mul_add(self.ds[j], dphi);
+            for ((iu, il), d) in self.isu.iter().zip(&self.isl).zip(&self.ds) {
+                dphi = (mu * (iu - il)).mul_add(*d, dphi);
             }
             (phi, dphi)
         }
@@ -1464,11 +1475,11 @@ impl Workspace {
     fn trial<P: Ocp>(&mut self, problem: &P, alpha: f64) {
         self.trial_barrier = None;
         self.trial_theta = None;
-        for i in 0..self.w.len() {
-            self.w_trial[i] = self.w[i] + alpha * self.dw[i];
+        for ((t, w), d) in self.w_trial.iter_mut().zip(&self.w).zip(&self.dw) {
+            *t = w + alpha * d;
         }
-        for j in 0..self.s.len() {
-            self.s_trial[j] = self.s[j] + alpha * self.ds[j];
+        for ((t, s), d) in self.s_trial.iter_mut().zip(&self.s).zip(&self.ds) {
+            *t = s + alpha * d;
         }
         // Values only: many trial points are rejected (a third on the paper's cases), and an
         // accepted one gets its derivatives in `complete_derivatives`.
@@ -1593,13 +1604,19 @@ impl Workspace {
         /// Refreshes the reciprocal gaps (`iwl`, `iwu`, `isl`, `isu`) at the current point.
         fn inverse_gaps / inverse_gaps_avx2 / inverse_gaps_impl (&mut self) {
             let inv = |side: f64, gap: f64| if side.is_finite() { 1.0 / gap } else { 0.0 };
+            let nw = self.w.len();
+            let (w, wl, wu) = (&self.w[..nw], &self.wl[..nw], &self.wu[..nw]);
+            let (iwl, iwu) = (&mut self.iwl[..nw], &mut self.iwu[..nw]);
             for &i in &self.bounded {
-                self.iwl[i] = inv(self.wl[i], self.w[i] - self.wl[i]);
-                self.iwu[i] = inv(self.wu[i], self.wu[i] - self.w[i]);
+                iwl[i] = inv(wl[i], w[i] - wl[i]);
+                iwu[i] = inv(wu[i], wu[i] - w[i]);
             }
-            for j in 0..self.s.len() {
-                self.isl[j] = inv(self.gl[j], self.s[j] - self.gl[j]);
-                self.isu[j] = inv(self.gu[j], self.gu[j] - self.s[j]);
+            let m = self.s.len();
+            let (sv, gl, gu) = (&self.s[..m], &self.gl[..m], &self.gu[..m]);
+            let (isl, isu) = (&mut self.isl[..m], &mut self.isu[..m]);
+            for j in 0..m {
+                isl[j] = inv(gl[j], sv[j] - gl[j]);
+                isu[j] = inv(gu[j], gu[j] - sv[j]);
             }
         }
     }
@@ -1618,27 +1635,35 @@ impl Workspace {
                 let step = (self.lam_qp[k] - self.lam[k]) * alpha;
                 self.lam[k] += step;
             }
-            for j in 0..self.s.len() {
-                self.y[j] += alpha * self.dy[j];
+            for (y, dy) in self.y.iter_mut().zip(&self.dy) {
+                *y += alpha * dy;
             }
             self.inverse_gaps_impl();
             // Multipliers within [μ/(κ_Σ,low·gap), κ_Σ·μ/gap], from the reciprocal gaps.
             let (mu_lo, mu_hi) = (mu / KAPPA_SIGMA_LOW, KAPPA_SIGMA * mu);
             let clamp = |z: f64, inv_gap: f64| z.max(mu_lo * inv_gap).min(mu_hi * inv_gap);
+            let nw = self.w.len();
+            let (wl, wu, iwl, iwu) = (&self.wl[..nw], &self.wu[..nw], &self.iwl[..nw], &self.iwu[..nw]);
+            let (dzl, dzu) = (&self.dzl[..nw], &self.dzu[..nw]);
+            let (zl, zu) = (&mut self.zl[..nw], &mut self.zu[..nw]);
             for &i in &self.bounded {
-                if self.wl[i].is_finite() {
-                    self.zl[i] = clamp(alpha_d.mul_add(self.dzl[i], self.zl[i]), self.iwl[i]);
+                if wl[i].is_finite() {
+                    zl[i] = clamp(alpha_d.mul_add(dzl[i], zl[i]), iwl[i]);
                 }
-                if self.wu[i].is_finite() {
-                    self.zu[i] = clamp(alpha_d.mul_add(self.dzu[i], self.zu[i]), self.iwu[i]);
+                if wu[i].is_finite() {
+                    zu[i] = clamp(alpha_d.mul_add(dzu[i], zu[i]), iwu[i]);
                 }
             }
-            for j in 0..self.s.len() {
-                if self.gl[j].is_finite() {
-                    self.vl[j] = clamp(alpha_d.mul_add(self.dvl[j], self.vl[j]), self.isl[j]);
+            let m = self.s.len();
+            let (gl, gu, isl, isu) = (&self.gl[..m], &self.gu[..m], &self.isl[..m], &self.isu[..m]);
+            let (dvl, dvu) = (&self.dvl[..m], &self.dvu[..m]);
+            let (vl, vu) = (&mut self.vl[..m], &mut self.vu[..m]);
+            for j in 0..m {
+                if gl[j].is_finite() {
+                    vl[j] = clamp(alpha_d.mul_add(dvl[j], vl[j]), isl[j]);
                 }
-                if self.gu[j].is_finite() {
-                    self.vu[j] = clamp(alpha_d.mul_add(self.dvu[j], self.vu[j]), self.isu[j]);
+                if gu[j].is_finite() {
+                    vu[j] = clamp(alpha_d.mul_add(dvu[j], vu[j]), isu[j]);
                 }
             }
         }
@@ -1700,6 +1725,8 @@ fn barrier_value(
         None
     }
     let (mut logs, mut prod) = (0.0, 1.0);
+    let len = v.len();
+    let (lo, hi) = (&lo[..len], &hi[..len]);
     for i in idx {
         if lo[i].is_finite()
             && let Some(bad) = take(v[i] - lo[i], &mut prod, &mut logs)
