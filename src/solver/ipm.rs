@@ -1184,12 +1184,16 @@ impl Workspace {
         /// correction keeps them and changes only the right-hand sides ([`Workspace::build_rhs`]).
         fn build_matrices / build_matrices_avx2 / build_matrices_impl (&mut self) {
             let n = self.n;
+            let nw = self.w.len();
+            let (zl, zu, iwl, iwu) = (&self.zl[..nw], &self.zu[..nw], &self.iwl[..nw], &self.iwu[..nw]);
+            let sigma_w = &mut self.sigma_w[..nw];
             for &i in &self.bounded {
-                self.sigma_w[i] = self.zl[i].mul_add(self.iwl[i], self.zu[i] * self.iwu[i]);
+                sigma_w[i] = zl[i].mul_add(iwl[i], zu[i] * iwu[i]);
             }
-            for j in 0..self.s.len() {
-                self.sigma_s[j] = self.vl[j].mul_add(self.isl[j], self.vu[j] * self.isu[j]);
+            for (((sg, vl), il), (vu, iu)) in self.sigma_s.iter_mut().zip(&self.vl).zip(&self.isl).zip(self.vu.iter().zip(&self.isu)) {
+                *sg = vl.mul_add(*il, vu * iu);
             }
+            let sw = blocks(&self.sigma_w);
             for k in 0..n {
                 let e = &self.evals[k];
                 let st = &mut self.kkt[k];
@@ -1198,11 +1202,11 @@ impl Workspace {
                     add_outer(&mut st.H, row.as_slice(), self.sigma_s[off + j]);
                 }
                 for i in 0..NU {
-                    st.H[(NX + i, NX + i)] += self.sigma_w[ui(k) + i];
+                    st.H[(NX + i, NX + i)] += sw[k][i];
                 }
                 if k > 0 {
                     for i in 0..NX {
-                        st.H[(i, i)] += self.sigma_w[xi(k) + i];
+                        st.H[(i, i)] += sw[k - 1][NU + i];
                     }
                 }
                 st.set_jacobian(&e.jf);
@@ -1213,7 +1217,7 @@ impl Workspace {
                 add_outer(&mut self.H_N, row.as_slice(), self.sigma_s[off + j]);
             }
             for i in 0..NX {
-                self.H_N[(i, i)] += self.sigma_w[xi(n) + i];
+                self.H_N[(i, i)] += sw[n - 1][NU + i];
             }
         }
     }
@@ -1223,13 +1227,17 @@ impl Workspace {
         /// ([`Workspace::fill_rhs`] or [`Workspace::soc_rhs`]); Σ_s from [`Workspace::build_matrices`].
         fn build_rhs / build_rhs_avx2 / build_rhs_impl (&mut self, mu: f64) {
             let n = self.n;
+            let nw = self.w.len();
+            let (iwl, iwu) = (&self.iwl[..nw], &self.iwu[..nw]);
+            let bgrad_w = &mut self.bgrad_w[..nw];
             for &i in &self.bounded {
-                self.bgrad_w[i] = mu * (self.iwu[i] - self.iwl[i]);
+                bgrad_w[i] = mu * (iwu[i] - iwl[i]);
             }
-            for j in 0..self.s.len() {
-                let bg = mu * (self.isu[j] - self.isl[j]);
-                self.t[j] = self.sigma_s[j].mul_add(self.rg[j], bg);
+            for ((t, sg), ((iu, il), rg)) in self.t.iter_mut().zip(&self.sigma_s).zip(self.isu.iter().zip(&self.isl).zip(&self.rg)) {
+                let bg = mu * (iu - il);
+                *t = sg.mul_add(*rg, bg);
             }
+            let bw = blocks(&self.bgrad_w);
             for k in 0..n {
                 let e = &self.evals[k];
                 let st = &mut self.kkt[k];
@@ -1239,11 +1247,11 @@ impl Workspace {
                     add_scaled(st.q.as_mut_slice(), row.as_slice(), self.t[off + j]);
                 }
                 for i in 0..NU {
-                    st.q[NX + i] += self.bgrad_w[ui(k) + i];
+                    st.q[NX + i] += bw[k][i];
                 }
                 if k > 0 {
                     for i in 0..NX {
-                        st.q[i] += self.bgrad_w[xi(k) + i];
+                        st.q[i] += bw[k - 1][NU + i];
                     }
                 }
                 st.c = self.defect[k];
@@ -1254,7 +1262,7 @@ impl Workspace {
                 add_scaled(self.q_N.as_mut_slice(), row.as_slice(), self.t[off + j]);
             }
             for i in 0..NX {
-                self.q_N[i] += self.bgrad_w[xi(n) + i];
+                self.q_N[i] += bw[n - 1][NU + i];
             }
         }
     }
@@ -1533,9 +1541,10 @@ impl Workspace {
         /// g − s.
         fn fill_rhs / fill_rhs_avx2 / fill_rhs_impl (&mut self) {
             let n = self.n;
+            let w = blocks(&self.w);
             for k in 0..n {
                 for i in 0..NX {
-                    self.defect[k][i] = self.evals[k].f[i] - self.w[xi(k + 1) + i];
+                    self.defect[k][i] = self.evals[k].f[i] - w[k][NU + i];
                 }
             }
             for k in 0..=n {
@@ -1745,9 +1754,10 @@ fn barrier_value(
 fn theta(w: &[f64], s: &[f64], evals: &[StageEval], term: &TerminalEval, goff: &[usize]) -> f64 {
     let n = evals.len();
     let mut t = 0.0;
+    let wb = blocks(w);
     for (k, e) in evals.iter().enumerate() {
         for i in 0..NX {
-            t += (e.f[i] - w[xi(k + 1) + i]).abs();
+            t += (e.f[i] - wb[k][NU + i]).abs();
         }
         for (j, g) in e.g.iter().enumerate() {
             t += (g - s[goff[k] + j]).abs();
