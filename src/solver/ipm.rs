@@ -1383,7 +1383,12 @@ impl Workspace {
     fn max_primal_step(&self, tau: f64) -> f64 {
         let mut a = 1.0_f64;
         let nw = self.w.len();
-        let (w, wl, wu, dw) = (&self.w[..nw], &self.wl[..nw], &self.wu[..nw], &self.dw[..nw]);
+        let (w, wl, wu, dw) = (
+            &self.w[..nw],
+            &self.wl[..nw],
+            &self.wu[..nw],
+            &self.dw[..nw],
+        );
         for &i in &self.bounded {
             let d = dw[i];
             if d < 0.0 && wl[i].is_finite() {
@@ -1415,7 +1420,12 @@ impl Workspace {
             }
         };
         let nw = self.w.len();
-        let (zl, zu, dzl, dzu) = (&self.zl[..nw], &self.zu[..nw], &self.dzl[..nw], &self.dzu[..nw]);
+        let (zl, zu, dzl, dzu) = (
+            &self.zl[..nw],
+            &self.zu[..nw],
+            &self.dzl[..nw],
+            &self.dzu[..nw],
+        );
         for &i in &self.bounded {
             limit(zl[i], dzl[i]);
             limit(zu[i], dzu[i]);

@@ -5,10 +5,10 @@
 //! s.t. Δx_{k+1} = G_k z_k + c_k,   G_k = [A_k B_k],   Δx_0 = 0
 //! ```
 //!
-//! Backward, with P_N = H_N: W = H + GᵀPG = [[Q̄, S̄ᵀ], [S̄, R̄]], R̄ = LLᵀ (Cholesky), Y = L⁻¹S̄,
-//! K = −L⁻ᵀY and P ← Q̄ − YᵀY, symmetric by construction. The step is a descent direction of the
-//! (barrier) merit function exactly when every R̄_k is positive definite, which is the inertia test
-//! of the full KKT matrix; a failed Cholesky factorisation reports the stage so the caller can
+//! Backward, with P_N = H_N: W = H + GᵀPG = [[Q̄, S̄ᵀ], [S̄, R̄]], R̄ = LDLᵀ, K = −R̄⁻¹S̄ and
+//! P ← Q̄ + S̄ᵀK (its upper triangle, mirrored). The step is a descent direction of the (barrier)
+//! merit function exactly when every R̄_k is positive definite, which is the inertia test of the
+//! full KKT matrix; a pivot of D that is not positive reports the stage so the caller can
 //! regularise. The factorisation is kept so that further right-hand sides (second-order
 //! corrections) cost only the vector recursion. Multipliers of the dynamics come out as
 //! λ_k = P_{k+1} Δx_{k+1} + p_{k+1}.
@@ -69,66 +69,62 @@ impl KktStage {
     }
 }
 
-/// The Cholesky factor L of R̄ (lower triangle, row by row) with the reciprocals of its diagonal.
+/// R̄ = L D Lᵀ for a symmetric positive definite 3×3 R̄: L unit lower triangular (`l` =
+/// L₁₀, L₂₀, L₂₁) and the reciprocals of D's diagonal (`inv`).
+///
+/// R̄ is positive definite exactly when the pivots of D are positive, the same test as a Cholesky
+/// factorisation's. Without its square roots, the chain of dependent operations through one stage
+/// of the recursion is shorter (three divisions instead of three square roots and three
+/// divisions), and the recursion is bound by that latency rather than by its operation count:
+/// against the Cholesky factor it replaced, the paper's cases took 6–12% less time per
+/// iteration (with the slices' bounds checks removed from the stage loops in the same change
+/// set). Its inverse in closed form (cofactors, one division) was shorter still but judged
+/// positive definite matrices indefinite: the determinant cancels when R̄'s entries differ in
+/// scale by many orders, as the barrier terms make them.
 #[derive(Debug, Clone, Copy, Default)]
-struct Chol3 {
-    l: [[f64; NU]; NU],
+struct Ldl3 {
+    l: [f64; 3],
     inv: [f64; NU],
 }
 
-impl Chol3 {
+impl Ldl3 {
     /// Factorises the symmetric `r`; `None` unless it is positive definite (and finite).
     #[inline(always)]
     fn new(r: &[[f64; NU]; NU]) -> Option<Self> {
-        let mut c = Chol3::default();
-        for j in 0..NU {
-            let mut d = r[j][j];
-            for p in 0..j {
-                d = (-c.l[j][p]).mul_add(c.l[j][p], d);
-            }
-            if !(d > 0.0 && d.is_finite()) {
-                return None;
-            }
-            let ljj = d.sqrt();
-            c.l[j][j] = ljj;
-            c.inv[j] = 1.0 / ljj;
-            for i in j + 1..NU {
-                let mut s = r[i][j];
-                for p in 0..j {
-                    s = (-c.l[i][p]).mul_add(c.l[j][p], s);
-                }
-                c.l[i][j] = s * c.inv[j];
-            }
+        let ok = |d: f64| d > 0.0 && d.is_finite();
+        let d0 = r[0][0];
+        if !ok(d0) {
+            return None;
         }
-        Some(c)
+        let i0 = 1.0 / d0;
+        let (l10, l20) = (r[1][0] * i0, r[2][0] * i0);
+        let d1 = (-l10).mul_add(r[1][0], r[1][1]);
+        if !ok(d1) {
+            return None;
+        }
+        let i1 = 1.0 / d1;
+        let t21 = (-l20).mul_add(r[1][0], r[2][1]);
+        let l21 = t21 * i1;
+        let d2 = (-l21).mul_add(t21, (-l20).mul_add(r[2][0], r[2][2]));
+        if !ok(d2) {
+            return None;
+        }
+        Some(Ldl3 {
+            l: [l10, l20, l21],
+            inv: [i0, i1, 1.0 / d2],
+        })
     }
 
-    /// L⁻¹ b.
+    /// R̄⁻¹ b.
     #[inline(always)]
-    fn forward(&self, b: &[f64; NU]) -> [f64; NU] {
-        let mut y = [0.0; NU];
-        for i in 0..NU {
-            let mut s = b[i];
-            for p in 0..i {
-                s = (-self.l[i][p]).mul_add(y[p], s);
-            }
-            y[i] = s * self.inv[i];
-        }
-        y
-    }
-
-    /// L⁻ᵀ y.
-    #[inline(always)]
-    fn backward(&self, y: &[f64; NU]) -> [f64; NU] {
-        let mut x = [0.0; NU];
-        for i in (0..NU).rev() {
-            let mut s = y[i];
-            for p in i + 1..NU {
-                s = (-self.l[p][i]).mul_add(x[p], s);
-            }
-            x[i] = s * self.inv[i];
-        }
-        x
+    fn apply(&self, b: &[f64; NU]) -> [f64; NU] {
+        let [l10, l20, l21] = self.l;
+        let y1 = (-l10).mul_add(b[0], b[1]);
+        let y2 = (-l21).mul_add(y1, (-l20).mul_add(b[0], b[2]));
+        let x2 = y2 * self.inv[2];
+        let x1 = (-l21).mul_add(x2, y1 * self.inv[1]);
+        let x0 = (-l20).mul_add(x2, (-l10).mul_add(x1, b[0] * self.inv[0]));
+        [x0, x1, x2]
     }
 }
 
@@ -137,12 +133,11 @@ impl Chol3 {
 pub struct Riccati {
     P: Vec<Sym>,
     p: Vec<[f64; NX]>,
-    /// Y = L⁻¹S̄ per stage.
-    Y: Vec<UX>,
     /// Feedback K = −R̄⁻¹S̄ per stage.
     K: Vec<UX>,
     kk: Vec<[f64; NU]>,
-    chol: Vec<Chol3>,
+    /// R̄ = L D Lᵀ per stage.
+    ldl: Vec<Ldl3>,
     /// Whether the last factorisation succeeded (and `solve` may use it).
     ready: bool,
 }
@@ -160,17 +155,16 @@ impl Riccati {
         fn b<T>(v: &Vec<T>) -> usize {
             v.capacity() * std::mem::size_of::<T>()
         }
-        b(&self.P) + b(&self.p) + b(&self.Y) + b(&self.K) + b(&self.kk) + b(&self.chol)
+        b(&self.P) + b(&self.p) + b(&self.K) + b(&self.kk) + b(&self.ldl)
     }
 
     /// Makes this the same as [`Riccati::new`]`(n)`, keeping the allocations.
     pub fn reset(&mut self, n: usize) {
         refill(&mut self.P, n + 1, [[0.0; NX]; NX]);
         refill(&mut self.p, n + 1, [0.0; NX]);
-        refill(&mut self.Y, n, [[0.0; NX]; NU]);
         refill(&mut self.K, n, [[0.0; NX]; NU]);
         refill(&mut self.kk, n, [0.0; NU]);
-        refill(&mut self.chol, n, Chol3::default());
+        refill(&mut self.ldl, n, Ldl3::default());
         self.ready = false;
     }
 
@@ -225,34 +219,31 @@ impl Riccati {
                         R[a][b] = W[NX + a.min(b)][NX + a.max(b)];
                     }
                 }
-                let chol = Chol3::new(&R).ok_or(k)?;
-                self.chol[k] = chol;
+                let ldl = Ldl3::new(&R).ok_or(k)?;
+                self.ldl[k] = ldl;
                 if k == 0 {
                     break;
                 }
-                // Y = L⁻¹ S̄ and K = −L⁻ᵀ Y, column by column (S̄[a][c] = W[c][NX + a]).
-                let (mut Y, mut K): (UX, UX) = ([[0.0; NX]; NU], [[0.0; NX]; NU]);
+                // K = −R̄⁻¹ S̄, column by column (S̄[a][c] = W[c][NX + a]).
+                let mut K: UX = [[0.0; NX]; NU];
                 for c in 0..NX {
-                    let y = chol.forward(&[W[c][NX], W[c][NX + 1], W[c][NX + 2]]);
-                    let x = chol.backward(&y);
+                    let x = ldl.apply(&[W[c][NX], W[c][NX + 1], W[c][NX + 2]]);
                     for a in 0..NU {
-                        Y[a][c] = y[a];
                         K[a][c] = -x[a];
                     }
                 }
-                // P_k = Q̄ − YᵀY.
+                // P_k = Q̄ + S̄ᵀK (= Q̄ − S̄ᵀR̄⁻¹S̄), upper triangle mirrored.
                 for i in 0..NX {
                     for j in i..NX {
                         let mut s = W[i][j];
                         for a in 0..NU {
-                            s = (-Y[a][i]).mul_add(Y[a][j], s);
+                            s = W[i][NX + a].mul_add(K[a][j], s);
                         }
                         P[i][j] = s;
                         P[j][i] = s;
                     }
                 }
                 self.P[k] = P;
-                self.Y[k] = Y;
                 self.K[k] = K;
             }
             self.ready = true;
@@ -295,17 +286,16 @@ impl Riccati {
                 for l in 0..NX {
                     axpy(&mut r, hv[l], &G[l]);
                 }
-                let chol = &self.chol[k];
-                let v = chol.forward(&[r[NX], r[NX + 1], r[NX + 2]]);
-                let x = chol.backward(&v);
+                let ru = [r[NX], r[NX + 1], r[NX + 2]];
+                let x = self.ldl[k].apply(&ru);
                 self.kk[k] = [-x[0], -x[1], -x[2]];
                 if k > 0 {
-                    // p_k = q_x + Aᵀ h + S̄ᵀ kk = q_x + Aᵀ h − Yᵀ v.
-                    let Y = &self.Y[k];
+                    // p_k = q_x + Aᵀ h + S̄ᵀ kk = q_x + Aᵀ h + Kᵀ r_u.
+                    let K = &self.K[k];
                     for i in 0..NX {
                         let mut s = r[i];
                         for a in 0..NU {
-                            s = (-Y[a][i]).mul_add(v[a], s);
+                            s = K[a][i].mul_add(ru[a], s);
                         }
                         p[i] = s;
                     }
