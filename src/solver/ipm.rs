@@ -1557,10 +1557,13 @@ impl Workspace {
                     self.defect[k][i] = self.evals[k].f[i] - w[k][NU + i];
                 }
             }
+            let m = self.s.len();
+            let (rg, sv) = (&mut self.rg[..m], &self.s[..m]);
             for k in 0..=n {
-                for j in self.goff[k]..self.goff[k + 1] {
-                    self.rg[j] =
-                        constraint_value(&self.evals, &self.term, &self.goff, k, j) - self.s[j];
+                let (a, b) = (self.goff[k], self.goff[k + 1]);
+                let g = if k == n { &self.term.g } else { &self.evals[k].g };
+                for ((r, s), g) in rg[a..b].iter_mut().zip(&sv[a..b]).zip(g) {
+                    *r = g - s;
                 }
             }
         }
@@ -1727,21 +1730,23 @@ fn barrier_value(
 ) -> f64 {
     #[inline(always)]
     fn take(gap: f64, prod: &mut f64, logs: &mut f64) -> Option<f64> {
-        match gap.partial_cmp(&0.0) {
-            Some(std::cmp::Ordering::Greater) => {}
-            Some(std::cmp::Ordering::Equal) => return Some(f64::INFINITY),
-            _ => return Some(f64::NAN),
-        }
+        // The common case first: a gap of moderate size joins the product.
         if (1e-100..=1e100).contains(&gap) {
             *prod *= gap;
             if !(1e-150..=1e150).contains(prod) {
                 *logs += prod.ln();
                 *prod = 1.0;
             }
-        } else {
-            *logs += gap.ln();
+            return None;
         }
-        None
+        match gap.partial_cmp(&0.0) {
+            Some(std::cmp::Ordering::Greater) => {
+                *logs += gap.ln();
+                None
+            }
+            Some(std::cmp::Ordering::Equal) => Some(f64::INFINITY),
+            _ => Some(f64::NAN),
+        }
     }
     let (mut logs, mut prod) = (0.0, 1.0);
     let len = v.len();
