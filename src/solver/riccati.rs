@@ -543,4 +543,40 @@ mod tests {
             Err(1)
         );
     }
+
+    /// The 3×3 factorisation accepts positive definite matrices whose entries differ in scale by
+    /// many orders (as the barrier terms on T_s make them against the wheel accelerations'),
+    /// solves with them to a relative accuracy near the condition number times the rounding unit,
+    /// and rejects indefinite ones however slightly.
+    #[test]
+    fn ldl3_accepts_badly_scaled_positive_definite_and_rejects_indefinite() {
+        type M3 = SMatrix<f64, 3, 3>;
+        let mut seed = 5;
+        for scale in [[1.0, 1.0, 1.0], [1e-6, 1e-6, 1e8], [1e8, 1e-4, 1e-6]] {
+            for _ in 0..50 {
+                let a = M3::from_fn(|_, _| lcg(&mut seed));
+                let d = M3::from_diagonal(&nalgebra::Vector3::from(scale).map(f64::sqrt));
+                let r = d * (a * a.transpose() + M3::identity() * 0.1) * d;
+                let rows: [[f64; 3]; 3] =
+                    std::array::from_fn(|i| std::array::from_fn(|j| r[(i, j)]));
+                let ldl = Ldl3::new(&rows).expect("positive definite");
+                let b = [lcg(&mut seed), lcg(&mut seed), lcg(&mut seed)];
+                let x = ldl.apply(&b);
+                let exact = r.cholesky().unwrap().solve(&nalgebra::Vector3::from(b));
+                let eig = r.symmetric_eigenvalues();
+                let cond = eig.max() / eig.min();
+                for i in 0..3 {
+                    assert!((x[i] - exact[i]).abs() <= 1e-12 * cond * exact.abs().max());
+                }
+                // Shifted to a negative eigenvalue of 1e-10 times the largest, it is indefinite.
+                let shifted = r - M3::identity() * (eig.min() + 1e-10 * eig.max());
+                let rows: [[f64; 3]; 3] =
+                    std::array::from_fn(|i| std::array::from_fn(|j| shifted[(i, j)]));
+                assert!(
+                    Ldl3::new(&rows).is_none(),
+                    "indefinite accepted at scale {scale:?}"
+                );
+            }
+        }
+    }
 }
