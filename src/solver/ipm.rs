@@ -1185,13 +1185,17 @@ impl Workspace {
         fn build_matrices / build_matrices_avx2 / build_matrices_impl (&mut self) {
             let n = self.n;
             let nw = self.w.len();
-            let (zl, zu, iwl, iwu) = (&self.zl[..nw], &self.zu[..nw], &self.iwl[..nw], &self.iwu[..nw]);
+            let (zl, zu) = (&self.zl[..nw], &self.zu[..nw]);
+            let (iwl, iwu) = (&self.iwl[..nw], &self.iwu[..nw]);
             let sigma_w = &mut self.sigma_w[..nw];
             for &i in &self.bounded {
                 sigma_w[i] = zl[i].mul_add(iwl[i], zu[i] * iwu[i]);
             }
-            for (((sg, vl), il), (vu, iu)) in self.sigma_s.iter_mut().zip(&self.vl).zip(&self.isl).zip(self.vu.iter().zip(&self.isu)) {
-                *sg = vl.mul_add(*il, vu * iu);
+            let m = self.s.len();
+            let (vl, vu, isl, isu) = (&self.vl[..m], &self.vu[..m], &self.isl[..m], &self.isu[..m]);
+            let sigma_s = &mut self.sigma_s[..m];
+            for j in 0..m {
+                sigma_s[j] = vl[j].mul_add(isl[j], vu[j] * isu[j]);
             }
             let sw = blocks(&self.sigma_w);
             for k in 0..n {
@@ -1233,9 +1237,13 @@ impl Workspace {
             for &i in &self.bounded {
                 bgrad_w[i] = mu * (iwu[i] - iwl[i]);
             }
-            for ((t, sg), ((iu, il), rg)) in self.t.iter_mut().zip(&self.sigma_s).zip(self.isu.iter().zip(&self.isl).zip(&self.rg)) {
-                let bg = mu * (iu - il);
-                *t = sg.mul_add(*rg, bg);
+            let m = self.s.len();
+            let (sigma_s, rg) = (&self.sigma_s[..m], &self.rg[..m]);
+            let (isl, isu) = (&self.isl[..m], &self.isu[..m]);
+            let t = &mut self.t[..m];
+            for j in 0..m {
+                let bg = mu * (isu[j] - isl[j]);
+                t[j] = sigma_s[j].mul_add(rg[j], bg);
             }
             let bw = blocks(&self.bgrad_w);
             for k in 0..n {
@@ -1362,7 +1370,8 @@ impl Workspace {
             }
             let nw = self.dw.len();
             let (dw, wl, wu) = (&self.dw[..nw], &self.wl[..nw], &self.wu[..nw]);
-            let (zl, zu, iwl, iwu) = (&self.zl[..nw], &self.zu[..nw], &self.iwl[..nw], &self.iwu[..nw]);
+            let (zl, zu) = (&self.zl[..nw], &self.zu[..nw]);
+            let (iwl, iwu) = (&self.iwl[..nw], &self.iwu[..nw]);
             let (dzl, dzu) = (&mut self.dzl[..nw], &mut self.dzu[..nw]);
             for &i in &self.bounded {
                 let d = dw[i];
@@ -1665,7 +1674,8 @@ impl Workspace {
             let (mu_lo, mu_hi) = (mu / KAPPA_SIGMA_LOW, KAPPA_SIGMA * mu);
             let clamp = |z: f64, inv_gap: f64| z.max(mu_lo * inv_gap).min(mu_hi * inv_gap);
             let nw = self.w.len();
-            let (wl, wu, iwl, iwu) = (&self.wl[..nw], &self.wu[..nw], &self.iwl[..nw], &self.iwu[..nw]);
+            let (wl, wu) = (&self.wl[..nw], &self.wu[..nw]);
+            let (iwl, iwu) = (&self.iwl[..nw], &self.iwu[..nw]);
             let (dzl, dzu) = (&self.dzl[..nw], &self.dzu[..nw]);
             let (zl, zu) = (&mut self.zl[..nw], &mut self.zu[..nw]);
             for &i in &self.bounded {
