@@ -545,6 +545,7 @@ impl Problem {
     /// over the fraction `s` of the period (s = 1: f_D's position rows). With P = λ_x cos φ +
     /// λ_y sin φ and Q = −λ_x sin φ + λ_y cos φ it is that of a1 P + a2 Q.
     #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     fn add_taylor2_position_hessian(
         &self,
         x: &VecX,
@@ -720,6 +721,94 @@ impl Problem {
         out.jg[1] = dtau[1];
     }
 
+    /// [`Ocp::stage_hessian`] for the Taylor step without obstacles: the position rows and
+    /// [`Problem::add_stage_hessian_common`], the same operations in the same order as the
+    /// general case.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn taylor2_stage_hessian(
+        &self,
+        x: &VecX,
+        u: &VecU,
+        eval: &StageEval,
+        sigma: f64,
+        lambda: &VecX,
+        y: &[f64],
+        out: &mut HessZ,
+    ) {
+        let h = &mut Upper([[0.0; NZ]; NZ]);
+        let trig = (eval.aux[0], eval.aux[1]);
+        self.add_taylor2_position_hessian(x, u, trig, 1.0, lambda[0], lambda[1], h);
+        self.add_stage_hessian_common(x, u, sigma, lambda, y, h);
+        h.write(out);
+    }
+
+    /// The stage Hessian's terms that every discretization shares: the heading and wheel-speed
+    /// rows of f, the torques' curvature weighted by their multipliers and the cost.
+    #[inline(always)]
+    fn add_stage_hessian_common(
+        &self,
+        x: &VecX,
+        u: &VecU,
+        sigma: f64,
+        lambda: &VecX,
+        y: &[f64],
+        h: &mut Upper,
+    ) {
+        let (r, b) = (self.robot.r(), self.robot.b());
+        let (vr, vl) = (x[3], x[4]);
+        let (ur, ul, ts) = (u[0], u[1], u[2]);
+        let udiff = ur - ul;
+        macro_rules! add {
+            ($i:expr, $j:expr, $v:expr) => {
+                h.add($i, $j, $v)
+            };
+        }
+        // Heading row: φ + rb T_s (v_R − v_L) + rb/2 T_s² (u_R − u_L).
+        let rb = r / (2.0 * b);
+        let lp = lambda[2];
+        add!(7, 7, lp * rb * udiff);
+        add!(7, 3, lp * rb);
+        add!(7, 4, -lp * rb);
+        add!(7, 5, lp * rb * ts);
+        add!(7, 6, -lp * rb * ts);
+        // Wheel speed rows: v + T_s u.
+        add!(7, 5, lambda[3]);
+        add!(7, 6, lambda[4]);
+
+        // Torque terms: ∇²τ_R has (v_R,v_L) = c', (v_L,v_L) = −2c'; ∇²τ_L has (v_R,v_R) = −2c', (v_R,v_L) = c'.
+        let alpha = self.weights.0;
+        let cp = self.coriolis_gain();
+        let (tau, dtau) = self.torque_with_grad(x, u);
+        let (_, dke, hke) = self.kinetic(vr, vl);
+        let s = sigma;
+        // Weight on ∇²τ_i: constraint multiplier plus the cost's 2 α τ_i σ T_s.
+        let wr = y[0] + s * ts * 2.0 * alpha * tau[0];
+        let wl = y[1] + s * ts * 2.0 * alpha * tau[1];
+        add!(3, 4, wr * cp + wl * cp);
+        add!(4, 4, -2.0 * cp * wr);
+        add!(3, 3, -2.0 * cp * wl);
+        // Cost: σ T_s (α(τᵀτ + E_KE) + β): Gauss-Newton part 2ασT_s ∇τ∇τᵀ, E_KE's Hessian, and the
+        // cross terms with T_s, ∂²/∂T_s∂w = σ ∂g/∂w.
+        let c2 = 2.0 * alpha * s * ts;
+        for i in 3..7 {
+            for j in i..7 {
+                h.0[i][j] += c2 * (dtau[0][i] * dtau[0][j] + dtau[1][i] * dtau[1][j]);
+            }
+        }
+        for (i, row) in hke.iter().enumerate() {
+            for (j, v) in row.iter().enumerate().skip(i) {
+                h.0[3 + i][3 + j] += s * ts * alpha * v;
+            }
+        }
+        let mut dg = (dtau[0] * (2.0 * alpha * tau[0])) + (dtau[1] * (2.0 * alpha * tau[1]));
+        dg[3] += alpha * dke[0];
+        dg[4] += alpha * dke[1];
+        for j in 3..7 {
+            add!(7, j, s * dg[j]);
+        }
+    }
+
     /// Whether a stage's evaluation has more than the Taylor step's torque rows: RK4 dynamics or
     /// obstacle checkpoints.
     fn beyond_taylor2(&self) -> bool {
@@ -836,10 +925,12 @@ impl Problem {
             y: &[f64],
             out: &mut HessZ,
         ) {
-            let (r, b) = (self.robot.r(), self.robot.b());
-            let (vr, vl) = (x[3], x[4]);
-            let (ur, ul, ts) = (u[0], u[1], u[2]);
-            let udiff = ur - ul;
+            if !self.beyond_taylor2() {
+                // The common case in a function of its own, where every entry of the
+                // accumulator is indexed by constants and can live in a register.
+                self.taylor2_stage_hessian(x, u, eval, sigma, lambda, y, out);
+                return;
+            }
             let h = &mut Upper([[0.0; NZ]; NZ]);
 
             macro_rules! add {
@@ -913,49 +1004,7 @@ impl Problem {
             if !rk4 {
                 self.add_taylor2_position_hessian(x, u, trig, 1.0, lambda[0], lambda[1], h);
             }
-            // Heading row: φ + rb T_s (v_R − v_L) + rb/2 T_s² (u_R − u_L).
-            let rb = r / (2.0 * b);
-            let lp = lambda[2];
-            add!(7, 7, lp * rb * udiff);
-            add!(7, 3, lp * rb);
-            add!(7, 4, -lp * rb);
-            add!(7, 5, lp * rb * ts);
-            add!(7, 6, -lp * rb * ts);
-            // Wheel speed rows: v + T_s u.
-            add!(7, 5, lambda[3]);
-            add!(7, 6, lambda[4]);
-
-            // Torque terms: ∇²τ_R has (v_R,v_L) = c', (v_L,v_L) = −2c'; ∇²τ_L has (v_R,v_R) = −2c', (v_R,v_L) = c'.
-            let alpha = self.weights.0;
-            let cp = self.coriolis_gain();
-            let (tau, dtau) = self.torque_with_grad(x, u);
-            let (_, dke, hke) = self.kinetic(vr, vl);
-            let s = sigma;
-            // Weight on ∇²τ_i: constraint multiplier plus the cost's 2 α τ_i σ T_s.
-            let wr = y[0] + s * ts * 2.0 * alpha * tau[0];
-            let wl = y[1] + s * ts * 2.0 * alpha * tau[1];
-            add!(3, 4, wr * cp + wl * cp);
-            add!(4, 4, -2.0 * cp * wr);
-            add!(3, 3, -2.0 * cp * wl);
-            // Cost: σ T_s (α(τᵀτ + E_KE) + β): Gauss-Newton part 2ασT_s ∇τ∇τᵀ, E_KE's Hessian, and the
-            // cross terms with T_s, ∂²/∂T_s∂w = σ ∂g/∂w.
-            let c2 = 2.0 * alpha * s * ts;
-            for i in 3..7 {
-                for j in i..7 {
-                    h.0[i][j] += c2 * (dtau[0][i] * dtau[0][j] + dtau[1][i] * dtau[1][j]);
-                }
-            }
-            for (i, row) in hke.iter().enumerate() {
-                for (j, v) in row.iter().enumerate().skip(i) {
-                    h.0[3 + i][3 + j] += s * ts * alpha * v;
-                }
-            }
-            let mut dg = (dtau[0] * (2.0 * alpha * tau[0])) + (dtau[1] * (2.0 * alpha * tau[1]));
-            dg[3] += alpha * dke[0];
-            dg[4] += alpha * dke[1];
-            for j in 3..7 {
-                add!(7, j, s * dg[j]);
-            }
+            self.add_stage_hessian_common(x, u, sigma, lambda, y, h);
             h.write(out);
         }
     }
