@@ -66,8 +66,18 @@ const GAMMA_PHI: f64 = 1e-8;
 const DELTA_SW: f64 = 1.0;
 const S_THETA: f64 = 1.1;
 const S_PHI: f64 = 2.3;
-/// δ of the least-squares multiplier estimate of a warm start.
+/// δ of the least-squares multiplier estimate ([`Workspace::estimate_multipliers`]).
 const LSQ_DELTA: f64 = 1e3;
+/// A cold start keeps the least-squares multiplier estimate only when no multiplier exceeds this
+/// in magnitude, and otherwise starts from zero multipliers (IPOPT's constr_mult_init_max, whose
+/// default is 1e3). Over 200 one-start scenarios at each of the seeds 11 / 23 / 37 / 51
+/// (`bench/iterations.py`'s generator), zero multipliers took 44234 iterations in all; the
+/// estimate with the bound 1e1 / 2e1 / 3e1 / 5e1 / 1e2 / 1e3 took 44122 / 44223 / 44188 / 44351 /
+/// 44704 / 45942, each with all 800 optimal and a lower objective sum on three or four of the
+/// four seeds. Among the bounds that leave the iterations unchanged, 3e1 and 5e1 also keep the
+/// estimate on Example 2 case 1 (39 iterations instead of 77); the paper's seven cases take 312
+/// iterations with one start instead of 363.
+const LSQ_INIT_MAX: f64 = 30.0;
 /// Above this last regularisation δ the factorisation at δ = 0 is not tried first.
 const DELTA_SKIP_ZERO: f64 = 1e-6;
 /// Growth of δ between failed factorisations: from a first δ of 1e-4 when the last iteration
@@ -456,8 +466,12 @@ impl<'a, P: Ocp> Solver<'a, P> {
         }
 
         ws.inverse_gaps();
-        if warm.is_some() {
-            ws.estimate_multipliers(problem, mu_init);
+        ws.estimate_multipliers(problem, mu_init);
+        if warm.is_none() && ws.largest_multiplier() > LSQ_INIT_MAX {
+            ws.y.fill(0.0);
+            for l in ws.lam.iter_mut() {
+                *l = VecX::zeros();
+            }
         }
         let mut mu = mu_init;
         let mut filter: Vec<(f64, f64)> = Vec::with_capacity(64);
@@ -1275,13 +1289,15 @@ impl Workspace {
         }
     }
 
-    /// Least-squares estimates of the dynamics and constraint multipliers for a warm start: the
-    /// Newton system with a large δ on the Hessian (weighted as in inertia correction: the
+    /// Least-squares estimates of the dynamics and constraint multipliers at the starting point:
+    /// the Newton system with a large δ on the Hessian (weighted as in inertia correction: the
     /// paper's cases' default multi-start then takes 2114 iterations instead of 2363 with δI)
     /// gives a negligible primal step and
     /// multipliers λ that minimise ‖∇f + Jᵀλ‖ (Δw = −(∇f + Jᵀλ)/δ with J Δw ≈ 0). Starting
     /// from λ = 0 instead, the first step of a warm start would be driven by a large dual
-    /// infeasibility and leave the solution.
+    /// infeasibility and leave the solution. A cold start keeps the estimate only while it is
+    /// moderate ([`LSQ_INIT_MAX`]). Leaves the multipliers as they were when the system cannot
+    /// be factored or its solution is not finite.
     fn estimate_multipliers<P: Ocp>(&mut self, problem: &P, mu: f64) {
         self.hessians(problem);
         self.fill_rhs();
@@ -1309,6 +1325,12 @@ impl Workspace {
                 *y += dy;
             }
         }
+    }
+
+    /// The largest magnitude among the dynamics and constraint multipliers.
+    fn largest_multiplier(&self) -> f64 {
+        let lam = self.lam.iter().map(|l| l.amax()).fold(0.0, f64::max);
+        self.y.iter().fold(lam, |m, v| m.max(v.abs()))
     }
 
     wide_twin! {
@@ -1959,12 +1981,13 @@ mod tests {
             .solve(&guess);
         assert!(uncancelled.iterations > 10);
         // Raised during the Hessians of iteration `i` (0-based): that iteration takes no step.
+        // The starting point's multiplier estimate evaluates them once before iteration 0.
         for i in [0, 3] {
             let flag = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
             let ocp = CancelledMidway {
                 problem: problem.clone(),
                 hessians: std::cell::Cell::new(0),
-                at: i * n + 1,
+                at: (i + 1) * n + 1,
                 flag: flag.clone(),
             };
             let settings = Settings {
