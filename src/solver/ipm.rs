@@ -1065,7 +1065,7 @@ impl Workspace {
                 let mut gz = e.grad + e.jf.transpose() * lam;
                 for (j, row) in e.jg.iter().enumerate() {
                     add_scaled(gz.as_mut_slice(), row.as_slice(), y[off + j]);
-                    primal = primal.max((e.g[j] - s[off + j]).abs());
+                    primal = up(primal, (e.g[j] - s[off + j]).abs());
                 }
                 for i in 0..NU {
                     rw[k][i] += gz[NX + i];
@@ -1078,7 +1078,7 @@ impl Workspace {
                 let (blk, wb) = (&mut rw[k], &w[k]);
                 for i in 0..NX {
                     blk[NU + i] -= lam[i];
-                    primal = primal.max((e.f[i] - wb[NU + i]).abs());
+                    primal = up(primal, (e.f[i] - wb[NU + i]).abs());
                 }
             }
             let off = self.goff[n];
@@ -1086,7 +1086,7 @@ impl Workspace {
                 for i in 0..NX {
                     rw[n - 1][NU + i] += row[i] * y[off + j];
                 }
-                primal = primal.max((self.term.g[j] - s[off + j]).abs());
+                primal = up(primal, (self.term.g[j] - s[off + j]).abs());
             }
             let mut dual = 0.0_f64;
             let mut compl = 0.0_f64;
@@ -1094,17 +1094,17 @@ impl Workspace {
             let mut count_z = 0usize;
             let (zl, zu) = (&self.zl[..nw], &self.zu[..nw]);
             for ((r, l), u) in self.rw[..nw].iter().zip(zl).zip(zu) {
-                dual = dual.max((r - l + u).abs());
+                dual = up(dual, (r - l + u).abs());
             }
             let (w, wl, wu) = (&self.w[..nw], &self.wl[..nw], &self.wu[..nw]);
             for &i in &self.bounded {
                 if wl[i].is_finite() {
-                    compl = compl.max(((w[i] - wl[i]) * zl[i] - mu).abs());
+                    compl = up(compl, ((w[i] - wl[i]) * zl[i] - mu).abs());
                     sum_z += zl[i];
                     count_z += 1;
                 }
                 if wu[i].is_finite() {
-                    compl = compl.max(((wu[i] - w[i]) * zu[i] - mu).abs());
+                    compl = up(compl, ((wu[i] - w[i]) * zu[i] - mu).abs());
                     sum_z += zu[i];
                     count_z += 1;
                 }
@@ -1112,15 +1112,15 @@ impl Workspace {
             let mut sum_y = 0.0;
             let (gl, gu, vl, vu) = (&self.gl[..m], &self.gu[..m], &self.vl[..m], &self.vu[..m]);
             for j in 0..m {
-                dual = dual.max((-y[j] - vl[j] + vu[j]).abs());
+                dual = up(dual, (-y[j] - vl[j] + vu[j]).abs());
                 sum_y += y[j].abs();
                 if gl[j].is_finite() {
-                    compl = compl.max(((s[j] - gl[j]) * vl[j] - mu).abs());
+                    compl = up(compl, ((s[j] - gl[j]) * vl[j] - mu).abs());
                     sum_z += vl[j];
                     count_z += 1;
                 }
                 if gu[j].is_finite() {
-                    compl = compl.max(((gu[j] - s[j]) * vu[j] - mu).abs());
+                    compl = up(compl, ((gu[j] - s[j]) * vu[j] - mu).abs());
                     sum_z += vu[j];
                     count_z += 1;
                 }
@@ -1146,7 +1146,7 @@ impl Workspace {
         let mut compl = 0.0_f64;
         let mut side = |gap: f64, z: f64| {
             if gap.is_finite() {
-                compl = compl.max((gap * z - mu).abs());
+                compl = up(compl, (gap * z - mu).abs());
             }
         };
         for &i in &self.bounded {
@@ -1423,10 +1423,10 @@ impl Workspace {
         for &i in &self.bounded {
             let d = dw[i];
             if d < 0.0 && wl[i].is_finite() {
-                a = a.min(-tau * (w[i] - wl[i]) / d);
+                a = down(a, -tau * (w[i] - wl[i]) / d);
             }
             if d > 0.0 && wu[i].is_finite() {
-                a = a.min(tau * (wu[i] - w[i]) / d);
+                a = down(a, tau * (wu[i] - w[i]) / d);
             }
         }
         let m = self.s.len();
@@ -1434,10 +1434,10 @@ impl Workspace {
         for j in 0..m {
             let d = ds[j];
             if d < 0.0 && gl[j].is_finite() {
-                a = a.min(-tau * (sv[j] - gl[j]) / d);
+                a = down(a, -tau * (sv[j] - gl[j]) / d);
             }
             if d > 0.0 && gu[j].is_finite() {
-                a = a.min(tau * (gu[j] - sv[j]) / d);
+                a = down(a, tau * (gu[j] - sv[j]) / d);
             }
         }
         a
@@ -1447,7 +1447,7 @@ impl Workspace {
         let mut a = 1.0_f64;
         let mut limit = |v: f64, d: f64| {
             if d < 0.0 && v > 0.0 {
-                a = a.min(-tau * v / d);
+                a = down(a, -tau * v / d);
             }
         };
         let nw = self.w.len();
@@ -1694,7 +1694,7 @@ impl Workspace {
             self.inverse_gaps_impl();
             // Multipliers within [μ/(κ_Σ,low·gap), κ_Σ·μ/gap], from the reciprocal gaps.
             let (mu_lo, mu_hi) = (mu / KAPPA_SIGMA_LOW, KAPPA_SIGMA * mu);
-            let clamp = |z: f64, inv_gap: f64| z.max(mu_lo * inv_gap).min(mu_hi * inv_gap);
+            let clamp = |z: f64, inv_gap: f64| down(mu_hi * inv_gap, up(mu_lo * inv_gap, z));
             let nw = self.w.len();
             let (wl, wu) = (&self.wl[..nw], &self.wu[..nw]);
             let (iwl, iwu) = (&self.iwl[..nw], &self.iwu[..nw]);
@@ -1722,6 +1722,21 @@ impl Workspace {
             }
         }
     }
+}
+
+/// The larger of `m` and `x`, `m` when `x` is NaN: `m.max(x)` for an `m` that is not NaN, as in
+/// the running maxima here, which start at 0 or a finite bound. One `maxsd`, where `f64::max`
+/// (which also passes over a NaN `m`) costs a compare and a blend more on the loop's chain of
+/// dependent operations; the values are the same.
+#[inline(always)]
+fn up(m: f64, x: f64) -> f64 {
+    if x > m { x } else { m }
+}
+
+/// The smaller of `m` and `x`, `m` when `x` is NaN ([`up`]'s mirror).
+#[inline(always)]
+fn down(m: f64, x: f64) -> f64 {
+    if x < m { x } else { m }
 }
 
 /// H += (r rᵀ) σ for a symmetric square `h` of side `r.len()`, skipping the columns where `r` is
