@@ -113,7 +113,9 @@ pub struct Guess {
     pub u: Vec<VecU>,
     /// Initial barrier parameter for a warm start (a previous or a neighbouring solution), e.g.
     /// [`WARM_MU_INIT`]: the point is then pushed only μ/10 off its bounds and the bound
-    /// multipliers start at μ/gap. `None` (a cold start): μ = 0.01, IPOPT's push and multipliers 1.
+    /// multipliers start at μ/gap. `None` (a cold start): μ = 0.01, IPOPT's push and bound
+    /// multipliers 1. Either way the dynamics and constraint multipliers start from their
+    /// least-squares estimate, which a cold start keeps only while no multiplier exceeds 30.
     pub mu_init: Option<f64>,
 }
 
