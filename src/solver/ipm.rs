@@ -74,9 +74,9 @@ const LSQ_DELTA: f64 = 1e3;
 /// (`bench/iterations.py`'s generator), zero multipliers took 44234 iterations in all; the
 /// estimate with the bound 1e1 / 2e1 / 3e1 / 5e1 / 1e2 / 1e3 took 44122 / 44223 / 44188 / 44351 /
 /// 44704 / 45942, each with all 800 optimal and a lower objective sum on three or four of the
-/// four seeds. Among the bounds that leave the iterations unchanged, 3e1 and 5e1 also keep the
-/// estimate on Example 2 case 1 (39 iterations instead of 77); the paper's seven cases take 312
-/// iterations with one start instead of 363.
+/// four seeds. Among the bounds that keep the iterations within 0.3% of zero multipliers', 3e1
+/// and 5e1 also keep the estimate on Example 2 case 1 (39 iterations instead of 77); the paper's
+/// seven cases take 312 iterations with one start instead of 363.
 const LSQ_INIT_MAX: f64 = 30.0;
 /// Above this last regularisation δ the factorisation at δ = 0 is not tried first.
 const DELTA_SKIP_ZERO: f64 = 1e-6;
@@ -468,13 +468,12 @@ impl<'a, P: Ocp> Solver<'a, P> {
         }
 
         ws.inverse_gaps();
-        ws.estimate_multipliers(problem, mu_init);
-        if warm.is_none() && ws.largest_multiplier() > LSQ_INIT_MAX {
-            ws.y.fill(0.0);
-            for l in ws.lam.iter_mut() {
-                *l = VecX::zeros();
-            }
-        }
+        let largest = if warm.is_some() {
+            f64::INFINITY
+        } else {
+            LSQ_INIT_MAX
+        };
+        ws.estimate_multipliers(problem, mu_init, largest);
         let mut mu = mu_init;
         let mut filter: Vec<(f64, f64)> = Vec::with_capacity(64);
         let mut filter_mu = mu;
@@ -1299,8 +1298,9 @@ impl Workspace {
     /// from λ = 0 instead, the first step of a warm start would be driven by a large dual
     /// infeasibility and leave the solution. A cold start keeps the estimate only while it is
     /// moderate ([`LSQ_INIT_MAX`]). Leaves the multipliers as they were when the system cannot
-    /// be factored or its solution is not finite.
-    fn estimate_multipliers<P: Ocp>(&mut self, problem: &P, mu: f64) {
+    /// be factored, or its solution is not finite or has a multiplier above `largest` in
+    /// magnitude.
+    fn estimate_multipliers<P: Ocp>(&mut self, problem: &P, mu: f64, largest: f64) {
         self.hessians(problem);
         self.fill_rhs();
         self.build_kkt(mu);
@@ -1319,20 +1319,16 @@ impl Workspace {
             &mut self.lam_qp,
         );
         self.expand_step(mu);
-        if self.lam_qp.iter().all(|l| l.iter().all(|v| v.is_finite()))
-            && self.dy.iter().all(|v| v.is_finite())
-        {
+        let finite = self.lam_qp.iter().all(|l| l.iter().all(|v| v.is_finite()))
+            && self.dy.iter().all(|v| v.is_finite());
+        let peak = self.lam_qp.iter().map(|l| l.amax()).fold(0.0, f64::max);
+        let peak = (self.y.iter().zip(&self.dy)).fold(peak, |m, (y, dy)| m.max((y + dy).abs()));
+        if finite && peak <= largest {
             self.lam.copy_from_slice(&self.lam_qp);
             for (y, dy) in self.y.iter_mut().zip(&self.dy) {
                 *y += dy;
             }
         }
-    }
-
-    /// The largest magnitude among the dynamics and constraint multipliers.
-    fn largest_multiplier(&self) -> f64 {
-        let lam = self.lam.iter().map(|l| l.amax()).fold(0.0, f64::max);
-        self.y.iter().fold(lam, |m, v| m.max(v.abs()))
     }
 
     wide_twin! {
