@@ -311,6 +311,35 @@ fn push_inside_by(v: f64, lo: f64, hi: f64, push: f64) -> f64 {
     v
 }
 
+/// The multipliers `(z_l, z_u)` of a quantity bounded on both sides, at `gaps` from its bounds,
+/// both lowered by the same amount until one reaches its central value μ/gap (neither goes
+/// below it; they are left as they are when either already lies at or below it, or a bound is
+/// infinite). Their difference, all that the dual residual sees, is kept.
+///
+/// At the last barrier decrease the solver applies this to every pair. On a range narrower than
+/// the tolerance (the terminal body velocities within ±1e-9) both multipliers of a pair sit near
+/// μ/gap ≈ 10² after the barrier problem before (μ ≈ 1.8e-7), where the last one needs ≈ 0.1:
+/// the Newton step's drop of both by that ratio is cut by the fraction to the boundary, and the
+/// cut shortens every multiplier's step. `bench/iterations.py`'s generator, 4 × 200 scenarios
+/// (seeds 11, 23, 37, 51), one start: 44188 → 43126 iterations together with
+/// [`RESIMULATION_FREE`]'s check (43047 without it), every objective the same to 1e-7; the
+/// paper's seven cases 312 → 300. Applied at every barrier decrease it took 42872, but moved 439
+/// of the 800 objectives (by up to 0.27%).
+fn rebalanced(gaps: (f64, f64), z: (f64, f64), mu: f64) -> (f64, f64) {
+    let (below, above) = gaps;
+    if !(below.is_finite() && above.is_finite()) {
+        return z;
+    }
+    let d = (z.0 - mu / below).min(z.1 - mu / above);
+    if d > 0.0 { (z.0 - d, z.1 - d) } else { z }
+}
+
+/// A converged iterate whose primal residual is below this fraction of the tolerance is
+/// accepted without [`Workspace::resimulated_violation`]'s check. Defects that small stayed
+/// within the tolerance when re-simulated: requiring this residual of every converged iterate,
+/// the 800 one-start census scenarios' largest re-simulated violation was 1.06e-9.
+const RESIMULATION_FREE: f64 = 0.01;
+
 /// Workspaces of finished solves, kept per thread for the next solve there (a multi-start's
 /// starts and polishing legs, a sweep's points, a server's requests on its blocking threads): a
 /// solve then allocates nothing, and touches no fresh memory. A reused workspace is reset to
@@ -502,7 +531,11 @@ impl<'a, P: Ocp> Solver<'a, P> {
                 status = Some(Status::NumericalError);
                 break;
             }
-            if metrics.error() <= tol && feas_ok {
+            if metrics.error() <= tol
+                && feas_ok
+                && (metrics.primal <= RESIMULATION_FREE * tol
+                    || ws.resimulated_violation(problem) <= tol)
+            {
                 status = Some(Status::Optimal);
                 break;
             }
@@ -526,6 +559,7 @@ impl<'a, P: Ocp> Solver<'a, P> {
             // Barrier update (possibly several times).
             let mu_min = tol / 10.0;
             let mut at_mu = metrics;
+            let mu_before = mu;
             while mu > mu_min && at_mu.error() <= KAPPA_EPS * mu {
                 let next = mu_min.max((KAPPA_MU * mu).min(mu.powf(THETA_MU)));
                 if next >= mu {
@@ -533,6 +567,10 @@ impl<'a, P: Ocp> Solver<'a, P> {
                 }
                 mu = next;
                 at_mu.compl = ws.complementarity(mu);
+            }
+            if mu == mu_min && mu < mu_before {
+                // The last barrier decrease: see `rebalanced`.
+                ws.rebalance_pairs(mu);
             }
 
             // Newton system.
@@ -1138,6 +1176,57 @@ impl Workspace {
                 sc,
                 objective: self.evals.iter().map(|e| e.cost).sum(),
             }
+        }
+    }
+
+    /// The largest violation of any bound or constraint by the states re-simulated from x_0 with
+    /// the iterate's controls (x_{k+1} = f_k(x_k, u_k)), as a plan reports it. The line search's
+    /// trial evaluations serve as scratch.
+    fn resimulated_violation<P: Ocp>(&mut self, problem: &P) -> f64 {
+        let n = self.n;
+        let mut x = self.x0;
+        let mut worst = 0.0_f64;
+        let over = |v: f64, lo: f64, hi: f64| up(up(lo - v, v - hi), 0.0);
+        for k in 0..n {
+            if k > 0 {
+                for (i, v) in x.iter().enumerate() {
+                    let j = xi(k) + i;
+                    worst = up(worst, over(*v, self.wl[j], self.wu[j]));
+                }
+            }
+            let e = &mut self.evals_trial[k];
+            problem.eval_stage_values(k, &x, &control(&self.w, k), e);
+            for (j, g) in (self.goff[k]..self.goff[k + 1]).zip(&e.g) {
+                worst = up(worst, over(*g, self.gl[j], self.gu[j]));
+            }
+            x = e.f;
+        }
+        for (i, v) in x.iter().enumerate() {
+            let j = xi(n) + i;
+            worst = up(worst, over(*v, self.wl[j], self.wu[j]));
+        }
+        problem.eval_terminal(&x, &mut self.term_trial);
+        for (j, g) in (self.goff[n]..self.goff[n + 1]).zip(&self.term_trial.g) {
+            worst = up(worst, over(*g, self.gl[j], self.gu[j]));
+        }
+        self.trial_barrier = None;
+        self.trial_theta = None;
+        if x.iter().all(|v| v.is_finite()) {
+            worst
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// [`rebalanced`] applied to every variable and slack bounded on both sides.
+    fn rebalance_pairs(&mut self, mu: f64) {
+        for &i in &self.bounded {
+            let gaps = (self.w[i] - self.wl[i], self.wu[i] - self.w[i]);
+            (self.zl[i], self.zu[i]) = rebalanced(gaps, (self.zl[i], self.zu[i]), mu);
+        }
+        for j in 0..self.s.len() {
+            let gaps = (self.s[j] - self.gl[j], self.gu[j] - self.s[j]);
+            (self.vl[j], self.vu[j]) = rebalanced(gaps, (self.vl[j], self.vu[j]), mu);
         }
     }
 
@@ -1833,7 +1922,9 @@ const _: () = assert!(NZ == NX + NU);
 
 #[cfg(test)]
 mod tests {
-    use super::{NX, Ocp, SMatrix, Solver, StageEval, TerminalEval, VecU, VecX, barrier_value};
+    use super::{
+        NX, Ocp, SMatrix, Solver, StageEval, TerminalEval, VecU, VecX, barrier_value, rebalanced,
+    };
     use crate::problem::{Problem, ProblemSpec, example1};
     use crate::solver::Settings;
 
@@ -2074,6 +2165,41 @@ mod tests {
             }
         }
         b
+    }
+
+    #[test]
+    fn rebalancing_keeps_a_pairs_difference_and_lowers_both_to_the_nearer_central_value() {
+        let mu = 1e-10;
+        // A ±1e-9 range, the point 0.4e-9 off centre, both multipliers from μ = 1.8e-7.
+        let gaps = (1.4e-9, 0.6e-9);
+        let z = (1.8e-7 / 1.4e-9 + 3.0, 1.8e-7 / 0.6e-9);
+        let (l, u) = rebalanced(gaps, z, mu);
+        assert!(
+            ((l - u) - (z.0 - z.1)).abs() <= 1e-12 * z.0,
+            "difference kept"
+        );
+        assert!(l >= mu / gaps.0 * (1.0 - 1e-12) && u >= mu / gaps.1 * (1.0 - 1e-12));
+        // The side whose multiplier lies nearer its central value reaches it (dropping by over
+        // 99%); the other drops by as much.
+        assert!(((l * gaps.0 - mu) / mu).abs() < 1e-6, "{l}");
+        assert!(l < 0.01 * z.0 && (u - (z.1 - (z.0 - l))).abs() <= 1e-12 * z.1);
+        // An active side keeps its multiplier's excess over the inactive side's.
+        let (l, u) = rebalanced((1.0, 1e-9), (1e-7, 50.0), 1e-10);
+        assert!(
+            ((l - 1e-10) / 1e-10).abs() < 1e-9
+                && ((u - (50.0 - 1e-7 + 1e-10)) / 50.0).abs() < 1e-12
+        );
+        // Nothing to lower: one side at or below its central value, or a bound infinite.
+        assert_eq!(rebalanced((1.0, 1.0), (1e-11, 7.0), 1e-10), (1e-11, 7.0));
+        assert_eq!(rebalanced((1.0, 1.0), (1e-10, 7.0), 1e-10), (1e-10, 7.0));
+        assert_eq!(
+            rebalanced((f64::INFINITY, 1.0), (0.0, 7.0), 1e-10),
+            (0.0, 7.0)
+        );
+        assert_eq!(
+            rebalanced((1.0, f64::INFINITY), (7.0, 0.0), 1e-10),
+            (7.0, 0.0)
+        );
     }
 
     #[test]
