@@ -45,6 +45,15 @@ const THETA_MU: f64 = 1.5;
 /// κ_ε (IPOPT's default is 10): a barrier problem counts as solved only when its error is below
 /// μ itself, which keeps μ from collapsing to its floor before the iterate is near a solution.
 const KAPPA_EPS: f64 = 1.0;
+/// κ_ε of a warm start (a given barrier parameter): IPOPT's 10. Such a start begins near a
+/// solution of this problem or a neighbouring one, where the cold start's caution costs
+/// iterations instead (a leg could wander for 40 iterations at μ = 1e-4 with its error within
+/// 10 μ). The default multi-start over 2 × 200 scenarios of `bench/iterations.py`'s generator
+/// (seeds 23, 51; its homotopy and polishing legs start warm) took 112820 iterations instead of
+/// 114643 with κ_ε = 1 (3: 113898; 30: 111811; 100: 111118), 368 objectives the same, 18
+/// lower, 14 higher (by at most 0.027%); the paper's seven cases 1654 instead of 1722 with the
+/// same objectives.
+const KAPPA_EPS_WARM: f64 = 10.0;
 /// Scaling threshold of the optimality error (IPOPT's s_max).
 const S_MAX: f64 = 100.0;
 /// Multipliers are kept at most a factor κ_Σ above μ/slack (IPOPT's κ_Σ)...
@@ -504,6 +513,11 @@ impl<'a, P: Ocp> Solver<'a, P> {
         };
         ws.estimate_multipliers(problem, mu_init, largest);
         let mut mu = mu_init;
+        let kappa_eps = if warm.is_some() {
+            KAPPA_EPS_WARM
+        } else {
+            KAPPA_EPS
+        };
         let mut filter: Vec<(f64, f64)> = Vec::with_capacity(64);
         let mut filter_mu = mu;
         let theta_init = ws.theta_current();
@@ -560,7 +574,7 @@ impl<'a, P: Ocp> Solver<'a, P> {
             let mu_min = tol / 10.0;
             let mut at_mu = metrics;
             let mu_before = mu;
-            while mu > mu_min && at_mu.error() <= KAPPA_EPS * mu {
+            while mu > mu_min && at_mu.error() <= kappa_eps * mu {
                 let next = mu_min.max((KAPPA_MU * mu).min(mu.powf(THETA_MU)));
                 if next >= mu {
                     break;
