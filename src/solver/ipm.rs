@@ -47,8 +47,8 @@ const THETA_MU: f64 = 1.5;
 const KAPPA_EPS: f64 = 1.0;
 /// κ_ε of a warm start (a given barrier parameter): IPOPT's 10. Such a start begins near a
 /// solution of this problem or a neighbouring one, where the cold start's caution costs
-/// iterations instead (a leg could wander for 40 iterations at μ = 1e-4 with its error within
-/// 10 μ). The default multi-start over 2 × 200 scenarios of `bench/iterations.py`'s generator
+/// iterations instead (a polishing leg of Example 1 reached an error of 1.5e-4 at μ = 1e-4 in
+/// its 11th iteration, then wandered for 38 more before μ fell). The default multi-start over 2 × 200 scenarios of `bench/iterations.py`'s generator
 /// (seeds 23, 51; its homotopy and polishing legs start warm) took 112820 iterations instead of
 /// 114643 with κ_ε = 1 (3: 113898; 30: 111811; 100: 111118), 368 objectives the same, 18
 /// lower, 14 higher (by at most 0.027%); the paper's seven cases 1654 instead of 1722 with the
@@ -332,8 +332,8 @@ fn push_inside_by(v: f64, lo: f64, hi: f64, push: f64) -> f64 {
 /// cut shortens every multiplier's step. `bench/iterations.py`'s generator, 4 × 200 scenarios
 /// (seeds 11, 23, 37, 51), one start: 44188 → 43126 iterations together with
 /// [`RESIMULATION_FREE`]'s check (43047 without it), every objective the same to 1e-7; the
-/// paper's seven cases 312 → 300. Applied at every barrier decrease it took 42872, but moved 439
-/// of the 800 objectives (by up to 0.27%).
+/// paper's seven cases 312 → 300. Applied at every barrier decrease it took 42872, but raised
+/// 265 of the 800 objectives (by up to 0.27%) and lowered 174.
 fn rebalanced(gaps: (f64, f64), z: (f64, f64), mu: f64) -> (f64, f64) {
     let (below, above) = gaps;
     if !(below.is_finite() && above.is_finite()) {
