@@ -1104,10 +1104,12 @@ impl Workspace {
             let n = self.n;
             let nw = n * NS;
             let m = self.s.len();
-            self.rw.fill(0.0);
             // Stage blocks [u_k, x_{k+1}] and slices of one length: the indexing is checked once
             // per stage or row.
             let (y, s) = (&self.y[..m], &self.s[..m]);
+            // Each entry of rw is first written, not added to (no fill with zeros first): a
+            // block's u part and x part by its own stage, then the x part gains the next stage's
+            // (or the terminal constraints') terms.
             let rw = blocks_mut(&mut self.rw[..nw]);
             let w = blocks(&self.w[..nw]);
             let mut primal = 0.0_f64;
@@ -1121,7 +1123,7 @@ impl Workspace {
                     primal = up(primal, (e.g[j] - s[off + j]).abs());
                 }
                 for i in 0..NU {
-                    rw[k][i] += gz[NX + i];
+                    rw[k][i] = gz[NX + i];
                 }
                 if k > 0 {
                     for i in 0..NX {
@@ -1130,7 +1132,7 @@ impl Workspace {
                 }
                 let (blk, wb) = (&mut rw[k], &w[k]);
                 for i in 0..NX {
-                    blk[NU + i] -= lam[i];
+                    blk[NU + i] = -lam[i];
                     primal = up(primal, (e.f[i] - wb[NU + i]).abs());
                 }
             }
