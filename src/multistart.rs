@@ -46,12 +46,14 @@ pub const POLISH_ROUNDS: usize = 1;
 /// 2026-12-17: the homotopy start is the longest chain of solves on one thread, and with it the
 /// longest chains over the paper's seven cases took 844 iterations instead of 942 (one run
 /// each, which thread runs which start varies; Example 1, α = β = 20: 140 → 111; Example 3:
-/// 170 → 128), their median default solves 11–20% less time on Example 1 α = β = 20, Example 2
-/// case 2 and Example 3, and their objectives stayed or fell but on Example 1, α = β = 20 (793.170 instead of 793.065, CasADi's best start 793.823). Over
-/// 2 × 200 scenarios (seeds 23, 51): 112820 → 112216 iterations, 361 objectives the same, 15
-/// lower, 24 higher (2 by more than 0.1%, at most 0.25%), the mean +0.0014%; on the 30 unseen
-/// scenarios of `bench/casadi_unseen.py` still within 0.1% of CasADi's best or better on all 30.
-/// 1e-2 left 6 of the 400 higher by more than 0.1% (up to 0.44%).
+/// 170 → 128). Default medians in four alternating runs of `wheelopt bench --repeat 31`:
+/// Example 1, α = β = 20, 5.48–5.86 → 4.88–5.07 ms; Example 2 case 2, 3.74–3.87 → 2.93–3.09 ms;
+/// Example 3, 4.29–4.53 → 3.55–3.91 ms. The objectives stayed or fell except on Example 1,
+/// α = β = 20 (793.170 instead of 793.065; CasADi's best start 793.823). Over 2 × 200
+/// scenarios (seeds 23, 51): 112820 → 112216 iterations, 361 objectives the same, 15 lower, 24
+/// higher (2 by more than 0.1%, at most 0.25%), the mean +0.0014%; on the 30 unseen scenarios of
+/// `bench/casadi_unseen.py` still within 0.1% of CasADi's best or better on all 30. 1e-2 left 6
+/// of the 400 higher by more than 0.1% (up to 0.44%).
 pub const HOMOTOPY_SIDE_TOLERANCE: f64 = 1e-3;
 
 /// Default number of starts.

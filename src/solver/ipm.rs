@@ -48,11 +48,11 @@ const KAPPA_EPS: f64 = 1.0;
 /// κ_ε of a warm start (a given barrier parameter): IPOPT's 10. Such a start begins near a
 /// solution of this problem or a neighbouring one, where the cold start's caution costs
 /// iterations instead (a polishing leg of Example 1 reached an error of 1.5e-4 at μ = 1e-4 in
-/// its 11th iteration, then wandered for 38 more before μ fell). The default multi-start over 2 × 200 scenarios of `bench/iterations.py`'s generator
-/// (seeds 23, 51; its homotopy and polishing legs start warm) took 112820 iterations instead of
-/// 114643 with κ_ε = 1 (3: 113898; 30: 111811; 100: 111118), 368 objectives the same, 18
-/// lower, 14 higher (by at most 0.027%); the paper's seven cases 1654 instead of 1722 with the
-/// same objectives.
+/// its 11th iteration, then wandered for 38 more before μ fell). The default multi-start over
+/// 2 × 200 scenarios of `bench/iterations.py`'s generator (seeds 23, 51; its homotopy and
+/// polishing legs start warm) took 112820 iterations instead of 114643 with κ_ε = 1 (3: 113898;
+/// 30: 111811; 100: 111118), 368 objectives the same, 18 lower, 14 higher (by at most 0.027%);
+/// the paper's seven cases 1654 instead of 1722 with the same objectives.
 const KAPPA_EPS_WARM: f64 = 10.0;
 /// Scaling threshold of the optimality error (IPOPT's s_max).
 const S_MAX: f64 = 100.0;
@@ -344,9 +344,10 @@ fn rebalanced(gaps: (f64, f64), z: (f64, f64), mu: f64) -> (f64, f64) {
 }
 
 /// A converged iterate whose primal residual is below this fraction of the tolerance is
-/// accepted without [`Workspace::resimulated_violation`]'s check. Defects that small stayed
-/// within the tolerance when re-simulated: requiring this residual of every converged iterate,
-/// the 800 one-start census scenarios' largest re-simulated violation was 1.06e-9.
+/// accepted without [`Workspace::resimulated_violation`]'s check. Such defects can still add
+/// up over the horizon: over the 800 one-start census scenarios the plans' largest re-simulated
+/// violation is 1.06e-9, 6% over the tolerance 1e-9 (one scenario of 80 steps, its final
+/// position re-simulated 1.06e-9 beyond the goal's ±1e-3; 1.21e-9 before the check).
 const RESIMULATION_FREE: f64 = 0.01;
 
 /// Workspaces of finished solves, kept per thread for the next solve there (a multi-start's
