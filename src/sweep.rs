@@ -17,7 +17,8 @@ use crate::problem::Problem;
 use crate::solver::{Settings, Status};
 use rayon::prelude::*;
 use std::cmp::Ordering;
-use std::sync::atomic::{AtomicBool, Ordering as AtomicOrdering};
+use std::sync::OnceLock;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering as AtomicOrdering};
 use std::time::Instant;
 
 /// Most continuation rounds per scenario.
@@ -166,6 +167,13 @@ fn classes(group: &[SweepTask]) -> Vec<usize> {
 
 /// Multi-start on each class representative, continuation rounds between grid neighbours, and
 /// every point's plan from its class's (re-evaluated with its own weights).
+///
+/// Round t of a representative reads only round t − 1's plans of itself and its neighbour
+/// classes (round 0 is its multi-start), so it can begin as soon as those are known, while other
+/// representatives are still in round t − 1: the rounds run as a dependency graph on rayon's
+/// pool rather than one after another with a barrier between them. Which thread runs what, and
+/// when, changes nothing in the result. A round after one in which nothing improved has nothing
+/// to re-solve, as the rounds' stop rule wants.
 fn solve_group(
     group: &[SweepTask],
     settings: &Settings,
@@ -174,28 +182,6 @@ fn solve_group(
 ) -> Vec<Option<Plan>> {
     let class = classes(group);
     let reps: Vec<usize> = (0..group.len()).filter(|&i| class[i] == i).collect();
-    let mut current: Vec<Option<Plan>> = vec![None; group.len()];
-    let first: Vec<Option<Plan>> = reps
-        .par_iter()
-        .map(|&i| {
-            if halted() {
-                return None;
-            }
-            let starts = if starts == 0 {
-                default_starts(&group[i].problem)
-            } else {
-                starts
-            };
-            let strategy = Strategy {
-                polish_rounds: Some(SWEEP_POLISH_ROUNDS),
-                ..Strategy::starts(starts)
-            };
-            multistart::solve(&group[i].problem, settings, &strategy).ok()
-        })
-        .collect();
-    for (&i, p) in reps.iter().zip(first) {
-        current[i] = p;
-    }
     // Neighbour classes of each representative: the classes of the grid neighbours of any of
     // its members.
     let neighbours: Vec<Vec<usize>> = (0..group.len())
@@ -218,39 +204,17 @@ fn solve_group(
             out
         })
         .collect();
-    let mut changed: Vec<bool> = vec![true; group.len()];
-    for _ in 0..CONTINUATION_ROUNDS {
-        if halted() {
-            break;
+    let graph = Rounds::new(group, &reps, neighbours, settings, starts, halted);
+    rayon::scope(|s| {
+        for &r in &reps {
+            let graph = &graph;
+            s.spawn(move |s| graph.run(s, r, 0));
         }
-        let next: Vec<Option<Plan>> = reps
-            .par_iter()
-            .map(|&r| {
-                improve(
-                    r,
-                    group,
-                    &neighbours[r],
-                    &changed,
-                    &current,
-                    settings,
-                    halted,
-                )
-            })
-            .collect();
-        changed.fill(false);
-        for (&r, better) in reps.iter().zip(next) {
-            if let Some(p) = better {
-                current[r] = Some(p);
-                changed[r] = true;
-            }
-        }
-        if !changed.iter().any(|&c| c) {
-            break;
-        }
-    }
+    });
+    let last = graph.into_last();
     (0..group.len())
         .map(|i| {
-            let rep = current[class[i]].as_ref()?;
+            let rep = last[class[i]].as_ref()?;
             if class[i] == i {
                 return Some(plan::with_fidelity(&group[i].problem, rep.clone()));
             }
@@ -258,6 +222,137 @@ fn solve_group(
             Some(plan::reweighted(&group[i].problem, rep))
         })
         .collect()
+}
+
+/// A representative's plan after a round, and whether that round improved it.
+type RoundResult = (Option<Plan>, bool);
+
+/// The continuation rounds of one scenario's grid as a dependency graph: task (r, t) is round t
+/// of representative r (t = 0: its multi-start), run once round t − 1 of r and of each of its
+/// neighbour classes has finished.
+struct Rounds<'a> {
+    group: &'a [SweepTask],
+    /// Neighbour classes of each representative (empty for the other points).
+    neighbours: Vec<Vec<usize>>,
+    /// The representatives whose round t + 1 reads round t of r: r and the classes that have r
+    /// as a neighbour.
+    dependents: Vec<Vec<usize>>,
+    /// `results[t][r]`: r's plan after round t, set once.
+    results: Vec<Vec<OnceLock<RoundResult>>>,
+    /// `pending[t][r]`: round t − 1 results that task (r, t) still waits for.
+    pending: Vec<Vec<AtomicUsize>>,
+    settings: &'a Settings,
+    starts: usize,
+    halted: &'a (dyn Fn() -> bool + Sync),
+}
+
+impl<'a> Rounds<'a> {
+    fn new(
+        group: &'a [SweepTask],
+        reps: &[usize],
+        neighbours: Vec<Vec<usize>>,
+        settings: &'a Settings,
+        starts: usize,
+        halted: &'a (dyn Fn() -> bool + Sync),
+    ) -> Self {
+        let n = group.len();
+        let mut dependents: Vec<Vec<usize>> = vec![Vec::new(); n];
+        for &r in reps {
+            dependents[r].push(r);
+            for &j in &neighbours[r] {
+                dependents[j].push(r);
+            }
+        }
+        let results = (0..=CONTINUATION_ROUNDS)
+            .map(|_| (0..n).map(|_| OnceLock::new()).collect())
+            .collect();
+        let pending = (0..=CONTINUATION_ROUNDS)
+            .map(|_| {
+                (0..n)
+                    .map(|r| AtomicUsize::new(1 + neighbours[r].len()))
+                    .collect()
+            })
+            .collect();
+        Self {
+            group,
+            neighbours,
+            dependents,
+            results,
+            pending,
+            settings,
+            starts,
+            halted,
+        }
+    }
+
+    /// Runs task (r, t), then spawns each task of round t + 1 that no longer waits for anything.
+    fn run<'s>(&'s self, scope: &rayon::Scope<'s>, r: usize, t: usize) {
+        let result = if t == 0 {
+            (self.multistart(r), true)
+        } else {
+            self.round(r, t)
+        };
+        // Set once: each task runs once, spawned by the last of its inputs to finish.
+        let _ = self.results[t][r].set(result);
+        if t == CONTINUATION_ROUNDS {
+            return;
+        }
+        for &d in &self.dependents[r] {
+            if self.pending[t + 1][d].fetch_sub(1, AtomicOrdering::AcqRel) == 1 {
+                scope.spawn(move |s| self.run(s, d, t + 1));
+            }
+        }
+    }
+
+    /// The multi-start of representative r (unless the request says, [`default_starts`], and no
+    /// polishing).
+    fn multistart(&self, r: usize) -> Option<Plan> {
+        if (self.halted)() {
+            return None;
+        }
+        let problem = &self.group[r].problem;
+        let starts = if self.starts == 0 {
+            default_starts(problem)
+        } else {
+            self.starts
+        };
+        let strategy = Strategy {
+            polish_rounds: Some(SWEEP_POLISH_ROUNDS),
+            ..Strategy::starts(starts)
+        };
+        multistart::solve(problem, self.settings, &strategy).ok()
+    }
+
+    /// Round t ≥ 1 of representative r: its plan re-solved from each neighbour class whose plan
+    /// changed in round t − 1, the best kept if better than its own.
+    fn round(&self, r: usize, t: usize) -> RoundResult {
+        let before = |j: usize| self.results[t - 1][j].get();
+        let own = before(r).and_then(|(p, _)| p.as_ref());
+        if (self.halted)() {
+            return (own.cloned(), false);
+        }
+        let sources: Vec<(usize, &Plan)> = self.neighbours[r]
+            .iter()
+            .filter_map(|&j| match before(j) {
+                Some((Some(p), true)) => Some((j, p)),
+                _ => None,
+            })
+            .collect();
+        match own.and_then(|own| improve(r, self.group, own, &sources, self.settings, self.halted))
+        {
+            Some(better) => (Some(better), true),
+            None => (own.cloned(), false),
+        }
+    }
+
+    /// Every point's plan after the last round (`None` where a multi-start gave none).
+    fn into_last(self) -> Vec<Option<Plan>> {
+        let mut results = self.results;
+        let last = results.pop().unwrap_or_default();
+        last.into_iter()
+            .map(|cell| cell.into_inner().and_then(|(p, _)| p))
+            .collect()
+    }
 }
 
 /// The best plan for representative `r` from the neighbour classes whose plans changed in the
@@ -276,22 +371,15 @@ fn solve_group(
 fn improve(
     r: usize,
     group: &[SweepTask],
-    neighbours: &[usize],
-    changed: &[bool],
-    current: &[Option<Plan>],
+    own: &Plan,
+    sources: &[(usize, &Plan)],
     settings: &Settings,
     halted: &(dyn Fn() -> bool + Sync),
 ) -> Option<Plan> {
-    let own = current[r].as_ref()?;
     let task = &group[r];
     if !task.problem.has_objective() && plan::converged(&task.problem, own.status) {
         return None;
     }
-    let sources: Vec<(usize, &Plan)> = neighbours
-        .iter()
-        .filter(|&&j| changed[j])
-        .filter_map(|&j| Some((j, current[j].as_ref()?)))
-        .collect();
     let tries: Vec<Option<Plan>> = sources
         .par_iter()
         .map(|&(j, from)| {

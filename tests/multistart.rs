@@ -121,6 +121,38 @@ fn same_request_gives_the_same_plan_whatever_the_thread_count() {
     }
 }
 
+/// The continuation rounds run as a dependency graph whose order of execution depends on the
+/// threads: the sweep's plans must not.
+#[test]
+fn same_sweep_gives_the_same_plans_whatever_the_thread_count() {
+    let mut req: SweepRequest =
+        serde_json::from_str(include_str!("../examples/example3-sweep.json")).unwrap();
+    req.energy_weights = vec![0.0, 10.0, 20.0];
+    req.time_weights = vec![0.0, 5.0, 20.0];
+    let (tasks, settings, starts) = validate_sweep(&req, &Config::default()).unwrap();
+    let run = |threads: usize| -> Vec<Plan> {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| wheelopt::sweep::run(&tasks, &settings, starts, |_, _, _| true))
+            .into_iter()
+            .map(Option::unwrap)
+            .collect()
+    };
+    let one = run(1);
+    for other in [run(2), run(4)] {
+        assert_eq!(one.len(), other.len());
+        for (a, b) in one.iter().zip(&other) {
+            assert_eq!(a.status, b.status);
+            assert_eq!(a.u, b.u);
+            assert_eq!(a.ts, b.ts);
+            assert_eq!(a.objective.to_bits(), b.objective.to_bits());
+            assert_eq!(a.solver.starts.winner_name, b.solver.starts.winner_name);
+        }
+    }
+}
+
 #[test]
 fn pure_time_and_pure_energy_plans_do_not_depend_on_the_weight_size() {
     for (energy, time) in [((0.0, 0.0), (5.0, 20.0)), ((5.0, 20.0), (0.0, 0.0))] {
