@@ -15,13 +15,19 @@ that both sides of a ratio come from the same minutes.
 
     python3 -m venv /tmp/cas && /tmp/cas/bin/pip install casadi numpy
     cargo build --release
-    /tmp/cas/bin/python bench/casadi_compare.py [--repeat 21]
+    /tmp/cas/bin/python bench/casadi_compare.py [--repeat 21] [--cpu 1]
+
+On the 2-core development VM, wheelopt's one-start medians on one core and then the other, seconds
+apart, differed by up to 1.5x (2026-12-17; core 0 was the slow one in three of six pinned runs,
+core 1 in one): `--cpu N` keeps both sides of the one-start ratio on core N, so that at least the
+core is the same.
 
 Not used by the tests.
 """
 import argparse
 import json
 import math
+import os
 import pathlib
 import statistics
 import subprocess
@@ -183,10 +189,21 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5, help="solves per guess and solver")
     ap.add_argument("--wheelopt", default=str(ROOT / "target/release/wheelopt"))
+    ap.add_argument("--cpu", type=int, default=None,
+                    help="run CasADi and wheelopt's one-start solves on this core only (the "
+                         "default multi-start keeps every core); default: wherever the kernel "
+                         "puts them")
     args = ap.parse_args()
+    every_core = os.sched_getaffinity(0)
+    if args.cpu is not None:
+        # CasADi runs in this process; the one-start benchmark inherits the affinity.
+        os.sched_setaffinity(0, {args.cpu})
     def bench(starts):
+        # The default multi-start runs its starts in parallel: give it every core back.
+        widen = (lambda: os.sched_setaffinity(0, every_core)) if starts != 1 else None
         out = subprocess.check_output(
-            [args.wheelopt, "bench", "--json", "--repeat", "21", "--starts", str(starts)])
+            [args.wheelopt, "bench", "--json", "--repeat", "21", "--starts", str(starts)],
+            preexec_fn=widen)
         return {r["case"]: r for r in json.loads(out)}
     def around(name, work):
         # This VM's speed drifts within minutes: wheelopt is benchmarked right before and right
@@ -198,6 +215,9 @@ def main():
         return mean(before[0], after[0]), mean(before[1], after[1]), result
     print("wheelopt: 1 = one start from the default guess (one thread); "
           "default = the default multi-start (4 starts + polishing, all cores)")
+    where = f"core {args.cpu}" if args.cpu is not None else "any core"
+    print(f"CasADi and the one-start runs on {where}; the default multi-start on cores "
+          f"{sorted(every_core)}")
     print(f"{'case':<14} {'1: ms':>7} {'it':>4} {'z':>9} | {'default: ms':>11} {'z':>9} | "
           f"{'IPOPT ms':>9} {'it':>4} {'z':>9} | {'FATROP ms':>9} {'it':>4} {'z':>9} | "
           f"{'FATROP/1':>8} {'FATROP/default':>14}")
