@@ -17,8 +17,8 @@ use crate::problem::Problem;
 use crate::solver::{Settings, Status};
 use rayon::prelude::*;
 use std::cmp::Ordering;
-use std::sync::OnceLock;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering as AtomicOrdering};
+use std::sync::{Arc, OnceLock};
 use std::time::Instant;
 
 /// Most continuation rounds per scenario.
@@ -224,8 +224,10 @@ fn solve_group(
         .collect()
 }
 
-/// A representative's plan after a round, and whether that round improved it.
-type RoundResult = (Option<Plan>, bool);
+/// A representative's plan after a round, and whether that round improved it. Shared: a round
+/// that does not improve a plan passes the same one on, so each representative holds one copy
+/// per improvement, whatever the rounds left after a deadline.
+type RoundResult = (Option<Arc<Plan>>, bool);
 
 /// The continuation rounds of one scenario's grid as a dependency graph: task (r, t) is round t
 /// of representative r (t = 0: its multi-start), run once round t − 1 of r and of each of its
@@ -288,7 +290,7 @@ impl<'a> Rounds<'a> {
     /// Runs task (r, t), then spawns each task of round t + 1 that no longer waits for anything.
     fn run<'s>(&'s self, scope: &rayon::Scope<'s>, r: usize, t: usize) {
         let result = if t == 0 {
-            (self.multistart(r), true)
+            (self.multistart(r).map(Arc::new), true)
         } else {
             self.round(r, t)
         };
@@ -334,13 +336,13 @@ impl<'a> Rounds<'a> {
         let sources: Vec<(usize, &Plan)> = self.neighbours[r]
             .iter()
             .filter_map(|&j| match before(j) {
-                Some((Some(p), true)) => Some((j, p)),
+                Some((Some(p), true)) => Some((j, &**p)),
                 _ => None,
             })
             .collect();
         match own.and_then(|own| improve(r, self.group, own, &sources, self.settings, self.halted))
         {
-            Some(better) => (Some(better), true),
+            Some(better) => (Some(Arc::new(better)), true),
             None => (own.cloned(), false),
         }
     }
@@ -349,8 +351,13 @@ impl<'a> Rounds<'a> {
     fn into_last(self) -> Vec<Option<Plan>> {
         let mut results = self.results;
         let last = results.pop().unwrap_or_default();
+        // The earlier rounds' shares go first, so that most plans are moved out, not copied.
+        drop(results);
         last.into_iter()
-            .map(|cell| cell.into_inner().and_then(|(p, _)| p))
+            .map(|cell| {
+                let plan = cell.into_inner().and_then(|(p, _)| p)?;
+                Some(Arc::try_unwrap(plan).unwrap_or_else(|shared| (*shared).clone()))
+            })
             .collect()
     }
 }
