@@ -1326,8 +1326,8 @@ impl Workspace {
                 for (j, row) in e.jg.iter().enumerate() {
                     add_outer(&mut st.H, row.as_slice(), self.sigma_s[off + j]);
                 }
-                for i in 0..NU {
-                    st.H[(NX + i, NX + i)] += sw[k][i];
+                for (i, v) in sw[k][..NU].iter().enumerate() {
+                    st.H[(NX + i, NX + i)] += v;
                 }
                 if k > 0 {
                     for i in 0..NX {
@@ -1375,8 +1375,8 @@ impl Workspace {
                 for (j, row) in e.jg.iter().enumerate() {
                     add_scaled(st.q.as_mut_slice(), row.as_slice(), self.t[off + j]);
                 }
-                for i in 0..NU {
-                    st.q[NX + i] += bw[k][i];
+                for (q, v) in st.q.as_mut_slice()[NX..NX + NU].iter_mut().zip(&bw[k][..NU]) {
+                    *q += v;
                 }
                 if k > 0 {
                     for i in 0..NX {
@@ -1687,9 +1687,9 @@ impl Workspace {
         fn fill_rhs / fill_rhs_avx2 / fill_rhs_impl (&mut self) {
             let n = self.n;
             let w = blocks(&self.w);
-            for k in 0..n {
+            for ((d, e), wk) in self.defect[..n].iter_mut().zip(&self.evals[..n]).zip(w) {
                 for i in 0..NX {
-                    self.defect[k][i] = self.evals[k].f[i] - w[k][NU + i];
+                    d[i] = e.f[i] - wk[NU + i];
                 }
             }
             let m = self.s.len();
