@@ -12,8 +12,10 @@
 //! With more than one start, the winner is then polished: for each factor of [`POLISH_FACTORS`],
 //! the problem with the energy weight scaled by it is solved from the winner and the real problem
 //! re-solved from that (both warm); a better result becomes the winner, for up to
-//! [`POLISH_ROUNDS`] rounds. Escaping a local optimum through a neighbouring problem this way is
-//! what continuation does across a sweep's grid, within one solve.
+//! [`POLISH_ROUNDS`] rounds. A pure-time problem is polished through side problems that weigh
+//! energy too ([`PURE_TIME_POLISH_FACTORS`]); a pure-energy one is not polished. Escaping a
+//! local optimum through a neighbouring problem this way is what continuation does across a
+//! sweep's grid, within one solve.
 //!
 //! The winner is chosen by a total order that does not depend on which start finishes first:
 //! optimal before feasible before anything else, then the lower objective z(N) (or, for plans that
@@ -38,6 +40,24 @@ pub const POLISH_FACTORS: [f64; 2] = [0.5, 2.0];
 /// further two solves on the critical path whenever the first round had improved the plan.
 /// Dropping polishing altogether left 25 of those 120 objectives higher, by up to 0.44%.
 pub const POLISH_ROUNDS: usize = 1;
+
+/// Polishing factors of a pure-time problem, whose energy weight is 0 and cannot be scaled: each
+/// side problem weighs energy so that its energy term is this multiple of the time term at the
+/// winner (α/β = factor · t_f/E). Over 2 × 60 random pure-time scenarios
+/// (`bench/casadi_unseen.py`'s generator with α = 0, β = 20; seeds 5 and 23; default multi-start),
+/// none of the 120 objectives rose; 42 and 39 fell, 11 and 3 by more than 0.1% (up to 0.75%), the
+/// means by 0.076% and 0.031%, for 56% more iterations (48363 → 74967). 0.3 / 0.7 gave 11 and 3 by
+/// more than 0.1%, means 0.075% / 0.030%; 0.5 / 1 12 and 2, 0.079% / 0.021%; 0.5 alone 9 and 2,
+/// 0.065% / 0.016%. Example 1 pure time: 281.017 → 280.883 (CasADi's best start 280.918), its
+/// default median 3.77–3.89 → 5.67–6.00 ms (three alternating runs of `wheelopt bench --repeat
+/// 31`, 2026-12-17). Pure energy is not polished: the mirror image (β/α = factor · E/t_f, factors 0.3 / 1 or 0.1 / 0.5)
+/// lowered 4 of 120 such objectives, by at most 0.013%.
+pub const PURE_TIME_POLISH_FACTORS: [f64; 2] = [0.2, 0.7];
+
+/// Whether `problem` weighs time alone.
+pub fn is_pure_time(problem: &Problem) -> bool {
+    problem.spec().energy_weight == 0.0 && problem.spec().time_weight > 0.0
+}
 
 /// Tolerance of a homotopy start's first solve (the request's, where that is looser): its plan
 /// only starts the real problem's solve, which then runs to the request's tolerance. Over 120
@@ -280,11 +300,24 @@ fn run_start(problem: &Problem, settings: &Settings, start: &Start) -> Result<Pl
     }
 }
 
-/// The problem with the energy weight scaled by `factor` solved from `from`, then `problem` from
-/// that plan; `None` when a step fails or the result is not better than `from`.
+/// The problem with the energy weight scaled by `factor` (for a pure-time problem, set by
+/// `factor` as [`PURE_TIME_POLISH_FACTORS`] says) solved from `from`, then `problem` from that
+/// plan; `None` when a step fails or the result is not better than `from`.
 fn polish(problem: &Problem, settings: &Settings, from: &Plan, factor: f64) -> Option<Plan> {
     let mut spec = problem.spec().clone();
-    spec.energy_weight *= factor;
+    if problem.weighs_time_and_energy() {
+        spec.energy_weight *= factor;
+    } else {
+        // Pure time: energy weighed so that it is `factor` times the time term at `from`, in
+        // weights normalised to β = 1 (the side problem is then the same whatever the size of
+        // the request's β, as the plan is). E = 0 (no motion) leaves nothing to polish.
+        let weight = factor * from.t_f / from.e_optimal;
+        if !(weight.is_finite() && weight > 0.0) {
+            return None;
+        }
+        spec.energy_weight = weight;
+        spec.time_weight = 1.0;
+    }
     let side = Problem::new(spec).ok()?;
     let t0 = Instant::now();
     let a = plan::solve(
@@ -484,9 +517,16 @@ fn solve_fixed(
     report.winner = winner;
     report.winner_name = names.get(winner).cloned().unwrap_or_default();
     let mut plan = plan;
-    if problem.weighs_time_and_energy() && report.ran > 1 {
+    let factors: &[f64] = if problem.weighs_time_and_energy() {
+        &POLISH_FACTORS
+    } else if is_pure_time(problem) {
+        &PURE_TIME_POLISH_FACTORS
+    } else {
+        &[]
+    };
+    if !factors.is_empty() && report.ran > 1 {
         for _ in 0..strategy.polish_rounds.unwrap_or(POLISH_ROUNDS) {
-            let tries: Vec<Option<Plan>> = POLISH_FACTORS
+            let tries: Vec<Option<Plan>> = factors
                 .par_iter()
                 .map(|&f| {
                     let s = pace.remaining(settings, started)?;
@@ -494,7 +534,7 @@ fn solve_fixed(
                 })
                 .collect();
             let mut improved = false;
-            for (f, p) in POLISH_FACTORS.iter().zip(tries) {
+            for (f, p) in factors.iter().zip(tries) {
                 let Some(mut p) = p else { continue };
                 report.total_iterations += p.solver.iterations;
                 if compare(&p, &plan) == Ordering::Less

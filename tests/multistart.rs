@@ -58,6 +58,42 @@ fn default_multistart_reaches_the_best_casadi_objective_within_a_tenth_of_a_perc
     }
 }
 
+/// A random pure-time scenario (`bench/casadi_unseen.py`'s generator, seed 101, the 3rd draw,
+/// N = 20) whose default solve ended 0.17% above CasADi's best start (225.6929) before pure-time
+/// problems were polished.
+const SCENARIO_SEED101: &str = r#"{"start": {"x": -5.417650278960611, "y": -8.463224559343692, "heading": 1.5360441188597544}, "goal": {"x": -1.631288676482649, "y": 7.436574766651599, "heading": -1.7800261223791138}, "robot": {"wheel_radius": 0.08552168659489766, "half_width": 1.1298826844071772, "mass_offset": 0.2508406864391436, "body_mass": 24.69446016068253, "wheel_mass": 0.7190334164515394, "body_inertia": 24.327988288915716, "wheel_inertia": 0.009802656018660571, "motor_inertia": 0.002274428798369923}, "steps": 20, "weights": {"energy": 0, "time": 20}}"#;
+
+#[test]
+fn pure_time_winners_are_polished_below_the_best_casadi_start() {
+    let name = "ex1 a=0 b=20";
+    let ex1_text = PAPER_CASES.iter().find(|c| c.0 == name).unwrap().1;
+    let best_ex1 = CASADI_BEST.iter().find(|c| c.0 == name).unwrap().1;
+    for (text, casadi) in [(ex1_text, best_ex1), (SCENARIO_SEED101, 225.6929)] {
+        let (problem, settings) = job(text);
+        assert!(multistart::is_pure_time(&problem));
+        let plan = solve(&problem, &settings, &Strategy::default());
+        assert_eq!(plan.status, Status::Optimal);
+        assert!(
+            plan.objective < casadi,
+            "{} against CasADi's best start {casadi}",
+            plan.objective
+        );
+        let st = &plan.solver.starts;
+        assert!(st.winner_name.contains("+polish-x"), "{st:?}");
+        // The polishing legs' iterations are counted with the starts'.
+        let starts_only = solve(
+            &problem,
+            &settings,
+            &Strategy {
+                polish_rounds: Some(0),
+                ..Strategy::default()
+            },
+        );
+        assert!(starts_only.objective > plan.objective);
+        assert!(st.total_iterations > starts_only.solver.starts.total_iterations);
+    }
+}
+
 #[test]
 fn multistart_is_never_worse_than_its_first_start() {
     for (name, text) in PAPER_CASES {
