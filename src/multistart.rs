@@ -49,15 +49,10 @@ pub const POLISH_ROUNDS: usize = 1;
 /// means by 0.076% and 0.031%, for 56% more iterations (48363 → 74967). 0.3 / 0.7 gave 11 and 3 by
 /// more than 0.1%, means 0.075% / 0.030%; 0.5 / 1 12 and 2, 0.079% / 0.021%; 0.5 alone 9 and 2,
 /// 0.065% / 0.016%. Example 1 pure time: 281.017 → 280.883 (CasADi's best start 280.918), its
-/// default median 3.77–3.89 → 5.67–6.00 ms (three alternating runs of `wheelopt bench --repeat
-/// 31`, 2026-12-17). Pure energy is not polished: the mirror image (β/α = factor · E/t_f, factors 0.3 / 1 or 0.1 / 0.5)
-/// lowered 4 of 120 such objectives, by at most 0.013%.
+/// default median 3.77–3.89 → 5.67–6.00 ms (three alternating runs of `wheelopt bench --repeat 31`,
+/// 2026-12-17). Pure energy is not polished: the mirror image (β/α = factor · E/t_f, factors 0.3 /
+/// 1 or 0.1 / 0.5) lowered 4 of 120 such objectives, by at most 0.013%.
 pub const PURE_TIME_POLISH_FACTORS: [f64; 2] = [0.2, 0.7];
-
-/// Whether `problem` weighs time alone.
-pub fn is_pure_time(problem: &Problem) -> bool {
-    problem.spec().energy_weight == 0.0 && problem.spec().time_weight > 0.0
-}
 
 /// Tolerance of a homotopy start's first solve (the request's, where that is looser): its plan
 /// only starts the real problem's solve, which then runs to the request's tolerance. Over 120
@@ -519,7 +514,7 @@ fn solve_fixed(
     let mut plan = plan;
     let factors: &[f64] = if problem.weighs_time_and_energy() {
         &POLISH_FACTORS
-    } else if is_pure_time(problem) {
+    } else if problem.weighs_time_only() {
         &PURE_TIME_POLISH_FACTORS
     } else {
         &[]

@@ -385,6 +385,11 @@ impl Problem {
         self.spec.energy_weight > 0.0 || self.spec.time_weight > 0.0
     }
 
+    /// Whether time is weighed and energy not: a pure-time problem.
+    pub fn weighs_time_only(&self) -> bool {
+        self.spec.energy_weight == 0.0 && self.spec.time_weight > 0.0
+    }
+
     /// Whether both weights are positive. Otherwise the problem is pure time, pure energy or
     /// without an objective, and the weights' size does not change its plan.
     pub fn weighs_time_and_energy(&self) -> bool {

@@ -323,7 +323,7 @@ impl<'a> Rounds<'a> {
         // its mixed-weight neighbours only by long re-solves, and without its polishing 14 of 30
         // random 3×3 sweeps ended their pure-time point above the standalone solve (by up to
         // 2.9%).
-        let polish_rounds = if multistart::is_pure_time(problem) {
+        let polish_rounds = if problem.weighs_time_only() {
             None
         } else {
             Some(SWEEP_POLISH_ROUNDS)

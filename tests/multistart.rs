@@ -70,7 +70,7 @@ fn pure_time_winners_are_polished_below_the_best_casadi_start() {
     let best_ex1 = CASADI_BEST.iter().find(|c| c.0 == name).unwrap().1;
     for (text, casadi) in [(ex1_text, best_ex1), (SCENARIO_SEED101, 225.6929)] {
         let (problem, settings) = job(text);
-        assert!(multistart::is_pure_time(&problem));
+        assert!(problem.weighs_time_only());
         let plan = solve(&problem, &settings, &Strategy::default());
         assert_eq!(plan.status, Status::Optimal);
         assert!(
