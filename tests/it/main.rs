@@ -1,0 +1,2 @@
+//! The integration tests, one binary: each module talks to the real server or binary.
+mod golden;
