@@ -1,2 +1,15 @@
-//! The integration tests, one binary: each module talks to the real server or binary.
+//! The integration tests, one binary: they start the real server on a loopback port or run the
+//! real binary, and read their fixtures from examples/.
+#![allow(dead_code)]
+mod beyond;
+mod cli;
+mod common;
+mod deploy;
 mod golden;
+mod http;
+mod limits;
+mod load;
+mod multistart;
+mod paper_cases;
+mod plot;
+mod properties;

@@ -162,7 +162,7 @@ fn same_request_gives_the_same_plan_whatever_the_thread_count() {
 #[test]
 fn same_sweep_gives_the_same_plans_whatever_the_thread_count() {
     let mut req: SweepRequest =
-        serde_json::from_str(include_str!("../examples/example3-sweep.json")).unwrap();
+        serde_json::from_str(include_str!("../../examples/example3-sweep.json")).unwrap();
     req.energy_weights = vec![0.0, 10.0, 20.0];
     req.time_weights = vec![0.0, 5.0, 20.0];
     let (tasks, settings, starts) = validate_sweep(&req, &Config::default()).unwrap();
@@ -213,7 +213,7 @@ fn pure_time_and_pure_energy_plans_do_not_depend_on_the_weight_size() {
 #[test]
 fn example3_sweep_trends_hold_and_continuation_beats_each_neighbour() {
     let req: SweepRequest =
-        serde_json::from_str(include_str!("../examples/example3-sweep.json")).unwrap();
+        serde_json::from_str(include_str!("../../examples/example3-sweep.json")).unwrap();
     let (tasks, settings, starts) = validate_sweep(&req, &Config::default()).unwrap();
     let plans: Vec<Plan> = wheelopt::sweep::run(&tasks, &settings, starts, |_, _, _| true)
         .into_iter()

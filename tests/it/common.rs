@@ -1,5 +1,5 @@
 //! Test helpers: start the real server on an ephemeral port.
-#![allow(dead_code)]
+
 use std::net::SocketAddr;
 use wheelopt::api::http::{AppState, app};
 use wheelopt::config::Config;

@@ -1,7 +1,7 @@
 //! The service over HTTP, started on an ephemeral port.
-mod common;
 
-use common::{example, long_request, metric_value, spawn_app};
+
+use crate::common::{example, long_request, metric_value, spawn_app};
 use reqwest::StatusCode;
 use serde_json::{Value, json};
 use std::time::{Duration, Instant};

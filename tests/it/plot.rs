@@ -1,7 +1,7 @@
 //! Figures: each SVG parses, renders to a non-empty PNG, and its path data matches the plan.
-mod common;
 
-use common::{example, spawn_app};
+
+use crate::common::{example, spawn_app};
 use reqwest::StatusCode;
 use serde_json::json;
 use wheelopt::api::dto::{SolveRequest, SweepRequest};

@@ -1,12 +1,12 @@
 //! Resource limits, each at and just past its ceiling, and JSON that cannot be represented.
-mod common;
 
-use common::{example, spawn_app};
+
+use crate::common::{example, spawn_app};
 use reqwest::StatusCode;
 use serde_json::{Value, json};
 use wheelopt::config::Config;
 
-async fn post(app: &common::TestApp, path: &str, body: String) -> (StatusCode, Value) {
+async fn post(app: &crate::common::TestApp, path: &str, body: String) -> (StatusCode, Value) {
     let resp = app
         .client
         .post(app.url(path))

@@ -1,8 +1,8 @@
 //! Load and deadlines against the real binary on 127.0.0.1: 4× more clients than solve slots for
 //! a bounded time, health latency, memory, time limits and sweep cancellation.
-mod common;
 
-use common::example;
+
+use crate::common::example;
 use reqwest::StatusCode;
 use serde_json::{Value, json};
 use std::process::{Child, Command, Stdio};
