@@ -1,0 +1,75 @@
+//! Workspaces of finished solves, kept per thread for the next solve there (a multi-start's
+//! starts and polishing legs, a sweep's points, a server's requests on its blocking threads): a
+//! solve then allocates nothing and touches no fresh memory. A reused workspace is reset to
+//! exactly what a new one holds, so results do not depend on it.
+use super::super::Settings;
+use super::super::ocp::Ocp;
+use super::Solver;
+use super::workspace::Workspace;
+
+/// Workspaces of finished solves, kept per thread for the next solve there (a multi-start's
+/// starts and polishing legs, a sweep's points, a server's requests on its blocking threads): a
+/// solve then allocates nothing, and touches no fresh memory. A reused workspace is reset to
+/// exactly what a new one holds, so results do not depend on it.
+const POOL_SIZE: usize = 4;
+
+/// The most memory a thread's pool keeps (by [`Workspace::footprint`]). A workspace takes about
+/// 5 kB per step and 0.31 kB per constraint (each obstacle is checked 10 times a step): Example 1
+/// takes 0.2 MB at N = 40 and 10.0 MB at the largest N, 2000, which is kept; with two obstacles
+/// at N = 2000 it takes 22.2 MB, which is not. Keeping the memory matters at large N: a fresh
+/// workspace of N = 2000 costs some 2500 page faults, 7–14 ms on 2026-12-16's slow VM (`perf`),
+/// more than the rest of a time-limited solve's setup.
+pub(super) const POOL_MAX_BYTES: usize = 16 << 20;
+
+thread_local! {
+    pub(super) static POOL: std::cell::RefCell<Vec<Workspace>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+#[cfg(test)]
+thread_local! {
+    pub(super) static NO_POOL: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// The largest workspace from this thread's pool (or a new, empty one): its buffers hold any
+/// smaller problem without reallocating.
+pub(super) fn pooled() -> Workspace {
+    #[cfg(test)]
+    if NO_POOL.with(|p| p.get()) {
+        return Workspace::default();
+    }
+    POOL.with(|p| {
+        let mut p = p.borrow_mut();
+        let largest = (0..p.len()).max_by_key(|&i| p[i].footprint())?;
+        Some(p.swap_remove(largest))
+    })
+    .unwrap_or_default()
+}
+
+/// Leaves a workspace sized for `problem` in this thread's pool (when it fits
+/// [`POOL_MAX_BYTES`]), its memory touched, so that the thread's next solves up to that size
+/// fault in no fresh pages.
+pub fn prewarm<P: Ocp>(problem: &P) {
+    drop(Solver::new(problem, Settings::default()));
+}
+
+/// Bytes kept in this thread's pool.
+pub fn pooled_bytes() -> usize {
+    POOL.with(|p| kept_bytes(&p.borrow()))
+}
+
+fn kept_bytes(pool: &[Workspace]) -> usize {
+    pool.iter().map(Workspace::footprint).sum()
+}
+
+impl<P: Ocp> Drop for Solver<'_, P> {
+    fn drop(&mut self) {
+        let ws = std::mem::take(&mut self.ws);
+        // During thread teardown the pool may be gone already: the workspace is then freed.
+        let _ = POOL.try_with(|p| {
+            let mut p = p.borrow_mut();
+            if p.len() < POOL_SIZE && kept_bytes(&p) + ws.footprint() <= POOL_MAX_BYTES {
+                p.push(ws);
+            }
+        });
+    }
+}
