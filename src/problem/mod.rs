@@ -1,0 +1,127 @@
+//! The time-energy optimal control problem of the paper (eq. 11–25), validated.
+//!
+//! Decision variables per step k = 0..N−1 are u(k) = (u_R, u_L) and T_s(k). The objective is
+//! z(N) = Σ_k T_s(k) · 𝓛(k) with the Lagrangian of eq. (12) and R = P = α I (eq. 26):
+//!
+//! ```text
+//! 𝓛 = α (τᵀτ + E_KE) + β,    τ = M u + V(ν) ν  (eq. 14),
+//! E_KE = vᵀv with v = (v, ω) = Ω⁻¹ν  (body, eq. 16–18)   or   E_KE = νᵀν  (wheels, eq. 15).
+//! ```
+//!
+//! Constraints (eq. 20–24): g1/g2 T_min ≤ T_s(k) ≤ T_max; g3/g4 τ_min ≤ τ(k) ≤ τ_max (with SPEC's
+//! sign fix of g4), evaluated at the state at the start of step k; g5–g7 |x(N) − x_F| ≤ ε,
+//! |y(N) − y_F| ≤ ε, |φ(N) − φ_F| ≤ ε_φ; g8 |v(N)| ≤ ε_v and |ω(N)| ≤ ε_v. Optional bounds on the
+//! wheel accelerations u and wheel speeds ν are the paper's "further constraints".
+//!
+//! The wheel angles θ_R, θ_L enter neither cost nor constraints, so the optimisation model carries
+//! the reduced state (x, y, φ, v_R, v_L) and the controls (u_R, u_L, T_s); the wheel angles are
+//! recovered when the plan is re-simulated with the full f_D (see [`crate::plan`]).
+#![allow(non_snake_case)]
+
+mod ocp;
+mod spec;
+mod stage;
+mod taylor2;
+#[cfg(test)]
+mod tests;
+mod validate;
+
+pub use spec::*;
+pub use validate::{FieldError, ProblemError};
+
+use crate::model::Robot;
+
+/// A validated problem, ready for the solver. Built only through [`Problem::new`].
+#[derive(Debug, Clone)]
+pub struct Problem {
+    spec: ProblemSpec,
+    robot: Robot,
+    /// The weights the solver uses, (α, β) / max(α, β) (both 0 when both are): the objective is
+    /// z(N) scaled by 1/max(α, β), so a pure-time or pure-energy problem is the same NLP, bit for
+    /// bit, whatever the size of its weight.
+    weights: (f64, f64),
+}
+
+impl Problem {
+    /// Validates a specification (every field, all errors at once) and builds the problem.
+    pub fn new(spec: ProblemSpec) -> Result<Self, ProblemError> {
+        validate::validate(&spec)?;
+        let robot = Robot::new(spec.robot);
+        let peak = spec.energy_weight.max(spec.time_weight);
+        let weights = if peak > 0.0 {
+            (spec.energy_weight / peak, spec.time_weight / peak)
+        } else {
+            (0.0, 0.0)
+        };
+        Ok(Self {
+            spec,
+            robot,
+            weights,
+        })
+    }
+
+    /// The specification this problem was built from.
+    pub fn spec(&self) -> &ProblemSpec {
+        &self.spec
+    }
+
+    /// The robot.
+    pub fn robot(&self) -> &Robot {
+        &self.robot
+    }
+
+    /// Whether the objective is identically zero (α = β = 0): any feasible plan is optimal.
+    pub fn has_objective(&self) -> bool {
+        self.spec.energy_weight > 0.0 || self.spec.time_weight > 0.0
+    }
+
+    /// Whether time is weighed and energy not: a pure-time problem.
+    pub fn weighs_time_only(&self) -> bool {
+        self.spec.energy_weight == 0.0 && self.spec.time_weight > 0.0
+    }
+
+    /// Whether both weights are positive. Otherwise the problem is pure time, pure energy or
+    /// without an objective, and the weights' size does not change its plan.
+    pub fn weighs_time_and_energy(&self) -> bool {
+        self.spec.energy_weight > 0.0 && self.spec.time_weight > 0.0
+    }
+
+    /// The weights (α, β)/max(α, β) the solver uses: two problems with the same start, goal and
+    /// settings and equal solver weights are the same NLP.
+    pub fn solver_weights(&self) -> (f64, f64) {
+        self.weights
+    }
+
+    /// The radius the robot's centre must keep from obstacle `o`'s centre: its radius plus the
+    /// clearance.
+    pub fn inflated_radius(&self, o: &Obstacle) -> f64 {
+        o.radius + self.spec.clearance
+    }
+
+    /// The smallest margin of position (x, y) over the obstacles: distance to the centre less
+    /// radius and clearance (m); +∞ without obstacles.
+    pub fn obstacle_margin(&self, x: f64, y: f64) -> f64 {
+        self.spec
+            .obstacles
+            .iter()
+            .map(|o| (x - o.x).hypot(y - o.y) - self.inflated_radius(o))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Whether the geometry alone rules out every plan: the start inside an inflated obstacle,
+    /// or every final position the tolerance allows inside one.
+    pub fn is_blocked(&self) -> bool {
+        let s = &self.spec;
+        s.obstacles.iter().any(|o| {
+            let r = self.inflated_radius(o);
+            (s.start.x - o.x).hypot(s.start.y - o.y) < r
+                || (s.goal.x - o.x).hypot(s.goal.y - o.y) + s.tol_position * 2f64.sqrt() < r
+        })
+    }
+
+    /// Factor by which the solver's objective differs from z(N): 1/max(α, β) (1 when both are 0).
+    pub fn objective_scale(&self) -> f64 {
+        let peak = self.spec.energy_weight.max(self.spec.time_weight);
+        if peak > 0.0 { 1.0 / peak } else { 1.0 }
+    }
+}

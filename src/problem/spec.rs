@@ -1,0 +1,167 @@
+//! What a request asks for, before validation: poses, weights, bounds, tolerances, the robot,
+//! obstacles and the discretization, with the defaults of the paper's setting, and the limits
+//! every problem must keep.
+use crate::model::{Discretization, RobotParams};
+
+/// Largest horizon N accepted.
+pub const MAX_STEPS: usize = 2000;
+
+/// Largest magnitude accepted for coordinates (m) and wheel speeds, accelerations and torques.
+pub const MAX_MAGNITUDE: f64 = 1e6;
+
+/// Largest magnitude accepted for headings (rad).
+pub const MAX_HEADING: f64 = 1e9;
+
+/// Most obstacles in one problem.
+pub const MAX_OBSTACLES: usize = 32;
+
+/// Largest obstacles × steps: each obstacle adds [`CHECKS_PER_STEP`] constraints per step.
+pub const MAX_OBSTACLE_STEPS: usize = 4000;
+
+/// Points per step at which the motion must clear every obstacle: the sample itself and the
+/// positions at fractions 1/10, …, 9/10 of the period (the motion between samples).
+pub const CHECKS_PER_STEP: usize = 10;
+
+/// A circular obstacle; the robot's centre must stay `radius + clearance` away from its centre.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Obstacle {
+    /// Centre x (m).
+    pub x: f64,
+    /// Centre y (m).
+    pub y: f64,
+    /// Radius (m), > 0.
+    pub radius: f64,
+}
+
+/// A planar pose.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Pose {
+    /// x (m).
+    pub x: f64,
+    /// y (m).
+    pub y: f64,
+    /// Heading φ (rad), measured from the x axis.
+    pub heading: f64,
+}
+
+/// Which velocities the kinetic-energy term of the Lagrangian uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum KineticEnergy {
+    /// Body velocities v = (v, ω) (eq. 16), the default.
+    #[default]
+    Body,
+    /// Wheel velocities ν = (v_R, v_L) (eq. 15).
+    Wheels,
+}
+
+/// A closed interval [min, max].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Interval {
+    /// Lower end.
+    pub min: f64,
+    /// Upper end.
+    pub max: f64,
+}
+
+/// Everything that defines one problem, before validation. Defaults are SPEC.md's.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProblemSpec {
+    /// Initial pose x(0).
+    pub start: Pose,
+    /// Initial wheel speeds (v_R, v_L) in rad/s. Default at rest.
+    pub start_wheel_speeds: [f64; 2],
+    /// Desired final pose (x_F, y_F, φ_F).
+    pub goal: Pose,
+    /// Accept any goal heading φ_F + 2πk and return the best (see [`crate::multistart`]).
+    /// Default false: the final heading is φ_F literally.
+    pub goal_heading_wrap: bool,
+    /// α: weight on energy (eq. 26). Default 20.
+    pub energy_weight: f64,
+    /// β: weight on time. Default 20.
+    pub time_weight: f64,
+    /// N: number of steps. Default 40.
+    pub steps: usize,
+    /// [T_min, T_max] (s). Default [0.01, 2].
+    pub sampling_period: Interval,
+    /// [τ_min, τ_max] (N m). Default [−1, 1].
+    pub torque: Interval,
+    /// ε: terminal position tolerance (m). Default 1e-3.
+    pub tol_position: f64,
+    /// ε_φ: terminal heading tolerance (rad). Default 1e-7.
+    pub tol_heading: f64,
+    /// ε_v: terminal body-velocity tolerance (m/s and rad/s). Default 1e-9.
+    pub tol_velocity: f64,
+    /// Kinetic-energy term of the Lagrangian. Default body velocities.
+    pub kinetic_energy: KineticEnergy,
+    /// k_τ of eq. (27). Default 1.
+    pub gain_torque: f64,
+    /// k_m of eq. (27). Default 1.
+    pub gain_kinetic: f64,
+    /// Robot parameters. Default SPEC.md's preset.
+    pub robot: RobotParams,
+    /// Optional bounds on each wheel acceleration u (rad/s²). Default none.
+    pub wheel_acceleration: Option<Interval>,
+    /// Optional bounds on each wheel speed ν (rad/s). Default none.
+    pub wheel_speed: Option<Interval>,
+    /// Circular obstacles to keep clear of, at every sample and between samples (see
+    /// [`CHECKS_PER_STEP`]). Default none.
+    pub obstacles: Vec<Obstacle>,
+    /// The robot's own radius (m), added to every obstacle's. Default 0.
+    pub clearance: f64,
+    /// How the dynamics are discretized over a period. Default the paper's Taylor step.
+    pub discretization: Discretization,
+}
+
+/// The paper's Example 1, (7 m, 1 m, π/2) to (−7 m, −1 m, −π/2) with the default weights: the
+/// unit tests' common case.
+#[cfg(test)]
+pub(crate) fn example1() -> ProblemSpec {
+    let half_pi = std::f64::consts::FRAC_PI_2;
+    ProblemSpec {
+        start: Pose {
+            x: 7.0,
+            y: 1.0,
+            heading: half_pi,
+        },
+        goal: Pose {
+            x: -7.0,
+            y: -1.0,
+            heading: -half_pi,
+        },
+        ..ProblemSpec::default()
+    }
+}
+
+impl Default for ProblemSpec {
+    fn default() -> Self {
+        Self {
+            start: Pose::default(),
+            start_wheel_speeds: [0.0, 0.0],
+            goal: Pose::default(),
+            energy_weight: 20.0,
+            time_weight: 20.0,
+            steps: 40,
+            sampling_period: Interval {
+                min: 0.01,
+                max: 2.0,
+            },
+            torque: Interval {
+                min: -1.0,
+                max: 1.0,
+            },
+            tol_position: 1e-3,
+            tol_heading: 1e-7,
+            tol_velocity: 1e-9,
+            kinetic_energy: KineticEnergy::Body,
+            gain_torque: 1.0,
+            gain_kinetic: 1.0,
+            robot: RobotParams::default(),
+            wheel_acceleration: None,
+            wheel_speed: None,
+            goal_heading_wrap: false,
+            obstacles: Vec::new(),
+            clearance: 0.0,
+            discretization: Discretization::Taylor2,
+        }
+    }
+}
