@@ -292,7 +292,7 @@ const fn recipe(name: &'static str, shape: Shape, timing: Timing) -> Recipe {
 }
 
 /// The guesses of the multi-start family, in its order of preference (see
-/// [`crate::multistart`]); the first is [`default_guess`]'s.
+/// [`crate::search`]); the first is [`default_guess`]'s.
 pub const RECIPES: &[Recipe] = &[
     recipe("hermite", Shape::Preferred, Timing::Pace(0.5)),
     recipe(
@@ -506,7 +506,7 @@ pub fn warm(problem: &Problem, u: &[[f64; 2]], ts: &[f64], states: Option<&[[f64
     let n = problem.spec().steps;
     let x: Vec<VecX> = match states {
         Some(st) => st.iter().map(|s| VecX::from_column_slice(s)).collect(),
-        None => crate::plan::evaluate(problem, u, ts)
+        None => crate::simulate::evaluate(problem, u, ts)
             .trajectory
             .iter()
             .map(|s| VecX::new(s.state[0], s.state[1], s.state[2], s.state[5], s.state[6]))

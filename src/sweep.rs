@@ -2,18 +2,18 @@
 //! reported in that nesting order whatever order they finish in.
 //!
 //! Each scenario's grid is solved in two phases. First every point runs the multi-start
-//! ([`crate::multistart`]; unless the request says, [`SWEEP_DEFAULT_STARTS`] starts, or a single
-//! solve's [`crate::multistart::DEFAULT_STARTS`] for pure-time and pure-energy points, and no
+//! ([`crate::search`]; unless the request says, [`SWEEP_DEFAULT_STARTS`] starts, or a single
+//! solve's [`crate::search::DEFAULT_STARTS`] for pure-time and pure-energy points, and no
 //! polishing but at pure-time points). Then
 //! continuation: in rounds, every point is re-solved from each grid neighbour's current plan
 //! (left, right, up, down in the weight grid) and keeps the best of its
-//! own plan and those, by [`crate::multistart::compare`]. A round reads only the previous round's
+//! own plan and those, by [`crate::search::compare`]. A round reads only the previous round's
 //! plans, so the result does not depend on scheduling; rounds stop when nothing improves (at most
 //! [`CONTINUATION_ROUNDS`]). At the end every point is at least as good as each neighbour's plan
 //! re-optimised from there, which keeps the trade-off curves free of jumps between local optima.
-use crate::multistart::{self, Strategy, compare, warm_from};
-use crate::plan::{self, Plan};
+use crate::plan::{self, Origin, Plan};
 use crate::problem::Problem;
+use crate::search::{self, Strategy, compare, solve_one, warm_from};
 use crate::solver::{Settings, Status};
 use rayon::prelude::*;
 use std::cmp::Ordering;
@@ -35,7 +35,7 @@ pub const CONTINUATION_ROUNDS: usize = 4;
 pub const CONTINUATION_MU_INIT: f64 = 3e-3;
 
 /// Starts per point when the request does not say: fewer than a single solve's
-/// [`multistart::DEFAULT_STARTS`], because continuation re-solves every point from its
+/// [`search::DEFAULT_STARTS`], because continuation re-solves every point from its
 /// neighbours' plans, which supplies most of the diversity further starts would. On the paper's
 /// Example 3 grid, 2 starts per point end at or below the 4-start objectives at all 25 points, in
 /// 69 ms instead of 87 ms (`wheelopt sweep`, medians of 9 runs alternating, 2026-12-14).
@@ -43,7 +43,7 @@ pub const SWEEP_DEFAULT_STARTS: usize = 2;
 
 /// Polishing rounds of each point's multi-start but the pure-time ones (which have a single
 /// solve's): none, where a single solve has
-/// [`crate::multistart::POLISH_ROUNDS`]. Polishing re-solves a point through the problems with
+/// [`crate::search::POLISH_ROUNDS`]. Polishing re-solves a point through the problems with
 /// the energy weight halved and doubled, which continuation does through the grid neighbours.
 /// Over 20 random 5×5 sweeps (N = 40) that takes 16% fewer iterations than one polishing round.
 /// Over 40, the points worse than a standalone default solve of the same problem are 87 of 960
@@ -51,14 +51,14 @@ pub const SWEEP_DEFAULT_STARTS: usize = 2;
 pub const SWEEP_POLISH_ROUNDS: usize = 0;
 
 /// Starts of the points that were given none, by their problem: a pure-time or pure-energy
-/// problem has a single solve's [`multistart::DEFAULT_STARTS`], so that these points end at or
+/// problem has a single solve's [`search::DEFAULT_STARTS`], so that these points end at or
 /// below a standalone solve of them (continuation only improves on a point's own plan); the
 /// others [`SWEEP_DEFAULT_STARTS`]. A pure-time row stands for a whole column of the grid, and is
 /// reached from the mixed-weight neighbours only by long re-solves: with 2 starts, 2 of 40 random
 /// 5×5 sweeps ended their pure-time row 5.7% and 8.1% above the standalone solve.
 fn default_starts(problem: &Problem) -> usize {
     if problem.has_objective() && !problem.weighs_time_and_energy() {
-        multistart::DEFAULT_STARTS
+        search::DEFAULT_STARTS
     } else {
         SWEEP_DEFAULT_STARTS
     }
@@ -84,7 +84,7 @@ pub struct SweepTask {
 /// Solves every task; `on_point(index, task, plan)` is called as each point's final plan is known
 /// (from worker threads, a scenario at a time) and may return `false` to stop the remaining
 /// points. `starts` is the multi-start count of each point (0 = [`SWEEP_DEFAULT_STARTS`], or
-/// [`multistart::DEFAULT_STARTS`] for pure-time and pure-energy points).
+/// [`search::DEFAULT_STARTS`] for pure-time and pure-energy points).
 /// Returns the plans in task order (`None` for points skipped after a stop or a cancellation).
 pub fn run<F>(
     tasks: &[SweepTask],
@@ -332,7 +332,7 @@ impl<'a> Rounds<'a> {
             polish_rounds,
             ..Strategy::starts(starts)
         };
-        multistart::solve(problem, self.settings, &strategy).ok()
+        search::solve(problem, self.settings, &strategy).ok()
     }
 
     /// Round t ≥ 1 of representative r: its plan re-solved from each neighbour class whose plan
@@ -409,7 +409,7 @@ fn improve(
                 // its multipliers say nothing, so it starts like any initial guess (cold).
                 guess.mu_init = None;
             }
-            plan::solve(&task.problem, settings.clone(), Some(&guess)).ok()
+            solve_one(&task.problem, settings.clone(), Some(&guess)).ok()
         })
         .collect();
     let mut best: Option<Plan> = None;
@@ -418,10 +418,8 @@ fn improve(
         let bar = best.as_ref().unwrap_or(own);
         if compare(&p, bar) == Ordering::Less && improves(&p, bar) {
             p.solver.starts = own.solver.starts.clone();
-            p.solver.starts.winner_name = format!(
-                "continuation-from-energy-{}-time-{}",
-                group[j].energy_weight, group[j].time_weight
-            );
+            p.solver.starts.provenance =
+                Origin::Continuation(group[j].energy_weight, group[j].time_weight).into();
             best = Some(p);
         }
     }

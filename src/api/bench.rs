@@ -7,8 +7,7 @@
 //! parallel on rayon's pool (0 = the default count).
 use super::dto::SolveRequest;
 use crate::config::Config;
-use crate::multistart::Strategy;
-use crate::plan;
+use crate::search::Strategy;
 use std::time::Instant;
 
 /// The paper's cases as (name, request JSON).
@@ -83,9 +82,9 @@ pub fn run(repeat: usize, starts: usize) -> Result<Vec<BenchRow>, String> {
         for _ in 0..repeat {
             let t0 = Instant::now();
             let p = if starts == 1 {
-                plan::solve(&problem, settings.clone(), None)
+                crate::search::solve_one(&problem, settings.clone(), None)
             } else {
-                crate::multistart::solve(&problem, &settings, &Strategy::starts(starts))
+                crate::search::solve(&problem, &settings, &Strategy::starts(starts))
             }
             .map_err(|e| e.to_string())?;
             times.push(t0.elapsed().as_secs_f64() * 1e3);
@@ -100,7 +99,7 @@ pub fn run(repeat: usize, starts: usize) -> Result<Vec<BenchRow>, String> {
             min_ms: times[0],
             iterations: p.solver.iterations,
             starts: p.solver.starts.ran,
-            winner: p.solver.starts.winner_name.clone(),
+            winner: p.solver.starts.provenance.to_string(),
             objective: p.objective,
             t_f: p.t_f,
             e_optimal: p.e_optimal,

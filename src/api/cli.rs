@@ -216,7 +216,7 @@ pub fn solve_file(file: &str, overrides: &SolveOverrides) -> Result<String, CliE
     let job = req
         .to_job(Config::default().time_limit_ceiling())
         .map_err(|e| CliError::Invalid(input_name(file), e))?;
-    let plan = crate::multistart::solve(&job.problem, &job.settings, &job.strategy)
+    let plan = crate::search::solve(&job.problem, &job.settings, &job.strategy)
         .map_err(|e| CliError::Serve(e.to_string()))?;
     Ok(serde_json::to_string_pretty(&SolveResponse::from(&plan)).unwrap_or_default())
 }
@@ -279,7 +279,7 @@ pub fn plot_file(file: &str) -> Result<String, CliError> {
             match solve_plot_job(&req, ceiling).map_err(|e| CliError::Invalid(name.clone(), e))? {
                 PlotJob::Draw(problem, plan) => plan_svg(&problem, &plan),
                 PlotJob::Solve(job) => {
-                    let plan = crate::multistart::solve(&job.problem, &job.settings, &job.strategy)
+                    let plan = crate::search::solve(&job.problem, &job.settings, &job.strategy)
                         .map_err(|e| CliError::Serve(e.to_string()))?;
                     plan_svg(&job.problem, &plan)
                 }
@@ -321,7 +321,7 @@ pub async fn serve(config: Config) -> Result<(), CliError> {
         .map_err(|e| CliError::Serve(format!("cannot listen on {}: {e}", config.addr)))?;
     let grace = Duration::from_secs(config.shutdown_grace_s);
     let steps = config.prewarm_steps;
-    if tokio::task::spawn_blocking(move || crate::multistart::prewarm(steps))
+    if tokio::task::spawn_blocking(move || crate::search::prewarm(steps))
         .await
         .is_ok()
         && steps > 0

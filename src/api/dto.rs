@@ -2,9 +2,9 @@
 //! defaults, and the conversion to and from the numerical core. One validation serves the command
 //! line and the HTTP service.
 use crate::model::{Discretization, RobotParams};
-use crate::multistart::{MAX_STARTS, Strategy};
 use crate::plan::Plan;
 use crate::problem::{self, FieldError, Interval, KineticEnergy, Obstacle, Pose, ProblemSpec};
+use crate::search::{MAX_STARTS, Strategy};
 use crate::solver::{Settings, Status};
 use serde::{Deserialize, Serialize};
 use std::time::Duration;
@@ -877,7 +877,7 @@ impl From<&Plan> for SolveResponse {
                     ran: p.solver.starts.ran as u64,
                     converged: p.solver.starts.converged as u64,
                     winner: p.solver.starts.winner as u64,
-                    winner_name: p.solver.starts.winner_name.clone(),
+                    winner_name: p.solver.starts.provenance.to_string(),
                     total_iterations: p.solver.starts.total_iterations as u64,
                 },
             },

@@ -291,7 +291,7 @@ pub async fn solve(
     let plan = on_blocking_pool(&state, move |cancel| {
         let mut settings = job.settings;
         settings.cancel = cancel;
-        let plan = crate::multistart::solve(&job.problem, &settings, &job.strategy);
+        let plan = crate::search::solve(&job.problem, &settings, &job.strategy);
         if let Ok(p) = &plan {
             record(&metrics, p);
         }
@@ -452,7 +452,7 @@ pub async fn solve_plot(
         PlotJob::Solve(job) => {
             let mut settings = job.settings;
             settings.cancel = cancel;
-            let plan = crate::multistart::solve(&job.problem, &settings, &job.strategy)
+            let plan = crate::search::solve(&job.problem, &settings, &job.strategy)
                 .map_err(|e| ApiError::Internal(e.to_string()))?;
             record(&metrics, &plan);
             plan_svg(&job.problem, &plan).map_err(|e| ApiError::Internal(e.to_string()))

@@ -72,7 +72,7 @@ pub struct ProblemSpec {
     pub start_wheel_speeds: [f64; 2],
     /// Desired final pose (x_F, y_F, φ_F).
     pub goal: Pose,
-    /// Accept any goal heading φ_F + 2πk and return the best (see [`crate::multistart`]).
+    /// Accept any goal heading φ_F + 2πk and return the best (see [`crate::search`]).
     /// Default false: the final heading is φ_F literally.
     pub goal_heading_wrap: bool,
     /// α: weight on energy (eq. 26). Default 20.

@@ -3,8 +3,8 @@
 use std::f64::consts::FRAC_PI_2;
 use std::time::Duration;
 use wheelopt::api::dto::SolveRequest;
-use wheelopt::multistart;
-use wheelopt::plan::{self, Plan};
+use wheelopt::plan::Plan;
+use wheelopt::search;
 use wheelopt::solver::Status;
 
 fn job(req: serde_json::Value) -> wheelopt::api::dto::SolveJob {
@@ -14,7 +14,7 @@ fn job(req: serde_json::Value) -> wheelopt::api::dto::SolveJob {
 
 fn solve(req: serde_json::Value) -> (wheelopt::api::dto::SolveJob, Plan) {
     let j = job(req);
-    let p = multistart::solve(&j.problem, &j.settings, &j.strategy).unwrap();
+    let p = search::solve(&j.problem, &j.settings, &j.strategy).unwrap();
     (j, p)
 }
 
@@ -44,7 +44,7 @@ fn a_replan_from_a_moving_start_continues_the_previous_plan() {
         assert_eq!(a[i], s[i], "state component {i}");
     }
     // The rest of the previous plan is a plan of the new problem; the replan is at least as good.
-    let tail = plan::evaluate(&again_job.problem, &first.u[k..], &first.ts[k..]);
+    let tail = wheelopt::simulate::evaluate(&again_job.problem, &first.u[k..], &first.ts[k..]);
     assert!(
         tail.constraint_violation <= 1e-6,
         "{}",
@@ -183,7 +183,10 @@ fn an_obstacle_on_the_straight_line_is_passed_with_its_clearance() {
         println!(
             "{method}: {:?}, z = {:.3}, t_f = {:.3} s, winner {}, margin at the model's 10 points per period \
              {fine:.3e} m, on the accurate motion {accurate:.3e} m",
-            p.status, p.objective, p.t_f, p.solver.starts.winner_name
+            p.status,
+            p.objective,
+            p.t_f,
+            p.solver.starts.provenance.to_string()
         );
         assert_eq!(p.status, Status::Optimal, "{method}");
         assert!(p.solver.constraint_violation <= 1e-8, "{method}");
@@ -263,7 +266,7 @@ fn detour_guesses_pass_the_obstacle_on_either_side() {
     let mut one = blocked_run("taylor2");
     one["solver"] = serde_json::json!({"starts": 1});
     let (_, p) = solve(one);
-    assert_eq!(p.solver.starts.winner_name, "detour-left");
+    assert_eq!(p.solver.starts.provenance.to_string(), "detour-left");
     assert_eq!(p.status, Status::Optimal);
     // Without an obstacle near the way they do not apply.
     let mut clear = blocked_run("taylor2");

@@ -7,7 +7,10 @@ use serde_json::{Value, json};
 use std::io::Write;
 use std::process::{Command, Stdio};
 
-const RECORD: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/it/data/golden-plans.json");
+const RECORD: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/tests/it/data/golden-plans.json"
+);
 
 fn wheelopt(args: &[&str], stdin: &str) -> Value {
     let mut child = Command::new(env!("CARGO_BIN_EXE_wheelopt"))
@@ -98,6 +101,9 @@ fn plans_are_bit_for_bit_the_recorded_ones() {
     );
     for (name, plan) in now {
         // serde_json's float_roundtrip makes equal JSON numbers equal f64s, bit for bit.
-        assert!(plan == &recorded[name], "{name}: the plan differs from the record");
+        assert!(
+            plan == &recorded[name],
+            "{name}: the plan differs from the record"
+        );
     }
 }

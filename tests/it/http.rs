@@ -1,6 +1,5 @@
 //! The service over HTTP, started on an ephemeral port.
 
-
 use crate::common::{example, long_request, metric_value, spawn_app};
 use reqwest::StatusCode;
 use serde_json::{Value, json};

@@ -1,6 +1,5 @@
 //! Resource limits, each at and just past its ceiling, and JSON that cannot be represented.
 
-
 use crate::common::{example, spawn_app};
 use reqwest::StatusCode;
 use serde_json::{Value, json};

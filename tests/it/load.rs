@@ -1,7 +1,6 @@
 //! Load and deadlines against the real binary on 127.0.0.1: 4× more clients than solve slots for
 //! a bounded time, health latency, memory, time limits and sweep cancellation.
 
-
 use crate::common::example;
 use reqwest::StatusCode;
 use serde_json::{Value, json};

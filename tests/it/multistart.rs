@@ -4,9 +4,9 @@ use wheelopt::api::bench::PAPER_CASES;
 use wheelopt::api::dto::{SolveRequest, SweepRequest};
 use wheelopt::api::sweep::validate_sweep;
 use wheelopt::config::Config;
-use wheelopt::multistart::{self, Strategy, warm_from};
 use wheelopt::plan::Plan;
 use wheelopt::problem::Problem;
+use wheelopt::search::{self, Strategy, warm_from};
 use wheelopt::solver::ipm::WARM_MU_INIT;
 use wheelopt::solver::{Settings, Status};
 
@@ -29,7 +29,7 @@ fn job(text: &str) -> (Problem, Settings) {
 }
 
 fn solve(problem: &Problem, settings: &Settings, strategy: &Strategy) -> Plan {
-    multistart::solve(problem, settings, strategy).unwrap()
+    search::solve(problem, settings, strategy).unwrap()
 }
 
 #[test]
@@ -45,13 +45,13 @@ fn default_multistart_reaches_the_best_casadi_objective_within_a_tenth_of_a_perc
             plan.objective
         );
         let st = &plan.solver.starts;
-        assert_eq!(st.ran, multistart::DEFAULT_STARTS, "{name}");
+        assert_eq!(st.ran, search::DEFAULT_STARTS, "{name}");
         assert!(
             st.converged >= 1 && st.converged <= st.ran,
             "{name}: {st:?}"
         );
         assert!(
-            st.winner < st.ran && !st.winner_name.is_empty(),
+            st.winner < st.ran && !st.provenance.to_string().is_empty(),
             "{name}: {st:?}"
         );
         assert!(plan.solver.constraint_violation <= 1e-8, "{name}");
@@ -79,7 +79,7 @@ fn pure_time_winners_are_polished_below_the_best_casadi_start() {
             plan.objective
         );
         let st = &plan.solver.starts;
-        assert!(st.winner_name.contains("+polish-x"), "{st:?}");
+        assert!(st.provenance.to_string().contains("+polish-x"), "{st:?}");
         // The polishing legs' iterations are counted with the starts'.
         let starts_only = solve(
             &problem,
@@ -121,7 +121,7 @@ fn warm_start_of_an_unchanged_request_converges_in_a_few_iterations() {
         );
         assert_eq!(again.status, Status::Optimal, "{name}");
         assert_eq!(again.solver.starts.ran, 1, "{name}");
-        assert_eq!(again.solver.starts.winner_name, "warm", "{name}");
+        assert_eq!(again.solver.starts.provenance.to_string(), "warm", "{name}");
         assert!(
             again.solver.iterations <= 15,
             "{name}: {} iterations",
@@ -184,7 +184,10 @@ fn same_sweep_gives_the_same_plans_whatever_the_thread_count() {
             assert_eq!(a.u, b.u);
             assert_eq!(a.ts, b.ts);
             assert_eq!(a.objective.to_bits(), b.objective.to_bits());
-            assert_eq!(a.solver.starts.winner_name, b.solver.starts.winner_name);
+            assert_eq!(
+                a.solver.starts.provenance.to_string(),
+                b.solver.starts.provenance.to_string()
+            );
         }
     }
 }
@@ -254,7 +257,7 @@ fn example3_sweep_trends_hold_and_continuation_beats_each_neighbour() {
             if d != 1 {
                 continue;
             }
-            let again = wheelopt::plan::solve(
+            let again = wheelopt::search::solve_one(
                 &task.problem,
                 settings.clone(),
                 Some(&warm_from(

@@ -1,8 +1,9 @@
 //! The paper's cases (Examples 1–3) from the default guess: status, re-simulated constraints and
 //! Table I.
 use std::f64::consts::PI;
-use wheelopt::plan::{self, Plan};
+use wheelopt::plan::Plan;
 use wheelopt::problem::{Pose, Problem, ProblemSpec};
+use wheelopt::search;
 use wheelopt::solver::{Settings, Status};
 
 fn solve(start: (f64, f64, f64), goal: (f64, f64, f64), alpha: f64, beta: f64) -> (Problem, Plan) {
@@ -22,14 +23,14 @@ fn solve(start: (f64, f64, f64), goal: (f64, f64, f64), alpha: f64, beta: f64) -
         ..Default::default()
     };
     let problem = Problem::new(spec).unwrap();
-    let plan = plan::solve(&problem, Settings::default(), None).unwrap();
+    let plan = search::solve_one(&problem, Settings::default(), None).unwrap();
     (problem, plan)
 }
 
 /// Re-simulates the plan's u, ts with f_D and checks every constraint to 1e-8 absolute.
 fn assert_feasible(problem: &Problem, plan: &Plan, what: &str) {
     let spec = problem.spec();
-    let ev = plan::evaluate(problem, &plan.u, &plan.ts);
+    let ev = wheelopt::simulate::evaluate(problem, &plan.u, &plan.ts);
     let tol = 1e-8;
     for (k, (&ts, tau)) in plan.ts.iter().zip(&ev.torque).enumerate() {
         assert!(
@@ -180,7 +181,7 @@ fn optional_wheel_speed_and_acceleration_bounds_hold() {
             .any(|s| s.state[5].abs() > 4.0 || s.state[6].abs() > 4.0)
             || free.u.iter().any(|u| u[0].abs() > 1.0 || u[1].abs() > 1.0)
     );
-    let plan = plan::solve(&problem, Settings::default(), None).unwrap();
+    let plan = search::solve_one(&problem, Settings::default(), None).unwrap();
     assert_eq!(plan.status, Status::Optimal);
     assert_feasible(&problem, &plan, "bounded wheels");
     for s in &plan.trajectory {

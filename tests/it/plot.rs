@@ -1,14 +1,13 @@
 //! Figures: each SVG parses, renders to a non-empty PNG, and its path data matches the plan.
 
-
 use crate::common::{example, spawn_app};
 use reqwest::StatusCode;
 use serde_json::json;
 use wheelopt::api::dto::{SolveRequest, SweepRequest};
 use wheelopt::api::sweep::validate_sweep;
 use wheelopt::config::Config;
-use wheelopt::multistart::{self, Strategy};
 use wheelopt::plot;
+use wheelopt::search::{self, Strategy};
 
 /// Renders `svg` at its size; returns (pixels that are not white, total pixels). With
 /// WHEELOPT_PLOT_DIR set, also writes `<dir>/<name>.png` to look at.
@@ -76,7 +75,7 @@ fn plan_figure_renders_and_its_path_runs_from_start_to_goal() {
     ] {
         let req: SolveRequest = serde_json::from_value(example(file)).unwrap();
         let job = req.to_job(std::time::Duration::from_secs(60)).unwrap();
-        let plan = multistart::solve(&job.problem, &job.settings, &Strategy::starts(1)).unwrap();
+        let plan = search::solve(&job.problem, &job.settings, &Strategy::starts(1)).unwrap();
         let fig = plot::plan_figure(&job.problem, &plan).unwrap();
         let (inked, total) = render(&fig.svg, file);
         assert!(

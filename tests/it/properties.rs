@@ -3,7 +3,7 @@
 use proptest::prelude::*;
 use std::time::Duration;
 use wheelopt::api::dto::SolveRequest;
-use wheelopt::multistart;
+use wheelopt::search;
 
 const CEILING: Duration = Duration::from_secs(60);
 
@@ -30,7 +30,7 @@ fn solves_within_limit(req: &SolveRequest) -> Result<(), TestCaseError> {
         .to_job(CEILING)
         .map_err(|e| TestCaseError::fail(e.to_string()))?;
     let limit = job.settings.time_limit;
-    let plan = multistart::solve(&job.problem, &job.settings, &job.strategy)
+    let plan = search::solve(&job.problem, &job.settings, &job.strategy)
         .map_err(|e| TestCaseError::fail(e.to_string()))?;
     let n = req.steps as usize;
     prop_assert_eq!(plan.u.len(), n);
@@ -83,7 +83,7 @@ proptest! {
         solves_within_limit(&req)?;
         // A plan reported optimal clears every obstacle on its own model.
         let job = req.to_job(CEILING).unwrap();
-        let plan = multistart::solve(&job.problem, &job.settings, &job.strategy).unwrap();
+        let plan = search::solve(&job.problem, &job.settings, &job.strategy).unwrap();
         if plan.status == wheelopt::solver::Status::Optimal {
             prop_assert!(plan.solver.constraint_violation <= 1e-6, "{}", plan.solver.constraint_violation);
         }
@@ -187,7 +187,7 @@ fn polishing_and_heading_wrap_share_the_time_limit() {
     .unwrap();
     let job = req.to_job(CEILING).unwrap();
     let limit = job.settings.time_limit;
-    let plan = multistart::solve(&job.problem, &job.settings, &job.strategy).unwrap();
+    let plan = search::solve(&job.problem, &job.settings, &job.strategy).unwrap();
     // Checked between iterations and line-search trials, each a few milliseconds here.
     assert!(
         plan.solver.solve_time <= limit + Duration::from_millis(300),

@@ -1,0 +1,344 @@
+//! Multi-start: the problem is nonconvex, so one solve runs several diverse initial guesses in
+//! parallel (on rayon's pool) and returns the best result.
+//!
+//! The family ([`FAMILY`]) mixes path shapes (the Hermite curve driven either way and with short or
+//! long tangents, the straight segment), timings (slow, moderate and fast rest-to-rest profiles,
+//! uniform periods) and weight homotopies (solve with the energy weight scaled, to the looser
+//! [`HOMOTOPY_SIDE_TOLERANCE`], then re-solve the real problem from there). A solve with
+//! `starts = n` runs the first n members that apply (a homotopy does not apply to a pure-time or
+//! pure-energy problem, whose plan the weights' size cannot change), plus the caller's warm start
+//! if there is one.
+//!
+//! With more than one start, the winner is then polished: for each factor of [`POLISH_FACTORS`],
+//! the problem with the energy weight scaled by it is solved from the winner and the real problem
+//! re-solved from that (both warm); a better result becomes the winner, for up to
+//! [`POLISH_ROUNDS`] rounds. A pure-time problem is polished through side problems that weigh
+//! energy too ([`PURE_TIME_POLISH_FACTORS`]); a pure-energy one is not polished. Escaping a
+//! local optimum through a neighbouring problem this way is what continuation does across a
+//! sweep's grid, within one solve.
+//!
+//! The winner is chosen by a total order that does not depend on which start finishes first:
+//! optimal before feasible before anything else, then the lower objective z(N) (or, for plans that
+//! are neither, the lower constraint violation), then the lower start index. Every start is itself
+//! deterministic, so the same request gives the same plan bit for bit, whatever the thread count
+//! or the load — unless the time limit or a cancellation cuts a start short.
+
+mod budget;
+mod family;
+mod polish;
+#[cfg(test)]
+mod tests;
+
+pub use budget::{post_solve_reserve, prewarm};
+pub use family::{DEFAULT_STARTS, FAMILY, HOMOTOPY_SIDE_TOLERANCE, MAX_STARTS, Start, Strategy};
+pub use polish::{POLISH_FACTORS, POLISH_ROUNDS, PURE_TIME_POLISH_FACTORS};
+
+use crate::guess::{DETOURS, Recipe, default_guess, detours_apply};
+use crate::plan::{self, Origin, Plan, StartsReport};
+use crate::problem::Problem;
+use crate::solver::ipm::SettingsError;
+use crate::solver::{Guess, Settings, Solver, Status};
+use budget::{Pace, remaining};
+use family::run_start;
+use rayon::prelude::*;
+use std::cmp::Ordering;
+use std::time::{Duration, Instant};
+
+fn rank(p: &Plan) -> u8 {
+    match p.status {
+        Status::Optimal => 0,
+        Status::Feasible => 1,
+        _ => 2,
+    }
+}
+
+/// The order of [`crate::search`]'s module header: `Less` means `a` is better.
+pub fn compare(a: &Plan, b: &Plan) -> Ordering {
+    rank(a).cmp(&rank(b)).then_with(|| {
+        if rank(a) < 2 {
+            a.objective.total_cmp(&b.objective)
+        } else {
+            a.solver
+                .constraint_violation
+                .total_cmp(&b.solver.constraint_violation)
+        }
+    })
+}
+
+/// A plan of another problem (differing in its weights) re-evaluated as a plan of `problem` (same
+/// controls), unfinished. Its fidelity is left uncomputed, as for every start: only the winner's
+/// is.
+fn first_as(problem: &Problem, other: &Plan) -> Plan {
+    let mut p = plan::reweighted(problem, other);
+    p.status = Status::TimeLimit;
+    p
+}
+
+/// A guess from `plan` (its controls and re-simulated states) with initial barrier `mu`.
+pub fn warm_from(problem: &Problem, plan: &Plan, mu: f64) -> Guess {
+    let states: Vec<[f64; 5]> = plan
+        .trajectory
+        .iter()
+        .map(|s| [s.state[0], s.state[1], s.state[2], s.state[5], s.state[6]])
+        .collect();
+    let mut g = crate::guess::warm(problem, &plan.u, &plan.ts, Some(&states));
+    g.mu_init = Some(mu);
+    g
+}
+
+/// Solves `problem` from one guess, `guess` or the default guess when `None` (see [`solve`]
+/// for the multi-start solve).
+pub fn solve_one(
+    problem: &Problem,
+    settings: Settings,
+    guess: Option<&Guess>,
+) -> Result<Plan, SettingsError> {
+    let mut solver = Solver::new(problem, settings)?;
+    let default;
+    let (guess, origin) = match guess {
+        Some(g) => (g, Origin::Given),
+        None => {
+            default = default_guess(problem);
+            (&default, Origin::Default)
+        }
+    };
+    let mut sol = solver.solve(guess);
+    if sol.u.iter().any(|c| !c.iter().all(|v| v.is_finite())) {
+        // A broken-down solve reports the (finite) starting controls rather than garbage.
+        sol.u.clone_from(&guess.u);
+        sol.status = Status::NumericalError;
+    }
+    let mut plan = plan::finish(problem, sol);
+    plan.solver.starts = StartsReport {
+        ran: 1,
+        converged: usize::from(plan::converged(problem, plan.status)),
+        winner: 0,
+        provenance: origin.into(),
+        total_iterations: plan.solver.iterations,
+    };
+    Ok(plan)
+}
+
+/// Solves `problem` by `strategy` and returns the best plan; its `solver.starts` says which
+/// starts ran and which won. With `goal_heading_wrap`, the goal headings φ_F + 2πk for the three k
+/// nearest the start heading are each solved so, and the best plan wins (ties: the smaller turn).
+pub fn solve(
+    problem: &Problem,
+    settings: &Settings,
+    strategy: &Strategy,
+) -> Result<Plan, SettingsError> {
+    // Bad settings fail before any work.
+    let issues = settings.problems();
+    if !issues.is_empty() {
+        return Err(SettingsError(issues));
+    }
+    // The time limit bounds the answer, not only the iterations: keep a reserve for what follows
+    // the last iteration (assembling plans, the fidelity check, a figure, the response).
+    // The budget is also made an absolute deadline, which every solve below shares: the starts,
+    // both legs of a homotopy or a polishing step, and the goal headings one after another.
+    let started = Instant::now();
+    let limit = settings.limit_from(started);
+    let budget =
+        (limit - post_solve_reserve(limit, problem.spec().steps)).max(Duration::from_micros(1));
+    let settings = &Settings {
+        time_limit: budget,
+        deadline: Some(started + budget),
+        ..settings.clone()
+    };
+    if problem.is_blocked() {
+        // The start or the goal lies inside an inflated obstacle: no plan can exist.
+        let mut p = plan::of_default_guess(problem, Status::Infeasible);
+        p.solver.solve_time = started.elapsed();
+        return Ok(p);
+    }
+    if !problem.spec().goal_heading_wrap {
+        return solve_fixed(problem, settings, strategy);
+    }
+    let spec = problem.spec();
+    let two_pi = 2.0 * std::f64::consts::PI;
+    let k0 = ((spec.start.heading - spec.goal.heading) / two_pi).round();
+    let mut best: Option<Plan> = None;
+    for dk in [0.0, -1.0, 1.0] {
+        let mut s = spec.clone();
+        s.goal.heading = spec.goal.heading + (k0 + dk) * two_pi;
+        s.goal_heading_wrap = false;
+        let Ok(candidate) = Problem::new(s) else {
+            continue;
+        };
+        let Some(left) = remaining(settings, started) else {
+            break;
+        };
+        let p = solve_fixed(&candidate, &left, strategy)?;
+        if best
+            .as_ref()
+            .is_none_or(|b| compare(&p, b) == Ordering::Less)
+        {
+            best = Some(p);
+        }
+    }
+    match best {
+        Some(mut p) => {
+            p.solver.solve_time = started.elapsed();
+            Ok(p)
+        }
+        None => solve_fixed(problem, settings, strategy),
+    }
+}
+
+/// [`solve`] for the goal heading as given (the settings checked by [`solve`]).
+fn solve_fixed(
+    problem: &Problem,
+    settings: &Settings,
+    strategy: &Strategy,
+) -> Result<Plan, SettingsError> {
+    let started = Instant::now();
+    let pace = Pace::new();
+    let (origins, results) = run_starts(problem, settings, strategy, &pace, started)?;
+    let mut report = StartsReport::default();
+    let mut best: Option<(usize, &Plan)> = None;
+    for (i, p) in results.iter().enumerate() {
+        let Some(p) = p else { continue };
+        report.ran += 1;
+        report.total_iterations += p.solver.iterations;
+        if plan::converged(problem, p.status) {
+            report.converged += 1;
+        }
+        if best.is_none_or(|(_, b)| compare(p, b) == Ordering::Less) {
+            best = Some((i, p));
+        }
+    }
+    let (winner, origin, plan) = match best {
+        Some((i, p)) => (i, origins.get(i).copied().unwrap_or_default(), p.clone()),
+        // Every start was skipped by the deadline: one default start of a millisecond past it
+        // still returns a plan.
+        None => {
+            let mut s = settings.clone();
+            s.time_limit = Duration::from_millis(1);
+            s.deadline = None;
+            report.ran = 1;
+            (0, FAMILY[0].origin(), solve_one(problem, s, None)?)
+        }
+    };
+    report.winner = winner;
+    report.provenance = origin.into();
+    let mut plan = polish_winner(
+        problem,
+        settings,
+        strategy,
+        &pace,
+        started,
+        plan,
+        &mut report,
+    );
+    plan.solver.solve_time = started.elapsed();
+    plan.solver.starts = report;
+    // Fidelity for the winner only (each start's plan skips it).
+    Ok(plan::with_fidelity(problem, plan))
+}
+
+/// The starts of `strategy` (the warm start first), each with its origin: in parallel, or one
+/// at a time until one converges when there is nothing to optimise. `None` for a start the
+/// deadline skipped.
+fn run_starts(
+    problem: &Problem,
+    settings: &Settings,
+    strategy: &Strategy,
+    pace: &Pace,
+    started: Instant,
+) -> Result<(Vec<Origin>, Vec<Option<Plan>>), SettingsError> {
+    // With obstacles across the way, the guesses passing them on either side come first.
+    let detours: &[Recipe] = if detours_apply(problem) {
+        &DETOURS
+    } else {
+        &[]
+    };
+    let family: Vec<Start> = detours
+        .iter()
+        .map(Start::Recipe)
+        .chain(FAMILY.iter().copied())
+        .filter(|s| s.applies(problem))
+        .take(strategy.family_count())
+        .collect();
+    let mut origins: Vec<Origin> = Vec::new();
+    let mut results: Vec<Option<Plan>> = Vec::new();
+    if let Some(w) = &strategy.warm {
+        origins.push(Origin::Warm);
+        let t0 = Instant::now();
+        let p = solve_one(problem, settings.clone(), Some(w))?;
+        pace.record(t0, &p);
+        results.push(Some(p));
+    }
+    origins.extend(family.iter().map(Start::origin));
+    let run = |start: &Start| {
+        let s = pace.remaining(settings, started)?;
+        pace.measure(|| run_start(problem, &s, start).ok())
+    };
+    if problem.has_objective() {
+        results.extend(family.par_iter().map(run).collect::<Vec<_>>());
+        return Ok((origins, results));
+    }
+    // Without an objective every converged plan is optimal and the first one wins the tie (all
+    // are `feasible` with z = 0): run the starts one at a time and stop there.
+    let converged = |p: &Option<Plan>| {
+        p.as_ref()
+            .is_some_and(|p| plan::converged(problem, p.status))
+    };
+    let mut done = results.iter().any(converged);
+    for start in &family {
+        if done {
+            break;
+        }
+        let p = run(start);
+        done = converged(&p);
+        results.push(p);
+    }
+    Ok((origins, results))
+}
+
+/// Polishes the winner ([`polish`]) for up to the strategy's rounds, while a round improves it.
+fn polish_winner(
+    problem: &Problem,
+    settings: &Settings,
+    strategy: &Strategy,
+    pace: &Pace,
+    started: Instant,
+    mut plan: Plan,
+    report: &mut StartsReport,
+) -> Plan {
+    let factors: &[f64] = if problem.weighs_time_and_energy() {
+        &POLISH_FACTORS
+    } else if problem.weighs_time_only() {
+        &PURE_TIME_POLISH_FACTORS
+    } else {
+        &[]
+    };
+    if factors.is_empty() || report.ran <= 1 {
+        return plan;
+    }
+    for _ in 0..strategy.polish_rounds.unwrap_or(POLISH_ROUNDS) {
+        let tries: Vec<Option<Plan>> = factors
+            .par_iter()
+            .map(|&f| {
+                let s = pace.remaining(settings, started)?;
+                pace.measure(|| polish::polish(problem, &s, &plan, f))
+            })
+            .collect();
+        let mut improved = false;
+        for (f, p) in factors.iter().zip(tries) {
+            let Some(mut p) = p else { continue };
+            report.total_iterations += p.solver.iterations;
+            if compare(&p, &plan) == Ordering::Less
+                && p.objective < plan.objective - 1e-9 * plan.objective.abs().max(1.0)
+            {
+                report.provenance.polished.push(*f);
+                p.solver.starts = report.clone();
+                plan = p;
+                improved = true;
+            }
+        }
+        if !improved {
+            break;
+        }
+    }
+    plan
+}

@@ -1,0 +1,327 @@
+//! Re-simulation of a plan: the discrete model f_D (eq. 7, or RK4) run from x(0) under the
+//! controls, with torques (eq. 14), E_optimal (eq. 27), t_f (eq. 28), z(N) (eq. 25), terminal
+//! errors and the constraint violation; and the fidelity check, which drives the continuous
+//! dynamics under the same piecewise-constant inputs.
+//!
+//! Everything reported is computed from `u` and `ts` alone, so the numbers describe the plan a
+//! robot would execute, not the solver's multiple-shooting iterate.
+use crate::model::{Discretization, State};
+use crate::problem::{CHECKS_PER_STEP, KineticEnergy, Problem};
+
+/// One sample of the trajectory: time stamp and full state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    /// Time since the start (s).
+    pub t: f64,
+    /// (x, y, φ, θ_R, θ_L, v_R, v_L).
+    pub state: State,
+}
+
+/// Final-state errors x(N) − x_F, y(N) − y_F, φ(N) − φ_F and final body velocities v(N), ω(N).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TerminalError {
+    /// x(N) − x_F (m).
+    pub x: f64,
+    /// y(N) − y_F (m).
+    pub y: f64,
+    /// φ(N) − φ_F (rad).
+    pub heading: f64,
+    /// v(N) (m/s).
+    pub v: f64,
+    /// ω(N) (rad/s).
+    pub omega: f64,
+}
+
+/// How far the continuous dynamics (eq. 3, integrated accurately under the same piecewise-constant
+/// inputs) end from the plan's final pose, which the discrete model f_D predicts.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Fidelity {
+    /// Distance between the two final positions (m).
+    pub position_error: f64,
+    /// |φ_continuous(t_f) − φ_plan(N)| (rad).
+    pub heading_error: f64,
+}
+
+/// Gauss–Legendre panels per part of a period (see [`FIDELITY_PART_TURN`]) in the fidelity
+/// check's integration ([`crate::model::Robot::integrate_exact`]) with the Taylor model: 1.
+/// Only the position is integrated numerically, with an error of O(h⁶): over a 2 s period in
+/// ten parts at wheel accelerations of 2–3 rad/s², 6e-11 m from a 4000-step RK4 integration
+/// (`model` tests), far below the Taylor model's centimetres. With the RK4 model of n
+/// substeps, ⌈n/8⌉ (at most 4).
+pub const FIDELITY_PANELS: usize = 1;
+
+/// The most a part of a period may turn the heading (rad) when the fidelity check integrates a
+/// period in fewer than ten parts: 0.002. A Gauss–Legendre panel's error is O((φ' h)⁶) of its
+/// length, so the integration stays at roundoff (within 1e-12 m over Example 1's default guess
+/// at N = 40, 400 and 2000 of a reference ten times finer; unit test) while periods that turn
+/// the robot little, as the short ones of a long horizon do, take as few as one part.
+pub const FIDELITY_PART_TURN: f64 = 0.002;
+
+/// Parts, 1 to [`CHECKS_PER_STEP`], in which the fidelity check integrates a period of `t` from
+/// `x` under `u`: enough that none turns the heading by more than [`FIDELITY_PART_TURN`], at most
+/// ten. With obstacles, always ten: the margin is sampled at the end of each part.
+fn fidelity_parts(problem: &Problem, x: &State, u: [f64; 2], t: f64) -> usize {
+    if !problem.spec().obstacles.is_empty() {
+        return CHECKS_PER_STEP;
+    }
+    let robot = problem.robot();
+    // φ' is linear in t (the wheel speeds are): its largest size is at an end of the period.
+    let rate_at = |t: f64| robot.heading_rate(x[5] + u[0] * t, x[6] + u[1] * t).abs();
+    let rate = rate_at(0.0).max(rate_at(t));
+    let parts = (rate * t / FIDELITY_PART_TURN).ceil();
+    if parts.is_finite() && parts < CHECKS_PER_STEP as f64 {
+        (parts as usize).max(1)
+    } else {
+        CHECKS_PER_STEP
+    }
+}
+
+/// Panels per part of a period of the accurate integration behind [`Fidelity`].
+fn fidelity_panels(problem: &Problem) -> usize {
+    match problem.spec().discretization {
+        Discretization::Taylor2 => FIDELITY_PANELS,
+        Discretization::Rk4 { substeps } => FIDELITY_PANELS.max(substeps.div_ceil(8)),
+    }
+}
+
+/// The fidelity of controls `u`, `ts` from `x0` against the discrete final state `planned`, and
+/// the smallest obstacle margin (distance from the robot's centre to each obstacle's centre less
+/// radius and clearance) of that accurately integrated motion, sampled ten times a period (`None`
+/// without obstacles).
+pub fn fidelity(
+    problem: &Problem,
+    x0: &State,
+    u: &[[f64; 2]],
+    ts: &[f64],
+    planned: &State,
+) -> (Fidelity, Option<f64>) {
+    let robot = problem.robot();
+    let spec = problem.spec();
+    let panels = fidelity_panels(problem);
+    let mut x = *x0;
+    let mut margin = (!spec.obstacles.is_empty()).then_some(f64::INFINITY);
+    for (uk, &tk) in u.iter().zip(ts) {
+        let parts = fidelity_parts(problem, &x, *uk, tk);
+        for _ in 0..parts {
+            x = robot.integrate_exact(&x, *uk, tk / parts as f64, panels);
+            if let Some(m) = margin.as_mut() {
+                *m = m.min(problem.obstacle_margin(x[0], x[1]));
+            }
+        }
+    }
+    let f = Fidelity {
+        position_error: (x[0] - planned[0]).hypot(x[1] - planned[1]),
+        heading_error: (x[2] - planned[2]).abs(),
+    };
+    let margin = margin.map(|m| if m.is_nan() { f64::NEG_INFINITY } else { m });
+    if f.position_error.is_finite() && f.heading_error.is_finite() {
+        (f, margin)
+    } else {
+        (
+            Fidelity {
+                position_error: f64::INFINITY,
+                heading_error: f64::INFINITY,
+            },
+            margin,
+        )
+    }
+}
+
+/// Evaluation of given controls by re-simulation (no solve).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Evaluation {
+    /// t_f (eq. 28).
+    pub t_f: f64,
+    /// E_optimal (eq. 27).
+    pub e_optimal: f64,
+    /// z(N) (eq. 25).
+    pub objective: f64,
+    /// Torques per step.
+    pub torque: Vec<[f64; 2]>,
+    /// Trajectory samples.
+    pub trajectory: Vec<Sample>,
+    /// Final errors.
+    pub terminal_error: TerminalError,
+    /// Largest constraint violation (torque, period bounds, optional bounds, terminal tolerances).
+    pub constraint_violation: f64,
+    /// The discrete model's accuracy over these controls (not computed by [`evaluate`]; see
+    /// [`with_fidelity`]).
+    pub fidelity: Fidelity,
+}
+
+/// Runs f_D from x(0) under `u`, `ts` and evaluates cost, energy and constraints.
+pub fn evaluate(problem: &Problem, u: &[[f64; 2]], ts: &[f64]) -> Evaluation {
+    let spec = problem.spec();
+    let robot = problem.robot();
+    let mut x: State = [
+        spec.start.x,
+        spec.start.y,
+        spec.start.heading,
+        0.0,
+        0.0,
+        spec.start_wheel_speeds[0],
+        spec.start_wheel_speeds[1],
+    ];
+    let mut t = 0.0;
+    let mut trajectory = vec![Sample { t, state: x }];
+    let mut torque = Vec::with_capacity(u.len());
+    let (alpha, beta) = (spec.energy_weight, spec.time_weight);
+    let (mut objective, mut energy) = (0.0, 0.0);
+    let mut viol = 0.0_f64;
+    let over = |v: f64, lo: f64, hi: f64| (lo - v).max(v - hi).max(0.0);
+    for (uk, &tk) in u.iter().zip(ts) {
+        let tau = robot.torque(x[5], x[6], uk[0], uk[1]);
+        let [v, w] = robot.body_velocity(x[5], x[6]);
+        let ke = match spec.kinetic_energy {
+            KineticEnergy::Body => v * v + w * w,
+            KineticEnergy::Wheels => x[5] * x[5] + x[6] * x[6],
+        };
+        let tt = tau[0] * tau[0] + tau[1] * tau[1];
+        objective += tk * (alpha * (tt + ke) + beta);
+        energy += tk * (spec.gain_torque * tt + spec.gain_kinetic * (v * v + w * w));
+        for ti in tau {
+            viol = viol.max(over(ti, spec.torque.min, spec.torque.max));
+        }
+        viol = viol.max(over(tk, spec.sampling_period.min, spec.sampling_period.max));
+        if let Some(a) = spec.wheel_acceleration {
+            viol = viol
+                .max(over(uk[0], a.min, a.max))
+                .max(over(uk[1], a.min, a.max));
+        }
+        torque.push(tau);
+        if !spec.obstacles.is_empty() {
+            // The planning model's motion at the checkpoints (the sample itself but at k = 0).
+            let mut checks = [[0.0; 2]; CHECKS_PER_STEP];
+            robot.offsets(
+                spec.discretization,
+                x[2],
+                x[5],
+                x[6],
+                uk[0],
+                uk[1],
+                tk,
+                &mut checks,
+            );
+            let first = usize::from(trajectory.len() == 1);
+            for c in &checks[first..] {
+                viol = viol.max(-problem.obstacle_margin(x[0] + c[0], x[1] + c[1]));
+            }
+        }
+        x = robot.advance(&x, *uk, tk, spec.discretization);
+        t += tk;
+        if let Some(s) = spec.wheel_speed {
+            viol = viol
+                .max(over(x[5], s.min, s.max))
+                .max(over(x[6], s.min, s.max));
+        }
+        trajectory.push(Sample { t, state: x });
+    }
+    let [v, w] = robot.body_velocity(x[5], x[6]);
+    let terminal_error = TerminalError {
+        x: x[0] - spec.goal.x,
+        y: x[1] - spec.goal.y,
+        heading: x[2] - spec.goal.heading,
+        v,
+        omega: w,
+    };
+    if !spec.obstacles.is_empty() {
+        viol = viol.max(-problem.obstacle_margin(x[0], x[1]));
+    }
+    viol = viol
+        .max(terminal_error.x.abs() - spec.tol_position)
+        .max(terminal_error.y.abs() - spec.tol_position)
+        .max(terminal_error.heading.abs() - spec.tol_heading)
+        .max(v.abs() - spec.tol_velocity)
+        .max(w.abs() - spec.tol_velocity)
+        .max(0.0);
+    if !viol.is_finite() || !objective.is_finite() {
+        viol = f64::INFINITY;
+    }
+    Evaluation {
+        fidelity: Fidelity::default(),
+        t_f: t,
+        e_optimal: energy,
+        objective,
+        torque,
+        trajectory,
+        terminal_error,
+        constraint_violation: viol,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::guess::default_guess;
+    use crate::problem::{ProblemSpec, example1};
+
+    /// The final pose integrated in ten parts of eight panels per period: a reference far finer
+    /// than the fidelity check's.
+    fn fine_final_pose(problem: &Problem, x0: &State, u: &[[f64; 2]], ts: &[f64]) -> State {
+        let robot = problem.robot();
+        let mut x = *x0;
+        for (uk, &tk) in u.iter().zip(ts) {
+            for _ in 0..CHECKS_PER_STEP {
+                x = robot.integrate_exact(&x, *uk, tk / CHECKS_PER_STEP as f64, 8);
+            }
+        }
+        x
+    }
+
+    #[test]
+    fn the_fidelity_check_integrates_little_turning_periods_in_fewer_parts_as_accurately() {
+        for steps in [40, 400, 2000] {
+            let problem = Problem::new(ProblemSpec {
+                steps,
+                ..example1()
+            })
+            .unwrap();
+            let g = default_guess(&problem);
+            let u: Vec<[f64; 2]> = g.u.iter().map(|c| [c[0], c[1]]).collect();
+            let ts: Vec<f64> = g.u.iter().map(|c| c[2]).collect();
+            let ev = evaluate(&problem, &u, &ts);
+            let x0 = ev.trajectory[0].state;
+            let planned = ev.trajectory[steps].state;
+            let (f, _) = fidelity(&problem, &x0, &u, &ts, &planned);
+            let x = fine_final_pose(&problem, &x0, &u, &ts);
+            let reference = (x[0] - planned[0]).hypot(x[1] - planned[1]);
+            assert!(
+                (f.position_error - reference).abs() <= 1e-12,
+                "N = {steps}: {} against {reference}",
+                f.position_error
+            );
+            // The parts actually used: fewer than ten on most periods of a long horizon.
+            let mut xs = x0;
+            let mut fewer = 0;
+            for (uk, &tk) in u.iter().zip(&ts) {
+                fewer += usize::from(fidelity_parts(&problem, &xs, *uk, tk) < CHECKS_PER_STEP);
+                xs = problem.robot().integrate_exact(&xs, *uk, tk, 8);
+            }
+            if steps >= 400 {
+                assert!(
+                    fewer * 2 > steps,
+                    "N = {steps}: {fewer} periods in fewer parts"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn with_obstacles_the_fidelity_check_keeps_ten_parts_per_period() {
+        let spec: ProblemSpec = ProblemSpec {
+            steps: 400,
+            obstacles: vec![crate::problem::Obstacle {
+                x: 0.0,
+                y: 20.0,
+                radius: 1.0,
+            }],
+            ..example1()
+        };
+        let problem = Problem::new(spec).unwrap();
+        let x = [0.0; 7];
+        assert_eq!(
+            fidelity_parts(&problem, &x, [0.0, 0.0], 0.05),
+            CHECKS_PER_STEP
+        );
+    }
+}
