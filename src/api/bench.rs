@@ -5,7 +5,7 @@
 //! solve (guesses, solves, re-simulation) is reported. With `starts` = 1 that is one
 //! single-threaded solve from the default guess; otherwise the multi-start runs its starts in
 //! parallel on rayon's pool (0 = the default count).
-use super::dto::SolveRequest;
+use super::solve::SolveRequest;
 use crate::config::Config;
 use crate::search::Strategy;
 use std::time::Instant;

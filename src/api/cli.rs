@@ -1,10 +1,7 @@
 //! The command line: `serve` (default), `solve FILE|-`, `sweep FILE|-`, `openapi`.
-use super::dto::{
-    DiscretizationMethod, ObstacleDto, SolveRequest, SolveResponse, SweepRequest, SweepResponse,
-    ValidationError,
-};
-use super::http::{AppState, app};
-use super::sweep::{point_of, summarize, validate_sweep};
+use super::solve::{DiscretizationMethod, Obstacle, SolveRequest, SolveResponse, ValidationError};
+use super::sweep::{SweepRequest, SweepResponse, point_of, summarize, validate_sweep};
+use super::{AppState, app};
 use crate::config::{Config, LogFormat};
 use clap::{Parser, Subcommand};
 use std::io::{IsTerminal, Read};
@@ -80,7 +77,7 @@ pub struct SolveOverrides {
     pub substeps: Option<u64>,
     /// An obstacle X,Y,RADIUS (m); repeat for several. Replaces the request's obstacles.
     #[arg(long = "obstacle", value_name = "X,Y,RADIUS", value_parser = parse_obstacle)]
-    pub obstacles: Vec<ObstacleDto>,
+    pub obstacles: Vec<Obstacle>,
     /// `clearance`: the robot's own radius (m).
     #[arg(long)]
     pub clearance: Option<f64>,
@@ -104,9 +101,9 @@ fn numbers(text: &str, count: usize) -> Result<Vec<f64>, String> {
     }
 }
 
-fn parse_obstacle(text: &str) -> Result<ObstacleDto, String> {
+fn parse_obstacle(text: &str) -> Result<Obstacle, String> {
     let v = numbers(text, 3)?;
-    Ok(ObstacleDto {
+    Ok(Obstacle {
         x: v[0],
         y: v[1],
         radius: v[2],
@@ -256,9 +253,8 @@ pub fn sweep_file(file: &str) -> Result<String, CliError> {
 
 /// `wheelopt plot`: the SVG text.
 pub fn plot_file(file: &str) -> Result<String, CliError> {
-    use super::dto::PlotInput;
     use super::plot::{
-        PlotJob, parse_input, plan_svg, solve_plot_job, sweep_response_svg, sweep_svg,
+        PlotInput, PlotJob, parse_input, plan_svg, solve_plot_job, sweep_response_svg, sweep_svg,
     };
     let text = read_input(file)?;
     let name = input_name(file);

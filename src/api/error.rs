@@ -1,6 +1,6 @@
 //! One error type for the HTTP layer and the one place that maps errors to statuses and
 //! `application/problem+json` bodies (RFC 9457).
-use super::dto::ValidationError;
+use super::solve::ValidationError;
 use axum::extract::rejection::JsonRejection;
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};

@@ -1,12 +1,22 @@
 //! The edge of the system: the JSON contract, the HTTP service and the command line. Everything
 //! here converts to and from the numerical core; none of the core depends on it.
+//!
+//! One module per resource, each with its routes and types: [`solve`], [`sweep`], [`plot`] and
+//! [`health`]; around them the [`router`], the shared [`state`], the body [`extract`]or, the
+//! [`error`]s as problem+json, [`metrics`], the [`openapi`] document, the [`cli`] and [`bench`].
 pub mod bench;
 pub mod cli;
-pub mod dto;
 pub mod error;
-pub mod http;
+pub mod extract;
+pub mod health;
 pub mod metrics;
 pub mod object;
 pub mod openapi;
 pub mod plot;
+pub mod router;
+pub mod solve;
+pub mod state;
 pub mod sweep;
+
+pub use router::app;
+pub use state::AppState;

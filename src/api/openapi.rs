@@ -1,9 +1,9 @@
-//! The OpenAPI document, generated from the handlers and DTOs.
-use super::dto::*;
-use super::error::{FieldProblem, ProblemDetails};
+//! The OpenAPI document's front matter; its operations and schemas come from the routes
+//! ([`super::router::openapi`]).
+use super::sweep::SweepSummaryLine;
 use utoipa::OpenApi;
 
-/// wheelopt's API.
+/// wheelopt's API: title, description and tags.
 #[derive(OpenApi)]
 #[openapi(
     info(
@@ -11,19 +11,16 @@ use utoipa::OpenApi;
         description = "Time-energy optimal motions of a differential-drive robot (direct method: wheel accelerations and sampling periods as decision variables).",
         license(name = "MIT")
     ),
-    paths(super::http::solve, super::http::sweep, super::http::solve_plot, super::http::sweep_plot, super::http::healthz, super::http::readyz, super::http::metrics),
-    components(schemas(
-        SolveRequest, SolveResponse, SweepRequest, SweepResponse, SweepPoint, SweepSummary, SweepSummaryLine,
-        StatusCounts, ScenarioDto, StartDto, PoseDto, WeightsDto, SamplingPeriodDto, TorqueDto, BoundsDto,
-        TolerancesDto, KineticEnergyDto, EnergyGainsDto, RobotDto, SolverDto, StatusDto, TrajectorySample,
-        TerminalErrorDto, SolverReportDto, ProblemDetails, FieldProblem, InitialGuessDto, StartsDto,
-        SolvePlotRequest, SolvePlotWithPlan, FidelityDto
-    )),
+    // The last line of an NDJSON sweep, which no operation's body names.
+    components(schemas(SweepSummaryLine)),
     tags((name = "planning", description = "Motion planning"), (name = "operations", description = "Health and metrics"))
 )]
 pub struct ApiDoc;
 
 /// The document as pretty JSON (what `wheelopt openapi` prints and `openapi/openapi.json` holds).
 pub fn document() -> String {
-    ApiDoc::openapi().to_pretty_json().unwrap_or_default() + "\n"
+    super::router::openapi()
+        .to_pretty_json()
+        .unwrap_or_default()
+        + "\n"
 }

@@ -1,13 +1,100 @@
-//! Figures at the edge: from requests and saved responses to the SVG of [`crate::plot`].
-use super::dto::{
-    PlotInput, SolveJob, SolvePlotRequest, SweepResponse, ValidationError, check_initial_guess,
-};
+//! The figures: POST /solve/plot and /sweep/plot, and the inputs `wheelopt plot` accepts.
+use super::error::{ApiError, ProblemDetails};
+use super::extract::ApiJson;
+use super::solve::{InitialGuess, SolveJob, SolveRequest, ValidationError, check_initial_guess};
+use super::state::{AppState, on_blocking_pool, record};
+use super::sweep::{SweepRequest, SweepResponse, validate_sweep};
 use crate::plan::{self, Plan};
 use crate::plot::{self, Figure, PlotError, SweepDatum};
 use crate::problem::Problem;
 use crate::solver::Status;
 use crate::sweep::SweepTask;
+use axum::body::Body;
+use axum::extract::State;
+use axum::http::{HeaderValue, header};
+use axum::response::Response;
+use serde::{Deserialize, Serialize};
 use std::time::Duration;
+use utoipa::ToSchema;
+
+/// A problem and an existing plan of it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SolvePlotWithPlan {
+    /// The problem.
+    #[serde(deserialize_with = "crate::api::object::object")]
+    pub request: SolveRequest,
+    /// The plan to draw: its `u` and `ts` are re-simulated (a whole SolveResponse may be passed).
+    #[serde(deserialize_with = "crate::api::object::object")]
+    pub plan: InitialGuess,
+}
+
+/// POST /solve/plot: a SolveRequest to solve and draw, or `{request, plan}` to draw a plan.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+#[serde(untagged)]
+pub enum SolvePlotRequest {
+    /// A request and an existing plan of it.
+    WithPlan(SolvePlotWithPlan),
+    /// A request to solve and draw.
+    Request(SolveRequest),
+}
+
+/// Which shape a JSON document has, by its keys, with serde's field path in errors.
+fn by_keys<'de, D, T>(v: serde_json::Value) -> Result<T, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: serde::de::DeserializeOwned,
+{
+    serde_path_to_error::deserialize(v)
+        .map(|o: super::object::Obj<T>| o.0)
+        .map_err(|e| {
+            let path = e.path().to_string();
+            let inner = e.into_inner();
+            serde::de::Error::custom(if path == "." {
+                inner.to_string()
+            } else {
+                format!("{path}: {inner}")
+            })
+        })
+}
+
+impl<'de> Deserialize<'de> for SolvePlotRequest {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = serde_json::Value::deserialize(d)?;
+        if v.get("request").is_some() || v.get("plan").is_some() {
+            by_keys::<D, _>(v).map(Self::WithPlan)
+        } else {
+            by_keys::<D, _>(v).map(Self::Request)
+        }
+    }
+}
+
+/// A saved plan or sweep for `wheelopt plot`: a SolveRequest, `{request, plan}`, a SweepRequest
+/// or a SweepResponse, told apart by their keys.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PlotInput {
+    /// A sweep's response (its points carry the weights and results).
+    SweepResponse(SweepResponse),
+    /// A sweep to run.
+    SweepRequest(SweepRequest),
+    /// A solve request, with or without a plan.
+    Solve(SolvePlotRequest),
+}
+
+impl<'de> Deserialize<'de> for PlotInput {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = serde_json::Value::deserialize(d)?;
+        if v.get("points").is_some() && v.get("summary").is_some() {
+            by_keys::<D, _>(v).map(Self::SweepResponse)
+        } else if v.get("energy_weights").is_some() || v.get("time_weights").is_some() {
+            by_keys::<D, _>(v).map(Self::SweepRequest)
+        } else {
+            SolvePlotRequest::deserialize(v)
+                .map(Self::Solve)
+                .map_err(serde::de::Error::custom)
+        }
+    }
+}
 
 /// What a solve-plot request asks for: a plan to draw as given, or a solve first.
 #[derive(Debug, Clone)]
@@ -121,4 +208,90 @@ pub fn parse_input(text: &str) -> Result<PlotInput, String> {
             format!("{path}: {inner}")
         }
     })
+}
+
+fn svg_response(svg: String) -> Response {
+    let mut resp = Response::new(Body::from(svg));
+    resp.headers_mut().insert(
+        header::CONTENT_TYPE,
+        HeaderValue::from_static("image/svg+xml"),
+    );
+    resp
+}
+
+/// Draw a plan as SVG: the top view with heading and footprint, the torques and the sampling
+/// periods. The body is a SolveRequest (solved first, exactly as by /solve) or
+/// `{"request", "plan"}` with an existing plan of that request (a SolveResponse will do).
+#[utoipa::path(
+    post, path = "/solve/plot", tag = "planning",
+    request_body(content = SolvePlotRequest, content_type = "application/json"),
+    responses(
+        (status = 200, description = "The figure, 800 px wide", body = String, content_type = "image/svg+xml"),
+        (status = 400, description = "Malformed JSON", body = ProblemDetails, content_type = "application/problem+json"),
+        (status = 401, description = "Missing or wrong bearer token (when WHEELOPT_API_TOKEN is set)", body = ProblemDetails, content_type = "application/problem+json"),
+        (status = 413, description = "Body too large", body = ProblemDetails, content_type = "application/problem+json"),
+        (status = 415, description = "Content-Type is not application/json", body = ProblemDetails, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid values, naming the field", body = ProblemDetails, content_type = "application/problem+json"),
+        (status = 500, description = "Unexpected failure", body = ProblemDetails, content_type = "application/problem+json"),
+        (status = 503, description = "All solve slots busy; see Retry-After", body = ProblemDetails, content_type = "application/problem+json",
+            headers(("Retry-After" = u32, description = "Seconds to wait"))),
+    )
+)]
+pub async fn solve_plot(
+    State(state): State<AppState>,
+    ApiJson(req): ApiJson<SolvePlotRequest>,
+) -> Result<Response, ApiError> {
+    let job = solve_plot_job(&req, state.config.time_limit_ceiling())?;
+    let metrics = state.metrics.clone();
+    let figure = on_blocking_pool(&state, move |cancel| match job {
+        PlotJob::Draw(problem, plan) => {
+            plan_svg(&problem, &plan).map_err(|e| ApiError::Internal(e.to_string()))
+        }
+        PlotJob::Solve(job) => {
+            let mut settings = job.settings;
+            settings.cancel = cancel;
+            let plan = crate::search::solve(&job.problem, &settings, &job.strategy)
+                .map_err(|e| ApiError::Internal(e.to_string()))?;
+            record(&metrics, &plan);
+            plan_svg(&job.problem, &plan).map_err(|e| ApiError::Internal(e.to_string()))
+        }
+    })
+    .await??;
+    Ok(svg_response(figure.svg))
+}
+
+/// Run a sweep and draw its trade-off figures as SVG (Figs. 8-10 of the paper: t_f against β per
+/// α, E_optimal against α per β, normalised time and energy over the grid) for its first
+/// scenario. Same body, validation and limits as /sweep.
+#[utoipa::path(
+    post, path = "/sweep/plot", tag = "planning",
+    request_body(content = SweepRequest, content_type = "application/json"),
+    responses(
+        (status = 200, description = "The figure, 800 px wide", body = String, content_type = "image/svg+xml"),
+        (status = 400, description = "Malformed JSON", body = ProblemDetails, content_type = "application/problem+json"),
+        (status = 401, description = "Missing or wrong bearer token (when WHEELOPT_API_TOKEN is set)", body = ProblemDetails, content_type = "application/problem+json"),
+        (status = 413, description = "Body too large", body = ProblemDetails, content_type = "application/problem+json"),
+        (status = 415, description = "Content-Type is not application/json", body = ProblemDetails, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid values, naming the field; too many points", body = ProblemDetails, content_type = "application/problem+json"),
+        (status = 500, description = "Unexpected failure", body = ProblemDetails, content_type = "application/problem+json"),
+        (status = 503, description = "All solve slots busy; see Retry-After", body = ProblemDetails, content_type = "application/problem+json",
+            headers(("Retry-After" = u32, description = "Seconds to wait"))),
+    )
+)]
+pub async fn sweep_plot(
+    State(state): State<AppState>,
+    ApiJson(req): ApiJson<SweepRequest>,
+) -> Result<Response, ApiError> {
+    let (tasks, mut settings, starts) = validate_sweep(&req, &state.config)?;
+    let metrics = state.metrics.clone();
+    let figure = on_blocking_pool(&state, move |cancel| {
+        settings.cancel = cancel;
+        let plans = crate::sweep::run(&tasks, &settings, starts, |_, _, plan| {
+            record(&metrics, plan);
+            true
+        });
+        sweep_svg(&tasks, &plans).map_err(|e| ApiError::Internal(e.to_string()))
+    })
+    .await??;
+    Ok(svg_response(figure.svg))
 }

@@ -2,17 +2,17 @@
 //! RK4 discretization, and obstacles.
 use std::f64::consts::FRAC_PI_2;
 use std::time::Duration;
-use wheelopt::api::dto::SolveRequest;
+use wheelopt::api::solve::SolveRequest;
 use wheelopt::plan::Plan;
 use wheelopt::search;
 use wheelopt::solver::Status;
 
-fn job(req: serde_json::Value) -> wheelopt::api::dto::SolveJob {
+fn job(req: serde_json::Value) -> wheelopt::api::solve::SolveJob {
     let req: SolveRequest = serde_json::from_value(req).unwrap();
     req.to_job(Duration::from_secs(60)).unwrap()
 }
 
-fn solve(req: serde_json::Value) -> (wheelopt::api::dto::SolveJob, Plan) {
+fn solve(req: serde_json::Value) -> (wheelopt::api::solve::SolveJob, Plan) {
     let j = job(req);
     let p = search::solve(&j.problem, &j.settings, &j.strategy).unwrap();
     (j, p)
@@ -150,7 +150,7 @@ fn blocked_run(method: &str) -> serde_json::Value {
 /// motion between its samples as the planning model defines it, at ten points per period: the
 /// model's own intermediate positions (`Robot::offsets`, which for RK4 runs the substeps up to
 /// each point rather than a fresh RK4 over the part-period), from each re-simulated sample.
-fn fine_margin(j: &wheelopt::api::dto::SolveJob, p: &Plan) -> f64 {
+fn fine_margin(j: &wheelopt::api::solve::SolveJob, p: &Plan) -> f64 {
     let spec = j.problem.spec();
     let robot = j.problem.robot();
     let mut worst = f64::INFINITY;

@@ -1,7 +1,7 @@
 //! Test helpers: start the real server on an ephemeral port.
 
 use std::net::SocketAddr;
-use wheelopt::api::http::{AppState, app};
+use wheelopt::api::{AppState, app};
 use wheelopt::config::Config;
 
 /// A running server.

@@ -1,7 +1,8 @@
 //! The best optimum, not the first one found: multi-start objectives on the paper's cases, warm
 //! starts, sweep continuation trends, determinism and scale invariance.
 use wheelopt::api::bench::PAPER_CASES;
-use wheelopt::api::dto::{SolveRequest, SweepRequest};
+use wheelopt::api::solve::SolveRequest;
+use wheelopt::api::sweep::SweepRequest;
 use wheelopt::api::sweep::validate_sweep;
 use wheelopt::config::Config;
 use wheelopt::plan::Plan;

@@ -3,7 +3,8 @@
 use crate::common::{example, spawn_app};
 use reqwest::StatusCode;
 use serde_json::json;
-use wheelopt::api::dto::{SolveRequest, SweepRequest};
+use wheelopt::api::solve::SolveRequest;
+use wheelopt::api::sweep::SweepRequest;
 use wheelopt::api::sweep::validate_sweep;
 use wheelopt::config::Config;
 use wheelopt::plot;

@@ -2,7 +2,7 @@
 //! invalid ones name their field, extreme but valid ones neither crash nor outlive the time limit.
 use proptest::prelude::*;
 use std::time::Duration;
-use wheelopt::api::dto::SolveRequest;
+use wheelopt::api::solve::SolveRequest;
 use wheelopt::search;
 
 const CEILING: Duration = Duration::from_secs(60);
@@ -44,7 +44,7 @@ fn solves_within_limit(req: &SolveRequest) -> Result<(), TestCaseError> {
         plan.solver.solve_time,
         limit
     );
-    let json = serde_json::to_string(&wheelopt::api::dto::SolveResponse::from(&plan));
+    let json = serde_json::to_string(&wheelopt::api::solve::SolveResponse::from(&plan));
     prop_assert!(json.is_ok());
     Ok(())
 }
@@ -73,11 +73,11 @@ proptest! {
         let mut req = request((0.0, 0.0, 0.0), (gx, gy, gh), (20.0, 20.0), steps, 2000);
         req.obstacles = obstacles
             .iter()
-            .map(|&(x, y, radius)| wheelopt::api::dto::ObstacleDto { x, y, radius })
+            .map(|&(x, y, radius)| wheelopt::api::solve::Obstacle { x, y, radius })
             .collect();
         req.clearance = clearance;
         if let Some(n) = rk4 {
-            req.discretization.method = wheelopt::api::dto::DiscretizationMethod::Rk4;
+            req.discretization.method = wheelopt::api::solve::DiscretizationMethod::Rk4;
             req.discretization.substeps = n;
         }
         solves_within_limit(&req)?;

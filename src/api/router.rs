@@ -1,0 +1,124 @@
+//! The router: every route with its OpenAPI operation, and the middleware around them (request
+//! ids, tracing, request metrics, body limit, authentication, panics as 500s).
+use super::error::ApiError;
+use super::metrics::RequestLabels;
+use super::openapi::ApiDoc;
+use super::state::{AppState, panic_message};
+use super::{health, plot, solve, sweep};
+use axum::Router;
+use axum::extract::{MatchedPath, Request, State};
+use axum::http::header;
+use axum::middleware::{self, Next};
+use axum::response::{IntoResponse, Response};
+use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
+use tower_http::trace::TraceLayer;
+use utoipa::OpenApi;
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
+use utoipa_swagger_ui::SwaggerUi;
+
+async fn not_found() -> ApiError {
+    ApiError::NotFound
+}
+
+/// A panic in a handler answers 500 problem+json instead of dropping the connection.
+fn handler_panic(cause: Box<dyn std::any::Any + Send + 'static>) -> Response {
+    ApiError::Internal(format!(
+        "handler panicked: {}",
+        panic_message(cause.as_ref())
+    ))
+    .into_response()
+}
+
+async fn count_requests(State(state): State<AppState>, req: Request, next: Next) -> Response {
+    let route = req
+        .extensions()
+        .get::<MatchedPath>()
+        .map(|m| m.as_str().to_string())
+        .unwrap_or_else(|| "unmatched".into());
+    let resp = next.run(req).await;
+    state
+        .metrics
+        .requests
+        .get_or_create(&RequestLabels {
+            route,
+            status: resp.status().as_u16(),
+        })
+        .inc();
+    resp
+}
+
+async fn authenticate(State(state): State<AppState>, req: Request, next: Next) -> Response {
+    if let Some(token) = state.config.api_token.as_deref() {
+        let given = req
+            .headers()
+            .get(header::AUTHORIZATION)
+            .and_then(|v| v.to_str().ok())
+            .and_then(|v| v.strip_prefix("Bearer "))
+            .unwrap_or("");
+        use subtle::ConstantTimeEq;
+        if !bool::from(given.as_bytes().ct_eq(token.as_bytes())) {
+            state.metrics.reject("unauthorized");
+            return ApiError::Unauthorized.into_response();
+        }
+    }
+    next.run(req).await
+}
+
+/// The routes behind the bearer token, with their OpenAPI operations.
+fn protected_routes() -> OpenApiRouter<AppState> {
+    OpenApiRouter::new()
+        .routes(routes!(solve::solve))
+        .routes(routes!(sweep::sweep))
+        .routes(routes!(plot::solve_plot))
+        .routes(routes!(plot::sweep_plot))
+        .routes(routes!(health::metrics))
+}
+
+/// The routes open to everyone (probes), with their OpenAPI operations.
+fn public_routes() -> OpenApiRouter<AppState> {
+    OpenApiRouter::new()
+        .routes(routes!(health::healthz))
+        .routes(routes!(health::readyz))
+}
+
+/// Every route and the OpenAPI document built from them.
+fn routes() -> (OpenApiRouter<AppState>, OpenApiRouter<AppState>) {
+    (protected_routes(), public_routes())
+}
+
+/// The OpenAPI document of every route (what /openapi.json serves).
+pub fn openapi() -> utoipa::openapi::OpenApi {
+    let (protected, public) = routes();
+    OpenApiRouter::with_openapi(ApiDoc::openapi())
+        .merge(protected)
+        .merge(public)
+        .into_openapi()
+}
+
+/// The router: every route, with request ids, tracing, metrics, body limit and authentication.
+pub fn app(state: AppState) -> Router {
+    let (protected, public) = routes();
+    let (protected, protected_doc) = protected.split_for_parts();
+    let (public, public_doc) = public.split_for_parts();
+    let mut doc = ApiDoc::openapi();
+    doc.merge(protected_doc);
+    doc.merge(public_doc);
+    let protected =
+        protected.route_layer(middleware::from_fn_with_state(state.clone(), authenticate));
+    Router::new()
+        .merge(protected)
+        .merge(public)
+        .merge(SwaggerUi::new("/docs").url("/openapi.json", doc))
+        .fallback(not_found)
+        .layer(axum::extract::DefaultBodyLimit::max(state.config.max_body_bytes))
+        .layer(tower_http::catch_panic::CatchPanicLayer::custom(handler_panic))
+        .layer(middleware::from_fn_with_state(state.clone(), count_requests))
+        .layer(PropagateRequestIdLayer::x_request_id())
+        .layer(TraceLayer::new_for_http().make_span_with(|req: &Request| {
+            let id = req.headers().get("x-request-id").and_then(|v| v.to_str().ok()).unwrap_or("-");
+            tracing::info_span!("request", method = %req.method(), uri = %req.uri(), request_id = %id)
+        }))
+        .layer(SetRequestIdLayer::x_request_id(MakeRequestUuid))
+        .with_state(state)
+}

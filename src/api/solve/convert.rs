@@ -1,0 +1,287 @@
+//! From a [`SolveRequest`] to the numerical core's problem, settings and strategy, validated
+//! field by field.
+use super::request::*;
+use crate::model::{self, MAX_SUBSTEPS, RobotParams};
+use crate::problem::{self, FieldError, ProblemSpec};
+use crate::search::{MAX_STARTS, Strategy};
+use crate::solver::Settings;
+use std::time::Duration;
+
+/// A validated solve request: the problem, the solver settings and how to start.
+#[derive(Debug, Clone)]
+pub struct SolveJob {
+    /// The problem.
+    pub problem: problem::Problem,
+    /// Settings of every start.
+    pub settings: Settings,
+    /// Starts and warm start.
+    pub strategy: Strategy,
+}
+
+/// Invalid request: every offending field.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{}", .0.iter().map(|e| format!("{}: {}", e.field, e.message)).collect::<Vec<_>>().join("; "))]
+pub struct ValidationError(pub Vec<FieldError>);
+
+impl ValidationError {
+    /// The same errors with `prefix.` in front of every field.
+    pub fn prefixed(self, prefix: &str) -> Self {
+        Self(
+            self.0
+                .into_iter()
+                .map(|e| FieldError {
+                    field: format!("{prefix}.{}", e.field),
+                    ..e
+                })
+                .collect(),
+        )
+    }
+}
+
+impl SolveRequest {
+    /// The problem and solver settings this request describes, validated. `time_limit_ceiling`
+    /// caps `solver.time_limit_ms`.
+    pub fn to_problem(
+        &self,
+        time_limit_ceiling: Duration,
+    ) -> Result<(problem::Problem, Settings), ValidationError> {
+        self.to_job(time_limit_ceiling)
+            .map(|j| (j.problem, j.settings))
+    }
+
+    /// Everything this request describes, validated: problem, settings and strategy.
+    pub fn to_job(&self, time_limit_ceiling: Duration) -> Result<SolveJob, ValidationError> {
+        let mut errors = Vec::new();
+        let problem = problem::Problem::new(self.spec())
+            .map_err(|e| errors.extend(e.errors))
+            .ok();
+        self.check_options(time_limit_ceiling, &mut errors);
+        let settings = self.settings();
+        for (field, message) in settings.problems() {
+            // The time limit is checked against the server's ceiling above.
+            if field != "solver.time_limit_ms" {
+                errors.push(FieldError {
+                    field: field.into(),
+                    message,
+                });
+            }
+        }
+        match problem {
+            Some(problem) if errors.is_empty() => Ok(SolveJob {
+                strategy: self.strategy(&problem),
+                problem,
+                settings,
+            }),
+            _ => Err(ValidationError(errors)),
+        }
+    }
+
+    /// The core's specification of this request's problem (not yet validated).
+    fn spec(&self) -> ProblemSpec {
+        ProblemSpec {
+            start: problem::Pose {
+                x: self.start.x,
+                y: self.start.y,
+                heading: self.start.heading,
+            },
+            start_wheel_speeds: [self.start.v_r, self.start.v_l],
+            goal: problem::Pose {
+                x: self.goal.x,
+                y: self.goal.y,
+                heading: self.goal.heading,
+            },
+            goal_heading_wrap: self.goal.heading_wrap,
+            energy_weight: self.weights.energy,
+            time_weight: self.weights.time,
+            steps: usize::try_from(self.steps).unwrap_or(usize::MAX),
+            sampling_period: self.sampling_period.into(),
+            torque: self.torque.into(),
+            tol_position: self.tolerances.position,
+            tol_heading: self.tolerances.heading,
+            tol_velocity: self.tolerances.velocity,
+            kinetic_energy: self.kinetic_energy.into(),
+            gain_torque: self.energy_gains.torque,
+            gain_kinetic: self.energy_gains.kinetic,
+            robot: self.robot.into(),
+            wheel_acceleration: self.wheel_acceleration.map(Into::into),
+            wheel_speed: self.wheel_speed.map(Into::into),
+            obstacles: self.obstacles.iter().map(|&o| o.into()).collect(),
+            clearance: self.clearance,
+            discretization: self.discretization.into(),
+        }
+    }
+
+    /// The solver settings of every start (checked by [`Settings::problems`]).
+    fn settings(&self) -> Settings {
+        Settings {
+            max_iterations: usize::try_from(self.solver.max_iterations).unwrap_or(usize::MAX),
+            tolerance: self.solver.tolerance,
+            time_limit: Duration::from_millis(self.solver.time_limit_ms.max(1)),
+            deadline: None,
+            cancel: Vec::new(),
+        }
+    }
+
+    /// The fields the core does not check: the time limit against the server's ceiling, the
+    /// start count, the warm start's shape, and `substeps` whatever the method.
+    fn check_options(&self, time_limit_ceiling: Duration, errors: &mut Vec<FieldError>) {
+        let ceiling_ms = time_limit_ceiling.as_millis();
+        if self.solver.time_limit_ms == 0 || u128::from(self.solver.time_limit_ms) > ceiling_ms {
+            errors.push(FieldError {
+                field: "solver.time_limit_ms".into(),
+                message: format!("must be between 1 and {ceiling_ms} (the server's ceiling)"),
+            });
+        }
+        if let Some(n) = self.solver.starts
+            && !(1..=MAX_STARTS as u64).contains(&n)
+        {
+            errors.push(FieldError {
+                field: "solver.starts".into(),
+                message: format!("must be between 1 and {MAX_STARTS}"),
+            });
+        }
+        if let Some(g) = &self.solver.initial_guess {
+            let steps = usize::try_from(self.steps).unwrap_or(usize::MAX);
+            check_initial_guess(g, steps, "solver.initial_guess", errors);
+        }
+        // The core checks substeps for rk4; the contract's range holds for either method.
+        let substeps = self.discretization.substeps;
+        if self.discretization.method == DiscretizationMethod::Taylor2
+            && !(1..=MAX_SUBSTEPS as u64).contains(&substeps)
+        {
+            errors.push(FieldError {
+                field: "discretization.substeps".into(),
+                message: format!("must be between 1 and {MAX_SUBSTEPS}, got {substeps}"),
+            });
+        }
+    }
+
+    /// How to start: the requested count and the warm start, if any.
+    fn strategy(&self, problem: &problem::Problem) -> Strategy {
+        let warm = self.solver.initial_guess.as_ref().map(|g| {
+            let states: Option<Vec<[f64; 5]>> = g.trajectory.as_ref().map(|t| {
+                t.iter()
+                    .map(|s| [s.x, s.y, s.heading, s.v_r, s.v_l])
+                    .collect()
+            });
+            crate::guess::warm(problem, &g.u, &g.ts, states.as_deref())
+        });
+        Strategy {
+            starts: self.solver.starts.map_or(0, |n| n as usize),
+            warm,
+            polish_rounds: None,
+        }
+    }
+}
+
+impl From<Bounds> for problem::Interval {
+    fn from(b: Bounds) -> Self {
+        Self {
+            min: b.min,
+            max: b.max,
+        }
+    }
+}
+
+impl From<KineticEnergy> for problem::KineticEnergy {
+    fn from(k: KineticEnergy) -> Self {
+        match k {
+            KineticEnergy::Body => Self::Body,
+            KineticEnergy::Wheels => Self::Wheels,
+        }
+    }
+}
+
+impl From<Robot> for RobotParams {
+    fn from(r: Robot) -> Self {
+        Self {
+            wheel_radius: r.wheel_radius,
+            half_width: r.half_width,
+            mass_offset: r.mass_offset,
+            body_mass: r.body_mass,
+            wheel_mass: r.wheel_mass,
+            body_inertia: r.body_inertia,
+            wheel_inertia: r.wheel_inertia,
+            motor_inertia: r.motor_inertia,
+        }
+    }
+}
+
+impl From<Obstacle> for problem::Obstacle {
+    fn from(o: Obstacle) -> Self {
+        Self {
+            x: o.x,
+            y: o.y,
+            radius: o.radius,
+        }
+    }
+}
+
+impl From<Discretization> for model::Discretization {
+    fn from(d: Discretization) -> Self {
+        match d.method {
+            DiscretizationMethod::Taylor2 => Self::Taylor2,
+            DiscretizationMethod::Rk4 => Self::Rk4 {
+                substeps: usize::try_from(d.substeps).unwrap_or(usize::MAX),
+            },
+        }
+    }
+}
+
+/// Lengths and values of a warm start or a plan to draw; fields are named under `prefix`.
+pub fn check_initial_guess(
+    g: &InitialGuess,
+    steps: usize,
+    prefix: &str,
+    errors: &mut Vec<FieldError>,
+) {
+    let mut fail = |field: &str, message: String| {
+        errors.push(FieldError {
+            field: format!("{prefix}.{field}"),
+            message,
+        })
+    };
+    let ok = |v: f64| v.is_finite() && v.abs() <= problem::MAX_MAGNITUDE;
+    if g.u.len() != steps {
+        fail(
+            "u",
+            format!("must hold `steps` = {steps} rows, has {}", g.u.len()),
+        );
+    } else if let Some(i) = g.u.iter().position(|r| !r.iter().all(|&v| ok(v))) {
+        fail(
+            &format!("u[{i}]"),
+            "must be finite numbers within ±1e6".into(),
+        );
+    }
+    if g.ts.len() != steps {
+        fail(
+            "ts",
+            format!("must hold `steps` = {steps} entries, has {}", g.ts.len()),
+        );
+    } else if let Some(i) = g.ts.iter().position(|&v| !ok(v)) {
+        fail(
+            &format!("ts[{i}]"),
+            "must be a finite number within ±1e6".into(),
+        );
+    }
+    if let Some(t) = &g.trajectory {
+        if t.len() != steps + 1 {
+            fail(
+                "trajectory",
+                format!(
+                    "must hold `steps` + 1 = {} samples, has {}",
+                    steps + 1,
+                    t.len()
+                ),
+            );
+        } else if let Some(i) = t
+            .iter()
+            .position(|s| ![s.x, s.y, s.heading, s.v_r, s.v_l].iter().all(|&v| ok(v)))
+        {
+            fail(
+                &format!("trajectory[{i}]"),
+                "x, y, heading, v_r and v_l must be finite numbers within ±1e6".into(),
+            );
+        }
+    }
+}

@@ -1,0 +1,219 @@
+//! The answer of POST /solve: the plan (u, T_s, torques, trajectory), its figures and the report
+//! of the solve behind it.
+use crate::plan::Plan;
+use crate::solver;
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+/// How a solve ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    /// KKT conditions hold to the tolerance.
+    Optimal,
+    /// Constraints hold; optimality not proven (limit hit, or nothing to optimise).
+    Feasible,
+    /// Locally infeasible.
+    Infeasible,
+    /// Iteration limit reached before a feasible point.
+    IterationLimit,
+    /// Time limit reached (or cancelled) before a feasible point.
+    TimeLimit,
+    /// Numerical breakdown.
+    NumericalError,
+}
+
+impl From<solver::Status> for Status {
+    fn from(s: solver::Status) -> Self {
+        match s {
+            solver::Status::Optimal => Self::Optimal,
+            solver::Status::Feasible => Self::Feasible,
+            solver::Status::Infeasible => Self::Infeasible,
+            solver::Status::IterationLimit => Self::IterationLimit,
+            solver::Status::TimeLimit => Self::TimeLimit,
+            solver::Status::NumericalError => Self::NumericalError,
+        }
+    }
+}
+
+/// One trajectory sample.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct TrajectorySample {
+    /// Time (s).
+    pub t: f64,
+    /// x (m).
+    pub x: f64,
+    /// y (m).
+    pub y: f64,
+    /// Heading φ (rad).
+    pub heading: f64,
+    /// Right wheel angle θ_R (rad).
+    pub theta_r: f64,
+    /// Left wheel angle θ_L (rad).
+    pub theta_l: f64,
+    /// Right wheel speed v_R (rad/s).
+    pub v_r: f64,
+    /// Left wheel speed v_L (rad/s).
+    pub v_l: f64,
+}
+
+/// Final errors: pose minus goal, and final body velocities.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct TerminalError {
+    /// x(N) − x_F (m).
+    pub x: f64,
+    /// y(N) − y_F (m).
+    pub y: f64,
+    /// φ(N) − φ_F (rad).
+    pub heading: f64,
+    /// v(N) (m/s).
+    pub v: f64,
+    /// ω(N) (rad/s).
+    pub omega: f64,
+}
+
+/// Which starts of the multi-start solve ran and which won.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Starts {
+    /// Starts run.
+    pub ran: u64,
+    /// Starts that ended optimal (feasible when there is nothing to optimise).
+    pub converged: u64,
+    /// Index of the winning start (0 = the first; the warm start comes first when given).
+    pub winner: u64,
+    /// Name of the winning start: "warm" for `initial_guess`, else the family member's name.
+    pub winner_name: String,
+    /// Interior-point iterations over all starts.
+    pub total_iterations: u64,
+}
+
+/// How far the continuous dynamics (eq. 3, integrated by RK4 with 64 substeps per step under the
+/// same piecewise-constant inputs) end from the plan's final pose predicted by the discrete model.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Fidelity {
+    /// Distance between the final positions (m).
+    pub position_error: f64,
+    /// Difference of the final headings (rad).
+    pub heading_error: f64,
+}
+
+/// Solver report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SolverReport {
+    /// Interior-point iterations of the winning start.
+    pub iterations: u64,
+    /// Solve time (ms).
+    pub solve_time_ms: f64,
+    /// Largest constraint violation of the re-simulated plan.
+    pub constraint_violation: f64,
+    /// KKT residual at the returned point.
+    pub kkt_residual: f64,
+    /// The multi-start behind the plan.
+    pub starts: Starts,
+}
+
+/// The optimal plan (or the best iterate, with its status).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SolveResponse {
+    /// How the solve ended.
+    pub status: Status,
+    /// Final time t_f = Σ T_s (eq. 28), s.
+    pub t_f: f64,
+    /// E_optimal (eq. 27), J.
+    pub e_optimal: f64,
+    /// z(N) (eq. 25).
+    pub objective: f64,
+    /// Wheel accelerations (u_R, u_L) per step, rad/s² (N rows).
+    pub u: Vec<[f64; 2]>,
+    /// Sampling periods T_s per step, s (N entries).
+    pub ts: Vec<f64>,
+    /// Torques (τ_R, τ_L) per step, N m (N rows).
+    pub torque: Vec<[f64; 2]>,
+    /// x(0) and the state after each step (N+1 samples).
+    pub trajectory: Vec<TrajectorySample>,
+    /// Final errors.
+    pub terminal_error: TerminalError,
+    /// The goal heading the plan ends at (φ_F, or φ_F + 2πk with `goal.heading_wrap`), rad.
+    pub goal_heading: f64,
+    /// The discrete model's accuracy over this plan.
+    pub fidelity: Fidelity,
+    /// With obstacles: the smallest distance, less radius and clearance, between the robot's
+    /// centre and any obstacle's along the accurately integrated motion sampled ten times per
+    /// period (m). Negative when the motion enters an inflated obstacle.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub obstacle_margin: Option<f64>,
+    /// Solver report.
+    pub solver: SolverReport,
+}
+
+/// JSON has no NaN or infinity; a broken-down solve reports the largest finite magnitude instead.
+fn finite(v: f64) -> f64 {
+    if v.is_finite() {
+        v
+    } else if v.is_nan() {
+        f64::MAX
+    } else {
+        v.signum() * f64::MAX
+    }
+}
+
+impl From<&Plan> for SolveResponse {
+    fn from(p: &Plan) -> Self {
+        Self {
+            status: p.status.into(),
+            t_f: finite(p.t_f),
+            e_optimal: finite(p.e_optimal),
+            objective: finite(p.objective),
+            u: p.u.iter().map(|r| [finite(r[0]), finite(r[1])]).collect(),
+            ts: p.ts.iter().map(|&t| finite(t)).collect(),
+            torque: p
+                .torque
+                .iter()
+                .map(|r| [finite(r[0]), finite(r[1])])
+                .collect(),
+            trajectory: p
+                .trajectory
+                .iter()
+                .map(|s| {
+                    let x = s.state.map(finite);
+                    TrajectorySample {
+                        t: finite(s.t),
+                        x: x[0],
+                        y: x[1],
+                        heading: x[2],
+                        theta_r: x[3],
+                        theta_l: x[4],
+                        v_r: x[5],
+                        v_l: x[6],
+                    }
+                })
+                .collect(),
+            terminal_error: TerminalError {
+                x: finite(p.terminal_error.x),
+                y: finite(p.terminal_error.y),
+                heading: finite(p.terminal_error.heading),
+                v: finite(p.terminal_error.v),
+                omega: finite(p.terminal_error.omega),
+            },
+            goal_heading: finite(p.goal_heading),
+            fidelity: Fidelity {
+                position_error: finite(p.fidelity.position_error),
+                heading_error: finite(p.fidelity.heading_error),
+            },
+            obstacle_margin: p.obstacle_margin.map(finite),
+            solver: SolverReport {
+                iterations: p.solver.iterations as u64,
+                solve_time_ms: p.solver.solve_time.as_secs_f64() * 1e3,
+                constraint_violation: finite(p.solver.constraint_violation),
+                kkt_residual: finite(p.solver.kkt_residual),
+                starts: Starts {
+                    ran: p.solver.starts.ran as u64,
+                    converged: p.solver.starts.converged as u64,
+                    winner: p.solver.starts.winner as u64,
+                    winner_name: p.solver.starts.provenance.to_string(),
+                    total_iterations: p.solver.starts.total_iterations as u64,
+                },
+            },
+        }
+    }
+}

@@ -1,0 +1,122 @@
+//! The body and answer of POST /sweep: a weight grid over one or more scenarios, its points and
+//! summary.
+use super::super::solve::{Goal, SolveRequest, SolveResponse, Start, Status};
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+/// A start and goal pair for a sweep.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Start pose.
+    #[serde(deserialize_with = "crate::api::object::object")]
+    pub start: Start,
+    /// Goal pose.
+    #[serde(deserialize_with = "crate::api::object::object")]
+    pub goal: Goal,
+}
+
+/// A sweep over a weight grid (POST /sweep).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SweepRequest {
+    /// The base problem; its weights are replaced by the grid.
+    #[serde(deserialize_with = "crate::api::object::object")]
+    pub problem: SolveRequest,
+    /// Values of α.
+    #[schema(min_items = 1, max_items = 2500)]
+    pub energy_weights: Vec<f64>,
+    /// Values of β.
+    #[schema(min_items = 1, max_items = 2500)]
+    pub time_weights: Vec<f64>,
+    /// Start/goal pairs; default the problem's own.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(min_items = 1, max_items = 100)]
+    #[serde(deserialize_with = "crate::api::object::objects_opt")]
+    pub scenarios: Option<Vec<Scenario>>,
+    /// Include each point's full SolveResponse. Default false.
+    #[serde(default)]
+    pub include_solutions: bool,
+}
+
+/// One point of a sweep.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SweepPoint {
+    /// Scenario index.
+    pub scenario: u64,
+    /// α at this point.
+    pub energy_weight: f64,
+    /// β at this point.
+    pub time_weight: f64,
+    /// How the solve ended.
+    pub status: Status,
+    /// t_f (s).
+    pub t_f: f64,
+    /// E_optimal (J).
+    pub e_optimal: f64,
+    /// z(N).
+    pub objective: f64,
+    /// Solve time (ms).
+    pub solve_time_ms: f64,
+    /// The full solution, when requested.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub solution: Option<SolveResponse>,
+}
+
+/// Counts of points by status.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, ToSchema)]
+pub struct StatusCounts {
+    /// Points with status optimal.
+    pub optimal: u64,
+    /// feasible.
+    pub feasible: u64,
+    /// infeasible.
+    pub infeasible: u64,
+    /// iteration_limit.
+    pub iteration_limit: u64,
+    /// time_limit.
+    pub time_limit: u64,
+    /// numerical_error.
+    pub numerical_error: u64,
+}
+
+impl StatusCounts {
+    /// Counts one more point of status `s`.
+    pub fn add(&mut self, s: Status) {
+        match s {
+            Status::Optimal => self.optimal += 1,
+            Status::Feasible => self.feasible += 1,
+            Status::Infeasible => self.infeasible += 1,
+            Status::IterationLimit => self.iteration_limit += 1,
+            Status::TimeLimit => self.time_limit += 1,
+            Status::NumericalError => self.numerical_error += 1,
+        }
+    }
+}
+
+/// Summary of a sweep.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SweepSummary {
+    /// Number of points.
+    pub points: u64,
+    /// Counts by status.
+    pub statuses: StatusCounts,
+    /// Wall time of the sweep (ms).
+    pub wall_time_ms: f64,
+}
+
+/// All points of a sweep, in (scenario, energy weight, time weight) order, and a summary.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SweepResponse {
+    /// Points in nesting order.
+    pub points: Vec<SweepPoint>,
+    /// Summary.
+    pub summary: SweepSummary,
+}
+
+/// The summary line that ends an NDJSON sweep stream.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SweepSummaryLine {
+    /// The summary.
+    pub summary: SweepSummary,
+}
