@@ -1,11 +1,31 @@
 //! One error type for the HTTP layer and the one place that maps errors to statuses and
 //! `application/problem+json` bodies (RFC 9457).
-use super::solve::ValidationError;
+use crate::problem::FieldError;
 use axum::extract::rejection::JsonRejection;
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
+
+/// An invalid request: every offending field, each with its path in the request JSON.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{}", .0.iter().map(|e| format!("{}: {}", e.field, e.message)).collect::<Vec<_>>().join("; "))]
+pub struct ValidationError(pub Vec<FieldError>);
+
+impl ValidationError {
+    /// The same errors with `prefix.` in front of every field.
+    pub fn prefixed(self, prefix: &str) -> Self {
+        Self(
+            self.0
+                .into_iter()
+                .map(|e| FieldError {
+                    field: format!("{prefix}.{}", e.field),
+                    ..e
+                })
+                .collect(),
+        )
+    }
+}
 
 /// One invalid field.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, ToSchema)]

@@ -2,9 +2,8 @@
 //! ids, tracing, request metrics, body limit, authentication, panics as 500s).
 use super::error::ApiError;
 use super::metrics::RequestLabels;
-use super::openapi::ApiDoc;
+use super::openapi::{ApiDoc, routes};
 use super::state::{AppState, panic_message};
-use super::{health, plot, solve, sweep};
 use axum::Router;
 use axum::extract::{MatchedPath, Request, State};
 use axum::http::header;
@@ -13,8 +12,6 @@ use axum::response::{IntoResponse, Response};
 use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
 use tower_http::trace::TraceLayer;
 use utoipa::OpenApi;
-use utoipa_axum::router::OpenApiRouter;
-use utoipa_axum::routes;
 use utoipa_swagger_ui::SwaggerUi;
 
 async fn not_found() -> ApiError {
@@ -63,37 +60,6 @@ async fn authenticate(State(state): State<AppState>, req: Request, next: Next) -
         }
     }
     next.run(req).await
-}
-
-/// The routes behind the bearer token, with their OpenAPI operations.
-fn protected_routes() -> OpenApiRouter<AppState> {
-    OpenApiRouter::new()
-        .routes(routes!(solve::solve))
-        .routes(routes!(sweep::sweep))
-        .routes(routes!(plot::solve_plot))
-        .routes(routes!(plot::sweep_plot))
-        .routes(routes!(health::metrics))
-}
-
-/// The routes open to everyone (probes), with their OpenAPI operations.
-fn public_routes() -> OpenApiRouter<AppState> {
-    OpenApiRouter::new()
-        .routes(routes!(health::healthz))
-        .routes(routes!(health::readyz))
-}
-
-/// Every route and the OpenAPI document built from them.
-fn routes() -> (OpenApiRouter<AppState>, OpenApiRouter<AppState>) {
-    (protected_routes(), public_routes())
-}
-
-/// The OpenAPI document of every route (what /openapi.json serves).
-pub fn openapi() -> utoipa::openapi::OpenApi {
-    let (protected, public) = routes();
-    OpenApiRouter::with_openapi(ApiDoc::openapi())
-        .merge(protected)
-        .merge(public)
-        .into_openapi()
 }
 
 /// The router: every route, with request ids, tracing, metrics, body limit and authentication.

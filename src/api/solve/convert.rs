@@ -1,6 +1,7 @@
 //! From a [`SolveRequest`] to the numerical core's problem, settings and strategy, validated
 //! field by field.
 use super::request::*;
+use crate::api::error::ValidationError;
 use crate::model::{self, MAX_SUBSTEPS, RobotParams};
 use crate::problem::{self, FieldError, ProblemSpec};
 use crate::search::{MAX_STARTS, Strategy};
@@ -18,25 +19,6 @@ pub struct SolveJob {
     pub strategy: Strategy,
 }
 
-/// Invalid request: every offending field.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("{}", .0.iter().map(|e| format!("{}: {}", e.field, e.message)).collect::<Vec<_>>().join("; "))]
-pub struct ValidationError(pub Vec<FieldError>);
-
-impl ValidationError {
-    /// The same errors with `prefix.` in front of every field.
-    pub fn prefixed(self, prefix: &str) -> Self {
-        Self(
-            self.0
-                .into_iter()
-                .map(|e| FieldError {
-                    field: format!("{prefix}.{}", e.field),
-                    ..e
-                })
-                .collect(),
-        )
-    }
-}
 
 impl SolveRequest {
     /// The problem and solver settings this request describes, validated. `time_limit_ceiling`

@@ -3,7 +3,8 @@ mod convert;
 mod request;
 mod response;
 
-pub use convert::{SolveJob, ValidationError, check_initial_guess};
+pub use super::error::ValidationError;
+pub use convert::{SolveJob, check_initial_guess};
 pub use request::*;
 pub use response::*;
 
