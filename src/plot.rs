@@ -127,11 +127,58 @@ pub fn plan_figure(problem: &Problem, plan: &Plan) -> Result<Figure, PlotError> 
     })
 }
 
+/// The chart type of every panel: f64 axes on an SVG backend.
+type Chart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
 fn top_view(
     area: &DrawingArea<SVGBackend, Shift>,
     problem: &Problem,
     plan: &Plan,
 ) -> Result<TopViewFrame, PlotError> {
+    let spec = problem.spec();
+    let ((x0, x1), (y0, y1)) = top_view_extent(problem, plan);
+    let e = plan.terminal_error;
+    let caption = format!(
+        "Top view: α = {}, β = {}; t_f = {:.3} s, E = {:.3} J, z = {:.3}; final errors \
+         Δp = ({:.1e}, {:.1e}) m, Δφ = {:.1e} rad",
+        spec.energy_weight,
+        spec.time_weight,
+        plan.t_f,
+        plan.e_optimal,
+        plan.objective,
+        e.x,
+        e.y,
+        e.heading
+    );
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", 15))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(56)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .axis_desc_style(("sans-serif", 15))
+        .label_style(("sans-serif", 13))
+        .x_desc("x (m)")
+        .y_desc("y (m)")
+        .light_line_style(WHITE.mix(0.0))
+        .draw()
+        .map_err(err)?;
+    draw_obstacles(&mut chart, problem)?;
+    draw_path(&mut chart, problem, plan)?;
+    draw_poses(&mut chart, problem)?;
+    legend(&mut chart, SeriesLabelPosition::UpperRight, 13)?;
+    Ok(TopViewFrame {
+        lower_left: ((x0, y0), chart.backend_coord(&(x0, y0))),
+        upper_right: ((x1, y1), chart.backend_coord(&(x1, y1))),
+    })
+}
+
+/// The top view's x and y ranges: the path, start, goal and obstacles with a margin, at equal
+/// scale on both axes.
+fn top_view_extent(problem: &Problem, plan: &Plan) -> ((f64, f64), (f64, f64)) {
     let spec = problem.spec();
     let b = problem.robot().b();
     let xs = plan.trajectory.iter().map(|s| s.state[0]);
@@ -164,36 +211,12 @@ fn top_view(
     let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
     (x0, x1) = (cx - 0.5 * scale * pw, cx + 0.5 * scale * pw);
     (y0, y1) = (cy - 0.5 * scale * ph, cy + 0.5 * scale * ph);
-    let e = plan.terminal_error;
-    let caption = format!(
-        "Top view: α = {}, β = {}; t_f = {:.3} s, E = {:.3} J, z = {:.3}; final errors \
-         Δp = ({:.1e}, {:.1e}) m, Δφ = {:.1e} rad",
-        spec.energy_weight,
-        spec.time_weight,
-        plan.t_f,
-        plan.e_optimal,
-        plan.objective,
-        e.x,
-        e.y,
-        e.heading
-    );
-    let mut chart = ChartBuilder::on(area)
-        .caption(caption, ("sans-serif", 15))
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(56)
-        .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(err)?;
-    chart
-        .configure_mesh()
-        .axis_desc_style(("sans-serif", 15))
-        .label_style(("sans-serif", 13))
-        .x_desc("x (m)")
-        .y_desc("y (m)")
-        .light_line_style(WHITE.mix(0.0))
-        .draw()
-        .map_err(err)?;
-    // Obstacles (filled) and their radius plus clearance (outline).
+    ((x0, x1), (y0, y1))
+}
+
+/// Obstacles (filled) and their radius plus clearance (outline).
+fn draw_obstacles(chart: &mut Chart, problem: &Problem) -> Result<(), PlotError> {
+    let spec = problem.spec();
     let circle = |x: f64, y: f64, r: f64| -> Vec<(f64, f64)> {
         (0..=64)
             .map(|i| {
@@ -224,6 +247,13 @@ fn top_view(
                 .legend(|(x, y)| Circle::new((x + 10, y), 5, GREY));
         }
     }
+    Ok(())
+}
+
+/// The path, the heading along it, and the robot's footprint at a few samples.
+fn draw_path(chart: &mut Chart, problem: &Problem, plan: &Plan) -> Result<(), PlotError> {
+    let spec = problem.spec();
+    let b = problem.robot().b();
     let label = format!(
         "path (α = {}, β = {})",
         spec.energy_weight, spec.time_weight
@@ -271,7 +301,13 @@ fn top_view(
                 GREY,
             )
         });
-    // Start and goal poses.
+    Ok(())
+}
+
+/// The start and goal poses, each with its heading.
+fn draw_poses(chart: &mut Chart, problem: &Problem) -> Result<(), PlotError> {
+    let spec = problem.spec();
+    let b = problem.robot().b();
     for (pose, name, color) in [(spec.start, "start", LEFT), (spec.goal, "goal", RIGHT)] {
         let (x, y, p) = (pose.x, pose.y, pose.heading);
         chart
@@ -286,11 +322,7 @@ fn top_view(
             )])
             .map_err(err)?;
     }
-    legend(&mut chart, SeriesLabelPosition::UpperRight, 13)?;
-    Ok(TopViewFrame {
-        lower_left: ((x0, y0), chart.backend_coord(&(x0, y0))),
-        upper_right: ((x1, y1), chart.backend_coord(&(x1, y1))),
-    })
+    Ok(())
 }
 
 /// Outline of the robot at (x, y, φ): a box 2b wide across the axle, b long behind to 0.6 b

@@ -23,10 +23,7 @@ pub struct ApiDoc;
 
 /// The document as pretty JSON (what `wheelopt openapi` prints and `openapi/openapi.json` holds).
 pub fn document() -> String {
-    openapi()
-        .to_pretty_json()
-        .unwrap_or_default()
-        + "\n"
+    openapi().to_pretty_json().unwrap_or_default() + "\n"
 }
 
 /// The routes behind the bearer token, with their OpenAPI operations.
@@ -59,4 +56,3 @@ pub fn openapi() -> utoipa::openapi::OpenApi {
         .merge(public)
         .into_openapi()
 }
-

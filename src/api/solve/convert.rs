@@ -19,7 +19,6 @@ pub struct SolveJob {
     pub strategy: Strategy,
 }
 
-
 impl SolveRequest {
     /// The problem and solver settings this request describes, validated. `time_limit_ceiling`
     /// caps `solver.time_limit_ms`.
