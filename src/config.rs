@@ -74,8 +74,8 @@ pub struct Config {
     pub shutdown_grace_s: u64,
     /// Horizon of the solver workspace that each solver thread is given at start-up, so that the
     /// first solves up to that size touch no fresh memory (about 5 kB a step and thread; at most
-    /// 2000, the largest N; 0 for none). A fresh workspace of N = 2000 costs some 2500 page
-    /// faults, which on a slow VM are more than a 20 ms time limit leaves for the whole setup.
+    /// 2000, the largest N; 0 for none): faulting in a fresh workspace of the largest N can take
+    /// more than a 20 ms time limit leaves for the whole setup.
     #[arg(
         long,
         global = true,

@@ -6,7 +6,7 @@
 //! The discrete model f_D (eq. 7) is the 2nd-order Taylor expansion (eq. 5–6) of that flow over one
 //! sampling period T_s, written by the paper as x(k+1) = A(x, T_s) x + B(x, T_s) u.
 //!
-//! M and V follow SPEC.md: m = m_c + 2 m_w, I = m_c d² + 2 m_w b² + I_c + 2 I_m,
+//! M and V, with the paper's sign slips corrected: m = m_c + 2 m_w, I = m_c d² + 2 m_w b² + I_c + 2 I_m,
 //! M = [[r²(mb²+I)/(4b²) + I_w, r²(mb²−I)/(4b²)], [r²(mb²−I)/(4b²), r²(mb²+I)/(4b²) + I_w]],
 //! V = [[0, c φ̇], [−c φ̇, 0]] with c = r² m_c d / (2b) and φ̇ = r (v_R − v_L) / (2b).
 #![allow(non_snake_case)]
@@ -45,8 +45,8 @@ pub const DEFAULT_SUBSTEPS: usize = 4;
 /// Full robot state (x, y, φ, θ_R, θ_L, v_R, v_L) of eq. (2).
 pub type State = [f64; 7];
 
-/// Physical parameters of the robot. The default is SPEC.md's preset (Fukao, Nakagawa and Adachi,
-/// IEEE T-RA 2000), which reproduces the paper's Table I.
+/// Physical parameters of the robot. The default is the preset of Fukao, Nakagawa and Adachi
+/// (IEEE T-RA 2000), which reproduces the paper's Table I.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RobotParams {
     /// Wheel radius r (m). Default 0.15.

@@ -24,38 +24,22 @@ use std::time::Instant;
 /// Most continuation rounds per scenario.
 pub const CONTINUATION_ROUNDS: usize = 4;
 
-/// Initial barrier parameter of a continuation re-solve from a neighbour's plan, larger than the
-/// [`NEIGHBOUR_MU_INIT`](crate::solver::ipm::NEIGHBOUR_MU_INIT) that a single solve's polishing
-/// legs keep (started at 3e-3 they took 1.9% more iterations over 120 random scenarios). Measured
-/// with callgrind over whole `wheelopt sweep` processes, against 1e-4 (2026-12-15): Example 3's grid 1128M → 1078M instructions with the objective sum
-/// 9855.130 → 9855.036; six random 5×5 sweeps (`bench/casadi_unseen.py`'s generator for start,
-/// goal, robot and N) 8259M → 7793M at seed 5 and 9454M → 7857M at seed 9, objective sums 0.008%
-/// and 0.003% lower, every status the same. 1e-3 gave 1100M and 8087M, 1e-2 1186M and 8355M,
-/// 1e-5 1292M (Example 3, seed 5).
+/// Initial barrier parameter of a continuation re-solve from a neighbour's plan: larger than a
+/// single solve's polishing legs use, since a grid neighbour's optimum lies further off.
 pub const CONTINUATION_MU_INIT: f64 = 3e-3;
 
 /// Starts per point when the request does not say: fewer than a single solve's
-/// [`search::DEFAULT_STARTS`], because continuation re-solves every point from its
-/// neighbours' plans, which supplies most of the diversity further starts would. On the paper's
-/// Example 3 grid, 2 starts per point end at or below the 4-start objectives at all 25 points, in
-/// 69 ms instead of 87 ms (`wheelopt sweep`, medians of 9 runs alternating, 2026-12-14).
+/// [`search::DEFAULT_STARTS`], since continuation from the neighbours' plans supplies most of the
+/// diversity further starts would.
 pub const SWEEP_DEFAULT_STARTS: usize = 2;
 
-/// Polishing rounds of each point's multi-start but the pure-time ones (which have a single
-/// solve's): none, where a single solve has
-/// [`crate::search::POLISH_ROUNDS`]. Polishing re-solves a point through the problems with
-/// the energy weight halved and doubled, which continuation does through the grid neighbours.
-/// Over 20 random 5×5 sweeps (N = 40) that takes 16% fewer iterations than one polishing round.
-/// Over 40, the points worse than a standalone default solve of the same problem are 87 of 960
-/// with no polishing and 68 with one round, at most 0.21% worse either way.
+/// Polishing rounds of each point's multi-start but the pure-time ones: none, since
+/// continuation re-solves every point through its grid neighbours, which is what polishing does.
 pub const SWEEP_POLISH_ROUNDS: usize = 0;
 
-/// Starts of the points that were given none, by their problem: a pure-time or pure-energy
-/// problem has a single solve's [`search::DEFAULT_STARTS`], so that these points end at or
-/// below a standalone solve of them (continuation only improves on a point's own plan); the
-/// others [`SWEEP_DEFAULT_STARTS`]. A pure-time row stands for a whole column of the grid, and is
-/// reached from the mixed-weight neighbours only by long re-solves: with 2 starts, 2 of 40 random
-/// 5×5 sweeps ended their pure-time row 5.7% and 8.1% above the standalone solve.
+/// Starts of the points that were given none: a pure-time or pure-energy point has a single
+/// solve's [`search::DEFAULT_STARTS`], so that it ends at or below a standalone solve (its row is
+/// reached from the mixed-weight points only by long re-solves); the others [`SWEEP_DEFAULT_STARTS`].
 fn default_starts(problem: &Problem) -> usize {
     if problem.has_objective() && !problem.weighs_time_and_energy() {
         search::DEFAULT_STARTS
@@ -320,9 +304,7 @@ impl<'a> Rounds<'a> {
             self.starts
         };
         // A pure-time point is polished as a standalone solve is: continuation reaches it from
-        // its mixed-weight neighbours only by long re-solves, and without its polishing 14 of 30
-        // random 3×3 sweeps ended their pure-time point above the standalone solve (by up to
-        // 2.9%).
+        // its mixed-weight neighbours only by long re-solves.
         let polish_rounds = if problem.weighs_time_only() {
             None
         } else {
@@ -377,14 +359,9 @@ impl<'a> Rounds<'a> {
 /// compared in neighbour order, so the result does not depend on which finishes first.
 ///
 /// A point without an objective (α = β = 0) whose plan has converged is not re-solved: any
-/// feasible plan is optimal there. Its plan is still offered to the neighbours: over 40 random
-/// 5×5 sweeps, not offering it left 3 pure-time rows higher, by up to 0.49%. It is offered as a
-/// cold start (μ and the bound multipliers of a fresh solve) rather than warm like the other
-/// neighbours' plans ([`CONTINUATION_MU_INIT`]). Measured when those started at
-/// [`NEIGHBOUR_MU_INIT`](crate::solver::ipm::NEIGHBOUR_MU_INIT): on the paper's Example 3 the
-/// pure-time points' re-solve from it took 161 iterations instead of 346; over 30 random 5×5
-/// sweeps (three seeds) 0.5–1.1% fewer iterations, objective sums slightly lower for each seed,
-/// and as many points as before above a standalone solve of theirs.
+/// feasible plan is optimal there. Its plan is still offered to the neighbours, as a cold start
+/// (μ and the bound multipliers of a fresh solve): without an objective its multipliers say
+/// nothing about the neighbour's optimum.
 fn improve(
     r: usize,
     group: &[SweepTask],

@@ -8,8 +8,8 @@
 //! E_KE = vᵀv with v = (v, ω) = Ω⁻¹ν  (body, eq. 16–18)   or   E_KE = νᵀν  (wheels, eq. 15).
 //! ```
 //!
-//! Constraints (eq. 20–24): g1/g2 T_min ≤ T_s(k) ≤ T_max; g3/g4 τ_min ≤ τ(k) ≤ τ_max (with SPEC's
-//! sign fix of g4), evaluated at the state at the start of step k; g5–g7 |x(N) − x_F| ≤ ε,
+//! Constraints (eq. 20–24): g1/g2 T_min ≤ T_s(k) ≤ T_max; g3/g4 τ_min ≤ τ(k) ≤ τ_max (g4 with its
+//! sign corrected), evaluated at the state at the start of step k; g5–g7 |x(N) − x_F| ≤ ε,
 //! |y(N) − y_F| ≤ ε, |φ(N) − φ_F| ≤ ε_φ; g8 |v(N)| ≤ ε_v and |ω(N)| ≤ ε_v. Optional bounds on the
 //! wheel accelerations u and wheel speeds ν are the paper's "further constraints".
 //!

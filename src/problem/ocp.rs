@@ -50,12 +50,9 @@ impl Ocp for Problem {
         (lo, hi)
     }
 
-    /// δ at full size on T_s and at 1% on the states and wheel accelerations. The negative
-    /// curvature that inertia correction has to remove comes mostly from the products of T_s with
-    /// the wheel speeds and accelerations in f_D; damping T_s alone (nearly) keeps the Newton step
-    /// exact in the other variables. On 200 random scenarios (`bench/iterations.py`, seeds 11 and
-    /// 23, one start each) this takes 11582 and 13273 iterations instead of 15013 and 16731 with
-    /// uniform weights, and the paper's seven cases' default multi-start 2114 instead of 3026.
+    /// δ at full size on T_s and at 1% on the states and wheel accelerations: the negative curvature
+    /// inertia correction removes comes mostly from the products of T_s with the wheel speeds and
+    /// accelerations in f_D, so damping T_s alone keeps the step nearly exact in the others.
     fn regularization_weights(&self) -> (VecX, VecU) {
         (VecX::repeat(0.01), VecU::new(0.01, 0.01, 1.0))
     }

@@ -63,7 +63,7 @@ pub struct Interval {
     pub max: f64,
 }
 
-/// Everything that defines one problem, before validation. Defaults are SPEC.md's.
+/// Everything that defines one problem, before validation. Defaults are the paper's setting.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ProblemSpec {
     /// Initial pose x(0).
@@ -97,7 +97,7 @@ pub struct ProblemSpec {
     pub gain_torque: f64,
     /// k_m of eq. (27). Default 1.
     pub gain_kinetic: f64,
-    /// Robot parameters. Default SPEC.md's preset.
+    /// Robot parameters. Default the preset robot ([`RobotParams::default`]).
     pub robot: RobotParams,
     /// Optional bounds on each wheel acceleration u (rad/s²). Default none.
     pub wheel_acceleration: Option<Interval>,

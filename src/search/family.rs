@@ -10,20 +10,8 @@ use crate::solver::{Guess, Settings};
 use std::time::Instant;
 
 /// Tolerance of a homotopy start's first solve (the request's, where that is looser): its plan
-/// only starts the real problem's solve, which then runs to the request's tolerance. Over 120
-/// random scenarios each at seeds 11 and 23 (default multi-start), 1e-4 took 1.6% and 1.7% fewer
-/// iterations than the full tolerance, with objective sums +0.001% and −0.006%. 1e-3 since
-/// 2026-12-17: the homotopy start is the longest chain of solves on one thread, and with it the
-/// longest chains over the paper's seven cases took 844 iterations instead of 942 (one run
-/// each, which thread runs which start varies; Example 1, α = β = 20: 140 → 111; Example 3:
-/// 170 → 128). Default medians in four alternating runs of `wheelopt bench --repeat 31`:
-/// Example 1, α = β = 20, 5.48–5.86 → 4.88–5.07 ms; Example 2 case 2, 3.74–3.87 → 2.93–3.09 ms;
-/// Example 3, 4.29–4.53 → 3.55–3.91 ms. The objectives stayed or fell except on Example 1,
-/// α = β = 20 (793.170 instead of 793.065; CasADi's best start 793.823). Over 2 × 200
-/// scenarios (seeds 23, 51): 112820 → 112216 iterations, 361 objectives the same, 15 lower, 24
-/// higher (2 by more than 0.1%, at most 0.25%), the mean +0.0014%; on the 30 unseen scenarios of
-/// `bench/casadi_unseen.py` still within 0.1% of CasADi's best or better on all 30. 1e-2 left 6
-/// of the 400 higher by more than 0.1% (up to 0.44%).
+/// only starts the real problem's solve, which then runs to the request's tolerance, and the
+/// homotopy is the longest chain of solves on one thread.
 pub const HOMOTOPY_SIDE_TOLERANCE: f64 = 1e-3;
 
 /// Default number of starts.

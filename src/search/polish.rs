@@ -11,24 +11,13 @@ use std::time::Instant;
 /// Energy-weight factors of the polishing homotopies.
 pub const POLISH_FACTORS: [f64; 2] = [0.5, 2.0];
 
-/// Most polishing rounds. One: over 120 random scenarios (seed 11 of `bench/iterations.py`'s
-/// generator, default multi-start) a second round lowered 3 objectives, by at most 0.014%, and
-/// none of the paper cases', while it took 7% of all iterations (36795 against 34116) and a
-/// further two solves on the critical path whenever the first round had improved the plan.
-/// Dropping polishing altogether left 25 of those 120 objectives higher, by up to 0.44%.
+/// Most polishing rounds: a second round rarely improves a plan and lengthens the critical path
+/// by two solves.
 pub const POLISH_ROUNDS: usize = 1;
 
 /// Polishing factors of a pure-time problem, whose energy weight is 0 and cannot be scaled: each
 /// side problem weighs energy so that its energy term is this multiple of the time term at the
-/// winner (α/β = factor · t_f/E). Over 2 × 60 random pure-time scenarios
-/// (`bench/casadi_unseen.py`'s generator with α = 0, β = 20; seeds 5 and 23; default multi-start),
-/// none of the 120 objectives rose; 42 and 39 fell, 11 and 3 by more than 0.1% (up to 0.75%), the
-/// means by 0.076% and 0.031%, for 56% more iterations (48363 → 74967). 0.3 / 0.7 gave 11 and 3 by
-/// more than 0.1%, means 0.075% / 0.030%; 0.5 / 1 12 and 2, 0.079% / 0.021%; 0.5 alone 9 and 2,
-/// 0.065% / 0.016%. Example 1 pure time: 281.017 → 280.883 (CasADi's best start 280.918), its
-/// default median 3.77–3.89 → 5.67–6.00 ms (three alternating runs of `wheelopt bench --repeat 31`,
-/// 2026-12-17). Pure energy is not polished: the mirror image (β/α = factor · E/t_f, factors 0.3 /
-/// 1 or 0.1 / 0.5) lowered 4 of 120 such objectives, by at most 0.013%.
+/// winner (α/β = factor · t_f/E).
 pub const PURE_TIME_POLISH_FACTORS: [f64; 2] = [0.2, 0.7];
 
 /// The problem with the energy weight scaled by `factor` (for a pure-time problem, set by

@@ -75,12 +75,9 @@ impl KktStage {
 /// R̄ is positive definite exactly when the pivots of D are positive, the same test as a Cholesky
 /// factorisation's. Without its square roots, the chain of dependent operations through one stage
 /// of the recursion is shorter (three divisions instead of three square roots and three
-/// divisions), and the recursion is bound by that latency rather than by its operation count:
-/// against the Cholesky factor it replaced, the paper's cases took 6–12% less time per
-/// iteration (with the slices' bounds checks removed from the stage loops in the same change
-/// set). Its inverse in closed form (cofactors, one division) was shorter still but judged
-/// positive definite matrices indefinite: the determinant cancels when R̄'s entries differ in
-/// scale by many orders, as the barrier terms make them.
+/// divisions), and the recursion is bound by that latency rather than by its operation count.
+/// A closed-form inverse (cofactors) would be shorter still but misjudges definiteness when
+/// R̄'s entries differ in scale by many orders, as the barrier terms make them.
 #[derive(Debug, Clone, Copy, Default)]
 struct Ldl3 {
     l: [f64; 3],

@@ -7,9 +7,7 @@
 //! registers. The compiler never fuses a multiply and an add by itself; the kernels ask for fused
 //! multiply-adds where they want them (`f64::mul_add`), which are exactly rounded in either build
 //! (one instruction with FMA, the C library's `fma` without). The Riccati kernels, the
-//! interior-point iteration's stage loops and the robot problem's stage evaluations use it; on
-//! Example 1 pure time with one start, the twins outside the Riccati kernels took the whole
-//! `wheelopt solve` process from 31.8M instructions to 28.7M (before the fused multiply-adds).
+//! interior-point iteration's stage loops and the robot problem's stage evaluations use it.
 
 /// Whether the AVX2 + FMA builds can run here (detected once; tests may turn them off for the
 /// current thread with `force_portable`).

@@ -12,7 +12,7 @@ use wheelopt::solver::ipm::WARM_MU_INIT;
 use wheelopt::solver::{Settings, Status};
 
 /// Best objective of the CasADi starts per paper case: α = β = 20 is the team's best of 15 starts
-/// (issue 5); the others are the best of 6 starts each of CasADi 3.8.2 + IPOPT and + FATROP,
+/// (the reference optima); the others are the best of 6 starts each of CasADi 3.8.2 + IPOPT and + FATROP,
 /// multiple shooting (`bench/casadi_compare.py`, 2026-12-13).
 const CASADI_BEST: &[(&str, f64)] = &[
     ("ex1 a=b=20", 793.1),

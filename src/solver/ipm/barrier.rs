@@ -38,15 +38,9 @@ pub(super) fn push_inside_by(v: f64, lo: f64, hi: f64, push: f64) -> f64 {
 /// below it; they are left as they are when either already lies at or below it, or a bound is
 /// infinite). Their difference, all that the dual residual sees, is kept.
 ///
-/// At the last barrier decrease the solver applies this to every pair. On a range narrower than
-/// the tolerance (the terminal body velocities within ±1e-9) both multipliers of a pair sit near
-/// μ/gap ≈ 10² after the barrier problem before (μ ≈ 1.8e-7), where the last one needs ≈ 0.1:
-/// the Newton step's drop of both by that ratio is cut by the fraction to the boundary, and the
-/// cut shortens every multiplier's step. `bench/iterations.py`'s generator, 4 × 200 scenarios
-/// (seeds 11, 23, 37, 51), one start: 44188 → 43126 iterations together with
-/// [`RESIMULATION_FREE`]'s check (43047 without it), every objective the same to 1e-7; the
-/// paper's seven cases 312 → 300. Applied at every barrier decrease it took 42872, but raised
-/// 265 of the 800 objectives (by up to 0.27%) and lowered 174.
+/// At the last barrier decrease the solver applies this to every pair: on a range narrower than
+/// the tolerance (the terminal velocities) both multipliers sit far above the last μ/gap, and
+/// the Newton step's drop of both would be cut short by the fraction to the boundary.
 pub(super) fn rebalanced(gaps: (f64, f64), z: (f64, f64), mu: f64) -> (f64, f64) {
     let (below, above) = gaps;
     if !(below.is_finite() && above.is_finite()) {

@@ -258,10 +258,8 @@ impl Workspace {
     }
 
     /// Least-squares estimates of the dynamics and constraint multipliers at the starting point:
-    /// the Newton system with a large δ on the Hessian (weighted as in inertia correction: the
-    /// paper's cases' default multi-start then takes 2114 iterations instead of 2363 with δI)
-    /// gives a negligible primal step and
-    /// multipliers λ that minimise ‖∇f + Jᵀλ‖ (Δw = −(∇f + Jᵀλ)/δ with J Δw ≈ 0). Starting
+    /// the Newton system with a large δ on the Hessian (weighted as in inertia correction) gives
+    /// a negligible primal step and multipliers λ that minimise ‖∇f + Jᵀλ‖ (Δw = −(∇f + Jᵀλ)/δ with J Δw ≈ 0). Starting
     /// from λ = 0 instead, the first step of a warm start would be driven by a large dual
     /// infeasibility and leave the solution. A cold start keeps the estimate only while it is
     /// moderate ([`LSQ_INIT_MAX`]). Leaves the multipliers as they were when the system cannot

@@ -13,12 +13,9 @@ use super::workspace::Workspace;
 /// exactly what a new one holds, so results do not depend on it.
 const POOL_SIZE: usize = 4;
 
-/// The most memory a thread's pool keeps (by [`Workspace::footprint`]). A workspace takes about
-/// 5 kB per step and 0.31 kB per constraint (each obstacle is checked 10 times a step): Example 1
-/// takes 0.2 MB at N = 40 and 10.0 MB at the largest N, 2000, which is kept; with two obstacles
-/// at N = 2000 it takes 22.2 MB, which is not. Keeping the memory matters at large N: a fresh
-/// workspace of N = 2000 costs some 2500 page faults, 7–14 ms on 2026-12-16's slow VM (`perf`),
-/// more than the rest of a time-limited solve's setup.
+/// The most memory a thread's pool keeps (by [`Workspace::footprint`]): a workspace of the
+/// largest N without obstacles (about 10 MB) is kept, since faulting in a fresh one costs more
+/// than a short time limit leaves for the setup.
 pub(super) const POOL_MAX_BYTES: usize = 16 << 20;
 
 thread_local! {
