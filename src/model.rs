@@ -45,6 +45,27 @@ pub const DEFAULT_SUBSTEPS: usize = 4;
 /// Full robot state (x, y, φ, θ_R, θ_L, v_R, v_L) of eq. (2).
 pub type State = [f64; 7];
 
+/// A parameter of [`RobotParams`], as validation names it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RobotField {
+    /// r.
+    WheelRadius,
+    /// b.
+    HalfWidth,
+    /// d.
+    MassOffset,
+    /// m_c.
+    BodyMass,
+    /// m_w.
+    WheelMass,
+    /// I_c.
+    BodyInertia,
+    /// I_w.
+    WheelInertia,
+    /// I_m.
+    MotorInertia,
+}
+
 /// Physical parameters of the robot. The default is the preset of Fukao, Nakagawa and Adachi
 /// (IEEE T-RA 2000), which reproduces the paper's Table I.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -390,24 +411,25 @@ impl Robot {
 
 impl RobotParams {
     /// What makes this parameter set physically invalid, as (field, message) pairs; empty when valid.
-    pub fn problems(&self) -> Vec<(&'static str, String)> {
+    pub fn problems(&self) -> Vec<(RobotField, String)> {
+        use RobotField as F;
         let mut out = Vec::new();
-        let fields: [(&'static str, f64, bool); 8] = [
-            ("wheel_radius", self.wheel_radius, true),
-            ("half_width", self.half_width, true),
-            ("mass_offset", self.mass_offset, false),
-            ("body_mass", self.body_mass, true),
-            ("wheel_mass", self.wheel_mass, false),
-            ("body_inertia", self.body_inertia, false),
-            ("wheel_inertia", self.wheel_inertia, false),
-            ("motor_inertia", self.motor_inertia, false),
+        let fields: [(RobotField, f64, bool); 8] = [
+            (F::WheelRadius, self.wheel_radius, true),
+            (F::HalfWidth, self.half_width, true),
+            (F::MassOffset, self.mass_offset, false),
+            (F::BodyMass, self.body_mass, true),
+            (F::WheelMass, self.wheel_mass, false),
+            (F::BodyInertia, self.body_inertia, false),
+            (F::WheelInertia, self.wheel_inertia, false),
+            (F::MotorInertia, self.motor_inertia, false),
         ];
         for (name, value, strictly_positive) in fields {
             if !value.is_finite() {
                 out.push((name, "must be a finite number".to_string()));
             } else if strictly_positive && value <= 0.0 {
                 out.push((name, "must be greater than 0".to_string()));
-            } else if !strictly_positive && name != "mass_offset" && value < 0.0 {
+            } else if !strictly_positive && name != F::MassOffset && value < 0.0 {
                 out.push((name, "must not be negative".to_string()));
             } else if value.abs() > 1e6 {
                 out.push((name, "must be at most 1e6 in magnitude".to_string()));
@@ -421,7 +443,7 @@ impl RobotParams {
             let definite = m[(0, 0)] - m[(0, 1)].abs() > 1e-9 * m[(0, 0)].abs().max(1e-300);
             if !definite {
                 out.push((
-                    "body_inertia",
+                    F::BodyInertia,
                     "the inertia matrix M is not positive definite (give the body some inertia)"
                         .to_string(),
                 ));
@@ -551,6 +573,6 @@ mod tests {
             wheel_radius: -1.0,
             ..Default::default()
         };
-        assert_eq!(bad.problems()[0].0, "wheel_radius");
+        assert_eq!(bad.problems()[0].0, RobotField::WheelRadius);
     }
 }

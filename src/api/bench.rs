@@ -94,7 +94,7 @@ pub fn run(repeat: usize, starts: usize) -> Result<Vec<BenchRow>, String> {
         times.sort_by(f64::total_cmp);
         rows.push(BenchRow {
             case: (*name).into(),
-            status: p.status.as_str().into(),
+            status: super::status::Status::from(p.status).name().into(),
             median_ms: times[times.len() / 2],
             min_ms: times[0],
             iterations: p.solver.iterations,

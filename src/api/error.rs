@@ -1,6 +1,5 @@
 //! One error type for the HTTP layer and the one place that maps errors to statuses and
 //! `application/problem+json` bodies (RFC 9457).
-use crate::problem::FieldError;
 use axum::extract::rejection::JsonRejection;
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
@@ -10,7 +9,7 @@ use utoipa::ToSchema;
 /// An invalid request: every offending field, each with its path in the request JSON.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("{}", .0.iter().map(|e| format!("{}: {}", e.field, e.message)).collect::<Vec<_>>().join("; "))]
-pub struct ValidationError(pub Vec<FieldError>);
+pub struct ValidationError(pub Vec<FieldProblem>);
 
 impl ValidationError {
     /// The same errors with `prefix.` in front of every field.
@@ -18,7 +17,7 @@ impl ValidationError {
         Self(
             self.0
                 .into_iter()
-                .map(|e| FieldError {
+                .map(|e| FieldProblem {
                     field: format!("{prefix}.{}", e.field),
                     ..e
                 })
@@ -27,7 +26,7 @@ impl ValidationError {
     }
 }
 
-/// One invalid field.
+/// One invalid field: the one field-error type of the API.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
 pub struct FieldProblem {
     /// Dotted path of the field in the request (e.g. `sampling_period.min`).

@@ -2,8 +2,8 @@
 //! here converts to and from the numerical core; none of the core depends on it.
 //!
 //! One module per resource, each with its routes and types: [`solve`], [`sweep`], [`plot`] and
-//! [`health`]; around them the [`router`], the shared [`state`], the body [`extract`]or, the
-//! [`error`]s as problem+json, [`metrics`], the [`openapi`] document, the [`cli`] and [`bench`].
+//! [`health`]; around them the [`router`], the shared [`state`], the body [`extract`]or, the [`status`] names,
+//! the [`error`]s as problem+json, [`metrics`], the [`openapi`] document, the [`cli`] and [`bench`].
 pub mod bench;
 pub mod cli;
 pub mod error;
@@ -16,6 +16,7 @@ pub mod plot;
 pub mod router;
 pub mod solve;
 pub mod state;
+pub mod status;
 pub mod sweep;
 
 pub use router::app;

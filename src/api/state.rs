@@ -125,7 +125,7 @@ pub(crate) fn record(metrics: &Metrics, plan: &Plan) {
     metrics
         .solves
         .get_or_create(&ReasonLabels {
-            reason: plan.status.as_str().into(),
+            reason: super::status::Status::from(plan.status).name().into(),
         })
         .inc();
 }

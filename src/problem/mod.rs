@@ -18,6 +18,7 @@
 //! recovered when the plan is re-simulated with the full f_D (see [`crate::plan`]).
 #![allow(non_snake_case)]
 
+mod field;
 mod ocp;
 mod spec;
 mod stage;
@@ -26,8 +27,9 @@ mod taylor2;
 mod tests;
 mod validate;
 
+pub use field::{End, Field, FieldError, IntervalField, ObstacleField, PoseField, Wheel};
 pub use spec::*;
-pub use validate::{FieldError, ProblemError};
+pub use validate::ProblemError;
 
 use crate::model::Robot;
 

@@ -257,13 +257,13 @@ fn validation_names_every_bad_field() {
         ..Default::default()
     };
     let err = Problem::new(spec).unwrap_err();
-    let fields: Vec<_> = err.errors.iter().map(|e| e.field.as_str()).collect();
+    let fields: Vec<Field> = err.errors.iter().map(|e| e.field).collect();
     for f in [
-        "steps",
-        "sampling_period.min",
-        "tolerances.position",
-        "weights.energy",
-        "robot.body_mass",
+        Field::Steps,
+        Field::Interval(IntervalField::SamplingPeriod, End::Min),
+        Field::TolPosition,
+        Field::EnergyWeight,
+        Field::Robot(crate::model::RobotField::BodyMass),
     ] {
         assert!(fields.contains(&f), "{f} missing from {fields:?}");
     }

@@ -1,18 +1,10 @@
 //! Validation of a [`ProblemSpec`]: every field checked, every error reported at once, each
 //! naming its field.
+use super::field::{End, Field, FieldError, IntervalField, ObstacleField, PoseField, Wheel};
 use super::spec::{
     Interval, MAX_HEADING, MAX_MAGNITUDE, MAX_OBSTACLE_STEPS, MAX_OBSTACLES, MAX_STEPS, ProblemSpec,
 };
 use crate::model::{Discretization, MAX_SUBSTEPS};
-
-/// One invalid field: its path in the JSON contract (e.g. `sampling_period.min`) and why.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct FieldError {
-    /// Dotted path of the field, as named in the request JSON.
-    pub field: String,
-    /// What is wrong with it.
-    pub message: String,
-}
 
 /// A specification that cannot be solved as given.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -24,20 +16,20 @@ pub struct ProblemError {
 
 /// Collects field errors during validation.
 #[derive(Default)]
-pub(crate) struct Checker {
+struct Checker {
     errors: Vec<FieldError>,
 }
 
 impl Checker {
-    pub(crate) fn fail(&mut self, field: impl Into<String>, message: impl Into<String>) {
+    fn fail(&mut self, field: Field, message: impl Into<String>) {
         self.errors.push(FieldError {
-            field: field.into(),
+            field,
             message: message.into(),
         });
     }
 
     /// Finite and within [lo, hi].
-    pub(crate) fn range(&mut self, field: &str, v: f64, lo: f64, hi: f64) -> bool {
+    fn range(&mut self, field: Field, v: f64, lo: f64, hi: f64) -> bool {
         if !v.is_finite() {
             self.fail(field, "must be a finite number");
             false
@@ -50,7 +42,7 @@ impl Checker {
     }
 
     /// Finite and > 0, at most `hi`.
-    pub(crate) fn positive(&mut self, field: &str, v: f64, hi: f64) -> bool {
+    fn positive(&mut self, field: Field, v: f64, hi: f64) -> bool {
         if !v.is_finite() {
             self.fail(field, "must be a finite number");
             false
@@ -65,7 +57,7 @@ impl Checker {
         }
     }
 
-    pub(crate) fn finish(self) -> Result<(), ProblemError> {
+    fn finish(self) -> Result<(), ProblemError> {
         if self.errors.is_empty() {
             Ok(())
         } else {
@@ -76,23 +68,24 @@ impl Checker {
     }
 }
 
-fn interval(c: &mut Checker, name: &str, iv: Interval, must_hold_zero: bool) -> bool {
+fn interval(c: &mut Checker, name: IntervalField, iv: Interval, must_hold_zero: bool) -> bool {
     let m = MAX_MAGNITUDE;
-    let a = c.range(&format!("{name}.min"), iv.min, -m, m);
-    let b = c.range(&format!("{name}.max"), iv.max, -m, m);
+    let (min, max) = (
+        Field::Interval(name, End::Min),
+        Field::Interval(name, End::Max),
+    );
+    let a = c.range(min, iv.min, -m, m);
+    let b = c.range(max, iv.max, -m, m);
     if !(a && b) {
         return false;
     }
     if iv.min >= iv.max {
-        c.fail(
-            format!("{name}.min"),
-            format!("must be less than {name}.max ({})", iv.max),
-        );
+        c.fail(min, format!("must be less than the upper end ({})", iv.max));
         return false;
     }
     if must_hold_zero && (iv.min > 0.0 || iv.max < 0.0) {
         c.fail(
-            format!("{name}.min"),
+            min,
             "the interval must contain 0 (the robot starts and ends at rest)",
         );
         return false;
@@ -104,63 +97,69 @@ fn interval(c: &mut Checker, name: &str, iv: Interval, must_hold_zero: bool) -> 
 pub(super) fn validate(spec: &ProblemSpec) -> Result<(), ProblemError> {
     let mut c = Checker::default();
     let m = MAX_MAGNITUDE;
-    for (name, pose) in [("start", &spec.start), ("goal", &spec.goal)] {
-        c.range(&format!("{name}.x"), pose.x, -m, m);
-        c.range(&format!("{name}.y"), pose.y, -m, m);
+    let start = Field::Start as fn(PoseField) -> Field;
+    for (field, pose) in [(start, &spec.start), (Field::Goal, &spec.goal)] {
+        c.range(field(PoseField::X), pose.x, -m, m);
+        c.range(field(PoseField::Y), pose.y, -m, m);
         c.range(
-            &format!("{name}.heading"),
+            field(PoseField::Heading),
             pose.heading,
             -MAX_HEADING,
             MAX_HEADING,
         );
     }
-    c.range("start.v_r", spec.start_wheel_speeds[0], -m, m);
-    c.range("start.v_l", spec.start_wheel_speeds[1], -m, m);
-    c.range("weights.energy", spec.energy_weight, 0.0, m);
-    c.range("weights.time", spec.time_weight, 0.0, m);
+    let wheels = [Wheel::Right, Wheel::Left];
+    for (wheel, v) in wheels.into_iter().zip(spec.start_wheel_speeds) {
+        c.range(Field::StartWheelSpeed(wheel), v, -m, m);
+    }
+    c.range(Field::EnergyWeight, spec.energy_weight, 0.0, m);
+    c.range(Field::TimeWeight, spec.time_weight, 0.0, m);
     if spec.steps == 0 || spec.steps > MAX_STEPS {
         c.fail(
-            "steps",
+            Field::Steps,
             format!("must be between 1 and {MAX_STEPS}, got {}", spec.steps),
         );
     }
     let ts = spec.sampling_period;
-    let ok_min = c.positive("sampling_period.min", ts.min, 1e4);
-    let ok_max = c.positive("sampling_period.max", ts.max, 1e4);
+    let period = |e| Field::Interval(IntervalField::SamplingPeriod, e);
+    let ok_min = c.positive(period(End::Min), ts.min, 1e4);
+    let ok_max = c.positive(period(End::Max), ts.max, 1e4);
     if ok_min && ok_max && ts.min > ts.max {
         c.fail(
-            "sampling_period.min",
-            format!("must not exceed sampling_period.max ({})", ts.max),
+            period(End::Min),
+            format!("must not exceed the upper end ({})", ts.max),
         );
     }
-    interval(&mut c, "torque", spec.torque, false);
-    c.positive("tolerances.position", spec.tol_position, m);
-    c.positive("tolerances.heading", spec.tol_heading, m);
-    c.positive("tolerances.velocity", spec.tol_velocity, m);
-    c.range("energy_gains.torque", spec.gain_torque, 0.0, m);
-    c.range("energy_gains.kinetic", spec.gain_kinetic, 0.0, m);
+    interval(&mut c, IntervalField::Torque, spec.torque, false);
+    c.positive(Field::TolPosition, spec.tol_position, m);
+    c.positive(Field::TolHeading, spec.tol_heading, m);
+    c.positive(Field::TolVelocity, spec.tol_velocity, m);
+    c.range(Field::GainTorque, spec.gain_torque, 0.0, m);
+    c.range(Field::GainKinetic, spec.gain_kinetic, 0.0, m);
     for (field, message) in spec.robot.problems() {
-        c.fail(format!("robot.{field}"), message);
+        c.fail(Field::Robot(field), message);
     }
     if let Some(a) = spec.wheel_acceleration {
-        interval(&mut c, "wheel_acceleration", a, true);
+        interval(&mut c, IntervalField::WheelAcceleration, a, true);
     }
     if let Some(v) = spec.wheel_speed
-        && interval(&mut c, "wheel_speed", v, true)
+        && interval(&mut c, IntervalField::WheelSpeed, v, true)
     {
-        for (i, name) in ["start.v_r", "start.v_l"].into_iter().enumerate() {
-            let s = spec.start_wheel_speeds[i];
+        for (wheel, s) in wheels.into_iter().zip(spec.start_wheel_speeds) {
             if s < v.min || s > v.max {
                 c.fail(
-                    name,
-                    format!("must lie within wheel_speed [{}, {}]", v.min, v.max),
+                    Field::StartWheelSpeed(wheel),
+                    format!(
+                        "must lie within the wheel-speed bounds [{}, {}]",
+                        v.min, v.max
+                    ),
                 );
             }
         }
     }
     if spec.obstacles.len() > MAX_OBSTACLES {
         c.fail(
-            "obstacles",
+            Field::Obstacles,
             format!(
                 "at most {MAX_OBSTACLES} obstacles, got {}",
                 spec.obstacles.len()
@@ -168,7 +167,7 @@ pub(super) fn validate(spec: &ProblemSpec) -> Result<(), ProblemError> {
         );
     } else if spec.obstacles.len().saturating_mul(spec.steps) > MAX_OBSTACLE_STEPS {
         c.fail(
-            "obstacles",
+            Field::Obstacles,
             format!(
                 "obstacles × steps must be at most {MAX_OBSTACLE_STEPS}, got {} × {}",
                 spec.obstacles.len(),
@@ -177,16 +176,16 @@ pub(super) fn validate(spec: &ProblemSpec) -> Result<(), ProblemError> {
         );
     }
     for (i, o) in spec.obstacles.iter().enumerate().take(MAX_OBSTACLES) {
-        c.range(&format!("obstacles[{i}].x"), o.x, -m, m);
-        c.range(&format!("obstacles[{i}].y"), o.y, -m, m);
-        c.positive(&format!("obstacles[{i}].radius"), o.radius, m);
+        c.range(Field::Obstacle(i, ObstacleField::X), o.x, -m, m);
+        c.range(Field::Obstacle(i, ObstacleField::Y), o.y, -m, m);
+        c.positive(Field::Obstacle(i, ObstacleField::Radius), o.radius, m);
     }
-    c.range("clearance", spec.clearance, 0.0, m);
+    c.range(Field::Clearance, spec.clearance, 0.0, m);
     if let Discretization::Rk4 { substeps } = spec.discretization
         && !(1..=MAX_SUBSTEPS).contains(&substeps)
     {
         c.fail(
-            "discretization.substeps",
+            Field::Substeps,
             format!("must be between 1 and {MAX_SUBSTEPS}, got {substeps}"),
         );
     }

@@ -80,26 +80,40 @@ impl Settings {
             .any(|c| c.load(std::sync::atomic::Ordering::Relaxed))
     }
 
-    /// Problems with these settings, as (field, message) pairs named as in the request JSON.
-    pub fn problems(&self) -> Vec<(&'static str, String)> {
+    /// Problems with these settings, as (field, message) pairs.
+    pub fn problems(&self) -> Vec<(SettingsField, String)> {
         let mut out = Vec::new();
         if self.max_iterations == 0 || self.max_iterations > Self::MAX_ITERATIONS {
             out.push((
-                "solver.max_iterations",
+                SettingsField::MaxIterations,
                 format!("must be between 1 and {}", Self::MAX_ITERATIONS),
             ));
         }
         if !(self.tolerance.is_finite() && (1e-14..=1e-2).contains(&self.tolerance)) {
             out.push((
-                "solver.tolerance",
+                SettingsField::Tolerance,
                 "must be between 1e-14 and 1e-2".to_string(),
             ));
         }
         if self.time_limit.is_zero() {
-            out.push(("solver.time_limit_ms", "must be greater than 0".to_string()));
+            out.push((
+                SettingsField::TimeLimit,
+                "must be greater than 0".to_string(),
+            ));
         }
         out
     }
+}
+
+/// A field of [`Settings`], as [`Settings::problems`] names it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SettingsField {
+    /// [`Settings::max_iterations`].
+    MaxIterations,
+    /// [`Settings::tolerance`].
+    Tolerance,
+    /// [`Settings::time_limit`].
+    TimeLimit,
 }
 
 /// How a solve ended.
@@ -117,28 +131,4 @@ pub enum Status {
     TimeLimit,
     /// The method broke down (non-finite values, failed line search away from feasibility).
     NumericalError,
-}
-
-impl Status {
-    /// The contract's name of the status.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Status::Optimal => "optimal",
-            Status::Feasible => "feasible",
-            Status::Infeasible => "infeasible",
-            Status::IterationLimit => "iteration_limit",
-            Status::TimeLimit => "time_limit",
-            Status::NumericalError => "numerical_error",
-        }
-    }
-
-    /// Every status, in the contract's order.
-    pub const ALL: [Status; 6] = [
-        Status::Optimal,
-        Status::Feasible,
-        Status::Infeasible,
-        Status::IterationLimit,
-        Status::TimeLimit,
-        Status::NumericalError,
-    ];
 }

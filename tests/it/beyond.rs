@@ -1,6 +1,5 @@
 //! Beyond the paper: replanning from a moving start, heading wrap, the model's fidelity and the
 //! RK4 discretization, and obstacles.
-use std::f64::consts::FRAC_PI_2;
 use std::time::Duration;
 use wheelopt::api::solve::SolveRequest;
 use wheelopt::plan::Plan;
@@ -20,10 +19,7 @@ fn solve(req: serde_json::Value) -> (wheelopt::api::solve::SolveJob, Plan) {
 
 #[test]
 fn a_replan_from_a_moving_start_continues_the_previous_plan() {
-    let (_, first) = solve(serde_json::json!({
-        "start": {"x": 7, "y": 1, "heading": FRAC_PI_2},
-        "goal": {"x": -7, "y": -1, "heading": -FRAC_PI_2},
-    }));
+    let (_, first) = solve(example1());
     assert_eq!(first.status, Status::Optimal);
     let k = 10;
     let s = first.trajectory[k].state;
@@ -34,7 +30,7 @@ fn a_replan_from_a_moving_start_continues_the_previous_plan() {
     let n = first.ts.len() - k;
     let (again_job, again) = solve(serde_json::json!({
         "start": {"x": s[0], "y": s[1], "heading": s[2], "v_r": s[5], "v_l": s[6]},
-        "goal": {"x": -7, "y": -1, "heading": -FRAC_PI_2},
+        "goal": example1()["goal"],
         "steps": n,
     }));
     assert_eq!(again.status, Status::Optimal);
@@ -85,10 +81,7 @@ fn heading_wrap_picks_the_shorter_turn() {
 
 #[test]
 fn fidelity_of_example_1_is_reported() {
-    let (_, p) = solve(serde_json::json!({
-        "start": {"x": 7, "y": 1, "heading": FRAC_PI_2},
-        "goal": {"x": -7, "y": -1, "heading": -FRAC_PI_2},
-    }));
+    let (_, p) = solve(example1());
     let f = p.fidelity;
     println!(
         "Example 1 fidelity: position {:.4e} m, heading {:.4e} rad",
@@ -97,21 +90,17 @@ fn fidelity_of_example_1_is_reported() {
     assert!(f.position_error.is_finite() && f.position_error > 0.0);
     assert!(f.heading_error.is_finite());
     // A plan of short steps is more faithful than one of long steps (Taylor error grows with T_s).
-    let (_, fine) = solve(serde_json::json!({
-        "start": {"x": 7, "y": 1, "heading": FRAC_PI_2},
-        "goal": {"x": -7, "y": -1, "heading": -FRAC_PI_2},
-        "steps": 400,
-        "sampling_period": {"min": 0.01, "max": 0.2},
-        "solver": {"starts": 1},
-    }));
+    let mut fine = example1();
+    fine["steps"] = 400.into();
+    fine["sampling_period"] = serde_json::json!({"min": 0.01, "max": 0.2});
+    fine["solver"] = serde_json::json!({"starts": 1});
+    let (_, fine) = solve(fine);
     assert!(fine.fidelity.position_error < f.position_error);
 }
 
+/// Example 1 with the default weights, from examples/.
 fn example1() -> serde_json::Value {
-    serde_json::json!({
-        "start": {"x": 7, "y": 1, "heading": FRAC_PI_2},
-        "goal": {"x": -7, "y": -1, "heading": -FRAC_PI_2},
-    })
+    crate::common::example("example1-time-energy.json")
 }
 
 #[test]
@@ -183,10 +172,7 @@ fn an_obstacle_on_the_straight_line_is_passed_with_its_clearance() {
         println!(
             "{method}: {:?}, z = {:.3}, t_f = {:.3} s, winner {}, margin at the model's 10 points per period \
              {fine:.3e} m, on the accurate motion {accurate:.3e} m",
-            p.status,
-            p.objective,
-            p.t_f,
-            p.solver.starts.provenance.to_string()
+            p.status, p.objective, p.t_f, p.solver.starts.provenance
         );
         assert_eq!(p.status, Status::Optimal, "{method}");
         assert!(p.solver.constraint_violation <= 1e-8, "{method}");

@@ -11,18 +11,16 @@ use wheelopt::search::{self, Strategy, warm_from};
 use wheelopt::solver::ipm::WARM_MU_INIT;
 use wheelopt::solver::{Settings, Status};
 
-/// Best objective of the CasADi starts per paper case: α = β = 20 is the team's best of 15 starts
-/// (the reference optima); the others are the best of 6 starts each of CasADi 3.8.2 + IPOPT and + FATROP,
-/// multiple shooting (`bench/casadi_compare.py`, 2026-12-13).
-const CASADI_BEST: &[(&str, f64)] = &[
-    ("ex1 a=b=20", 793.1),
-    ("ex1 a=20 b=0", 72.631),
-    ("ex1 a=0 b=20", 280.918),
-    ("ex2 case1", 505.996),
-    ("ex2 case2", 395.641),
-    ("ex2 case3", 408.103),
-    ("ex3 a=b=10", 462.600),
-];
+/// Best objective of the CasADi starts for the paper case `name`, from the reference file beside
+/// the bench script that made it.
+fn casadi_best(name: &str) -> f64 {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/bench/reference-optima.json");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    v["optima"][name]
+        .as_f64()
+        .unwrap_or_else(|| panic!("no reference optimum for {name}"))
+}
 
 fn job(text: &str) -> (Problem, Settings) {
     let req: SolveRequest = serde_json::from_str(text).unwrap();
@@ -38,7 +36,7 @@ fn default_multistart_reaches_the_best_casadi_objective_within_a_tenth_of_a_perc
     for (name, text) in PAPER_CASES {
         let (problem, settings) = job(text);
         let plan = solve(&problem, &settings, &Strategy::default());
-        let best = CASADI_BEST.iter().find(|c| c.0 == *name).unwrap().1;
+        let best = casadi_best(name);
         assert_eq!(plan.status, Status::Optimal, "{name}");
         assert!(
             plan.objective <= best * 1.001,
@@ -68,7 +66,7 @@ const SCENARIO_SEED101: &str = r#"{"start": {"x": -5.417650278960611, "y": -8.46
 fn pure_time_winners_are_polished_below_the_best_casadi_start() {
     let name = "ex1 a=0 b=20";
     let ex1_text = PAPER_CASES.iter().find(|c| c.0 == name).unwrap().1;
-    let best_ex1 = CASADI_BEST.iter().find(|c| c.0 == name).unwrap().1;
+    let best_ex1 = casadi_best(name);
     for (text, casadi) in [(ex1_text, best_ex1), (SCENARIO_SEED101, 225.6929)] {
         let (problem, settings) = job(text);
         assert!(problem.weighs_time_only());

@@ -1,11 +1,15 @@
 //! From a [`SolveRequest`] to the numerical core's problem, settings and strategy, validated
 //! field by field.
 use super::request::*;
+use crate::api::error::FieldProblem;
 use crate::api::error::ValidationError;
-use crate::model::{self, MAX_SUBSTEPS, RobotParams};
-use crate::problem::{self, FieldError, ProblemSpec};
+use crate::model::{self, MAX_SUBSTEPS, RobotField, RobotParams};
+use crate::problem::{
+    self, End, Field, IntervalField, ObstacleField, PoseField, ProblemSpec, Wheel,
+};
 use crate::search::{MAX_STARTS, Strategy};
 use crate::solver::Settings;
+use crate::solver::SettingsField;
 use std::time::Duration;
 
 /// A validated solve request: the problem, the solver settings and how to start.
@@ -34,15 +38,15 @@ impl SolveRequest {
     pub fn to_job(&self, time_limit_ceiling: Duration) -> Result<SolveJob, ValidationError> {
         let mut errors = Vec::new();
         let problem = problem::Problem::new(self.spec())
-            .map_err(|e| errors.extend(e.errors))
+            .map_err(|e| errors.extend(e.errors.into_iter().map(FieldProblem::from)))
             .ok();
         self.check_options(time_limit_ceiling, &mut errors);
         let settings = self.settings();
         for (field, message) in settings.problems() {
             // The time limit is checked against the server's ceiling above.
-            if field != "solver.time_limit_ms" {
-                errors.push(FieldError {
-                    field: field.into(),
+            if field != SettingsField::TimeLimit {
+                errors.push(FieldProblem {
+                    field: settings_path(field).into(),
                     message,
                 });
             }
@@ -105,10 +109,10 @@ impl SolveRequest {
 
     /// The fields the core does not check: the time limit against the server's ceiling, the
     /// start count, the warm start's shape, and `substeps` whatever the method.
-    fn check_options(&self, time_limit_ceiling: Duration, errors: &mut Vec<FieldError>) {
+    fn check_options(&self, time_limit_ceiling: Duration, errors: &mut Vec<FieldProblem>) {
         let ceiling_ms = time_limit_ceiling.as_millis();
         if self.solver.time_limit_ms == 0 || u128::from(self.solver.time_limit_ms) > ceiling_ms {
-            errors.push(FieldError {
+            errors.push(FieldProblem {
                 field: "solver.time_limit_ms".into(),
                 message: format!("must be between 1 and {ceiling_ms} (the server's ceiling)"),
             });
@@ -116,7 +120,7 @@ impl SolveRequest {
         if let Some(n) = self.solver.starts
             && !(1..=MAX_STARTS as u64).contains(&n)
         {
-            errors.push(FieldError {
+            errors.push(FieldProblem {
                 field: "solver.starts".into(),
                 message: format!("must be between 1 and {MAX_STARTS}"),
             });
@@ -130,7 +134,7 @@ impl SolveRequest {
         if self.discretization.method == DiscretizationMethod::Taylor2
             && !(1..=MAX_SUBSTEPS as u64).contains(&substeps)
         {
-            errors.push(FieldError {
+            errors.push(FieldProblem {
                 field: "discretization.substeps".into(),
                 message: format!("must be between 1 and {MAX_SUBSTEPS}, got {substeps}"),
             });
@@ -214,10 +218,10 @@ pub fn check_initial_guess(
     g: &InitialGuess,
     steps: usize,
     prefix: &str,
-    errors: &mut Vec<FieldError>,
+    errors: &mut Vec<FieldProblem>,
 ) {
     let mut fail = |field: &str, message: String| {
-        errors.push(FieldError {
+        errors.push(FieldProblem {
             field: format!("{prefix}.{field}"),
             message,
         })
@@ -263,6 +267,86 @@ pub fn check_initial_guess(
                 &format!("trajectory[{i}]"),
                 "x, y, heading, v_r and v_l must be finite numbers within ±1e6".into(),
             );
+        }
+    }
+}
+
+/// The path in the request JSON of a field of the problem specification.
+pub fn json_path(field: Field) -> String {
+    let pose = |p: PoseField| match p {
+        PoseField::X => "x",
+        PoseField::Y => "y",
+        PoseField::Heading => "heading",
+    };
+    let end = |e: End| match e {
+        End::Min => "min",
+        End::Max => "max",
+    };
+    match field {
+        Field::Start(p) => format!("start.{}", pose(p)),
+        Field::StartWheelSpeed(Wheel::Right) => "start.v_r".into(),
+        Field::StartWheelSpeed(Wheel::Left) => "start.v_l".into(),
+        Field::Goal(p) => format!("goal.{}", pose(p)),
+        Field::EnergyWeight => "weights.energy".into(),
+        Field::TimeWeight => "weights.time".into(),
+        Field::Steps => "steps".into(),
+        Field::Interval(i, e) => {
+            let name = match i {
+                IntervalField::SamplingPeriod => "sampling_period",
+                IntervalField::Torque => "torque",
+                IntervalField::WheelAcceleration => "wheel_acceleration",
+                IntervalField::WheelSpeed => "wheel_speed",
+            };
+            format!("{name}.{}", end(e))
+        }
+        Field::TolPosition => "tolerances.position".into(),
+        Field::TolHeading => "tolerances.heading".into(),
+        Field::TolVelocity => "tolerances.velocity".into(),
+        Field::GainTorque => "energy_gains.torque".into(),
+        Field::GainKinetic => "energy_gains.kinetic".into(),
+        Field::Robot(r) => format!("robot.{}", robot_field(r)),
+        Field::Obstacles => "obstacles".into(),
+        Field::Obstacle(i, o) => {
+            let name = match o {
+                ObstacleField::X => "x",
+                ObstacleField::Y => "y",
+                ObstacleField::Radius => "radius",
+            };
+            format!("obstacles[{i}].{name}")
+        }
+        Field::Clearance => "clearance".into(),
+        Field::Substeps => "discretization.substeps".into(),
+    }
+}
+
+/// The request's name of a robot parameter.
+fn robot_field(r: RobotField) -> &'static str {
+    match r {
+        RobotField::WheelRadius => "wheel_radius",
+        RobotField::HalfWidth => "half_width",
+        RobotField::MassOffset => "mass_offset",
+        RobotField::BodyMass => "body_mass",
+        RobotField::WheelMass => "wheel_mass",
+        RobotField::BodyInertia => "body_inertia",
+        RobotField::WheelInertia => "wheel_inertia",
+        RobotField::MotorInertia => "motor_inertia",
+    }
+}
+
+/// The path in the request JSON of a solver setting.
+pub fn settings_path(field: SettingsField) -> &'static str {
+    match field {
+        SettingsField::MaxIterations => "solver.max_iterations",
+        SettingsField::Tolerance => "solver.tolerance",
+        SettingsField::TimeLimit => "solver.time_limit_ms",
+    }
+}
+
+impl From<problem::FieldError> for FieldProblem {
+    fn from(e: problem::FieldError) -> Self {
+        Self {
+            field: json_path(e.field),
+            message: e.message,
         }
     }
 }

@@ -4,6 +4,7 @@ mod request;
 mod response;
 
 pub use super::error::ValidationError;
+pub use super::status::Status;
 pub use convert::{SolveJob, check_initial_guess};
 pub use request::*;
 pub use response::*;

@@ -1,40 +1,9 @@
 //! The answer of POST /solve: the plan (u, T_s, torques, trajectory), its figures and the report
 //! of the solve behind it.
+use super::super::status::Status;
 use crate::plan::Plan;
-use crate::solver;
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
-
-/// How a solve ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, ToSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum Status {
-    /// KKT conditions hold to the tolerance.
-    Optimal,
-    /// Constraints hold; optimality not proven (limit hit, or nothing to optimise).
-    Feasible,
-    /// Locally infeasible.
-    Infeasible,
-    /// Iteration limit reached before a feasible point.
-    IterationLimit,
-    /// Time limit reached (or cancelled) before a feasible point.
-    TimeLimit,
-    /// Numerical breakdown.
-    NumericalError,
-}
-
-impl From<solver::Status> for Status {
-    fn from(s: solver::Status) -> Self {
-        match s {
-            solver::Status::Optimal => Self::Optimal,
-            solver::Status::Feasible => Self::Feasible,
-            solver::Status::Infeasible => Self::Infeasible,
-            solver::Status::IterationLimit => Self::IterationLimit,
-            solver::Status::TimeLimit => Self::TimeLimit,
-            solver::Status::NumericalError => Self::NumericalError,
-        }
-    }
-}
 
 /// One trajectory sample.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]

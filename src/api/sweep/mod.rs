@@ -4,13 +4,13 @@ mod types;
 
 pub use types::*;
 
+use super::error::FieldProblem;
 use super::error::{ApiError, ProblemDetails};
 use super::extract::ApiJson;
 use super::solve::{SolveResponse, Status, ValidationError};
 use super::state::{AppState, CancelOnDrop, join_error, record, take_slot};
 use crate::config::Config;
 use crate::plan::Plan;
-use crate::problem::FieldError;
 use crate::solver::Settings;
 use crate::sweep::SweepTask;
 use axum::Json;
@@ -31,7 +31,7 @@ pub fn validate_sweep(
     config: &Config,
 ) -> Result<(Vec<SweepTask>, Settings, usize), ValidationError> {
     let mut errors = Vec::new();
-    let mut fail = |field: String, message: String| errors.push(FieldError { field, message });
+    let mut fail = |field: String, message: String| errors.push(FieldProblem { field, message });
     for (name, grid) in [
         ("energy_weights", &req.energy_weights),
         ("time_weights", &req.time_weights),

@@ -90,8 +90,8 @@ pub struct Solver<'a, P: Ocp> {
 
 /// Bad solver settings.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("invalid solver settings: {}", .0.iter().map(|(f, m)| format!("{f}: {m}")).collect::<Vec<_>>().join("; "))]
-pub struct SettingsError(pub Vec<(&'static str, String)>);
+#[error("invalid solver settings: {}", .0.iter().map(|(f, m)| format!("{f:?}: {m}")).collect::<Vec<_>>().join("; "))]
+pub struct SettingsError(pub Vec<(super::SettingsField, String)>);
 
 /// The solve's time limit and cancellation, checked between the stages of an iteration as well
 /// as before it: an iteration of a long horizon takes milliseconds, and one begun just before
