@@ -9,6 +9,8 @@ RUN mkdir -p src examples \
     && cargo build --release --locked \
     && rm -rf src target/release/deps/wheelopt* target/release/.fingerprint/wheelopt-*
 COPY src src
+# The benchmark embeds the example requests.
+COPY examples examples
 RUN cargo build --release --locked
 
 # Runtime stage: a slim image with the binary alone, run as an unprivileged user.
