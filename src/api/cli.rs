@@ -311,6 +311,16 @@ fn init_tracing(format: LogFormat) {
 /// Serves until SIGTERM or Ctrl-C, then drains: readiness goes 503, new connections stop, in-flight
 /// work gets the grace period and is then cancelled; the process exits within about twice the grace.
 pub async fn serve(config: Config) -> Result<(), CliError> {
+    if config
+        .api_token
+        .as_deref()
+        .is_some_and(|t| t.trim().is_empty())
+    {
+        // An empty token would turn authentication off without a word: refuse instead.
+        return Err(CliError::Serve(
+            "WHEELOPT_API_TOKEN (--api-token) is set but empty; unset it to serve without authentication".into(),
+        ));
+    }
     init_tracing(config.log_format);
     let listener = tokio::net::TcpListener::bind(config.addr)
         .await

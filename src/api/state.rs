@@ -6,7 +6,9 @@ use super::metrics::{Metrics, ReasonLabels};
 use crate::config::Config;
 use crate::plan::Plan;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::time::{Duration, Instant};
 use tokio::sync::Semaphore;
 
 /// Shared state of the service.
@@ -108,11 +110,35 @@ impl Drop for SolveSlot {
     }
 }
 
+/// Logs overload rejections at INFO, at most one line per [`OVERLOAD_LOG_INTERVAL`] with the
+/// count since the last line: a burst of rejections must not flood the logs (/metrics counts each).
+fn log_overload() {
+    static SUPPRESSED: AtomicU64 = AtomicU64::new(0);
+    static LAST: Mutex<Option<Instant>> = Mutex::new(None);
+    SUPPRESSED.fetch_add(1, Ordering::Relaxed);
+    let Ok(mut last) = LAST.try_lock() else {
+        return;
+    };
+    if last.is_some_and(|t| t.elapsed() < OVERLOAD_LOG_INTERVAL) {
+        return;
+    }
+    *last = Some(Instant::now());
+    let count = SUPPRESSED.swap(0, Ordering::Relaxed);
+    tracing::info!(
+        rejected = count,
+        "all solve slots busy: requests answered 503"
+    );
+}
+
+/// The shortest interval between two overload log lines.
+pub const OVERLOAD_LOG_INTERVAL: Duration = Duration::from_secs(1);
+
 pub(crate) fn take_slot(state: &AppState) -> Result<SolveSlot, ApiError> {
     match state.slots.clone().try_acquire_owned() {
         Ok(p) => Ok(SolveSlot::new(state.metrics.clone(), p)),
         Err(_) => {
             state.metrics.reject("overload");
+            log_overload();
             Err(ApiError::Overloaded)
         }
     }
