@@ -3,6 +3,15 @@ use clap::{Args, ValueEnum};
 use std::net::SocketAddr;
 use std::time::Duration;
 
+/// The defaults of the flags below, written once for clap and for [`Config::default`].
+const DEFAULT_ADDR: &str = "127.0.0.1:8080";
+const DEFAULT_MAX_TIME_LIMIT_MS: u64 = 60_000;
+const DEFAULT_MAX_SWEEP_TIME_MS: u64 = 300_000;
+const DEFAULT_MAX_BODY_BYTES: usize = 1 << 20;
+const DEFAULT_MAX_SWEEP_POINTS: usize = 2_500;
+const DEFAULT_MAX_SCENARIOS: usize = 100;
+const DEFAULT_SHUTDOWN_GRACE_S: u64 = 10;
+
 /// Log output format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
 pub enum LogFormat {
@@ -21,7 +30,7 @@ pub struct Config {
         long,
         global = true,
         env = "WHEELOPT_ADDR",
-        default_value = "127.0.0.1:8080"
+        default_value = DEFAULT_ADDR
     )]
     pub addr: SocketAddr,
     /// Solves (and sweeps) running at once; further requests get 503 at once. Default: the number of
@@ -33,7 +42,7 @@ pub struct Config {
         long,
         global = true,
         env = "WHEELOPT_MAX_TIME_LIMIT_MS",
-        default_value_t = 60_000
+        default_value_t = DEFAULT_MAX_TIME_LIMIT_MS
     )]
     pub max_time_limit_ms: u64,
     /// Wall-clock budget of one whole sweep (ms): points not reached by then are answered
@@ -42,18 +51,18 @@ pub struct Config {
         long,
         global = true,
         env = "WHEELOPT_MAX_SWEEP_TIME_MS",
-        default_value_t = 300_000
+        default_value_t = DEFAULT_MAX_SWEEP_TIME_MS
     )]
     pub max_sweep_time_ms: u64,
     /// Largest request body accepted (bytes).
-    #[arg(long, global = true, env = "WHEELOPT_MAX_BODY_BYTES", default_value_t = 1 << 20)]
+    #[arg(long, global = true, env = "WHEELOPT_MAX_BODY_BYTES", default_value_t = DEFAULT_MAX_BODY_BYTES)]
     pub max_body_bytes: usize,
     /// Most points (scenarios × energy weights × time weights) in one sweep.
     #[arg(
         long,
         global = true,
         env = "WHEELOPT_MAX_SWEEP_POINTS",
-        default_value_t = 2_500
+        default_value_t = DEFAULT_MAX_SWEEP_POINTS
     )]
     pub max_sweep_points: usize,
     /// Most scenarios in one sweep.
@@ -61,7 +70,7 @@ pub struct Config {
         long,
         global = true,
         env = "WHEELOPT_MAX_SCENARIOS",
-        default_value_t = 100
+        default_value_t = DEFAULT_MAX_SCENARIOS
     )]
     pub max_scenarios: usize,
     /// Seconds to let in-flight work finish after SIGTERM/Ctrl-C before it is cancelled.
@@ -69,7 +78,7 @@ pub struct Config {
         long,
         global = true,
         env = "WHEELOPT_SHUTDOWN_GRACE_S",
-        default_value_t = 10
+        default_value_t = DEFAULT_SHUTDOWN_GRACE_S
     )]
     pub shutdown_grace_s: u64,
     /// Horizon of the solver workspace that each solver thread is given at start-up, so that the
@@ -99,14 +108,14 @@ pub struct Config {
 impl Default for Config {
     fn default() -> Self {
         Self {
-            addr: "127.0.0.1:8080".parse().expect("valid literal address"),
+            addr: DEFAULT_ADDR.parse().expect("valid literal address"),
             max_in_flight: None,
-            max_time_limit_ms: 60_000,
-            max_sweep_time_ms: 300_000,
-            max_body_bytes: 1 << 20,
-            max_sweep_points: 2_500,
-            max_scenarios: 100,
-            shutdown_grace_s: 10,
+            max_time_limit_ms: DEFAULT_MAX_TIME_LIMIT_MS,
+            max_sweep_time_ms: DEFAULT_MAX_SWEEP_TIME_MS,
+            max_body_bytes: DEFAULT_MAX_BODY_BYTES,
+            max_sweep_points: DEFAULT_MAX_SWEEP_POINTS,
+            max_scenarios: DEFAULT_MAX_SCENARIOS,
+            shutdown_grace_s: DEFAULT_SHUTDOWN_GRACE_S,
             prewarm_steps: crate::problem::MAX_STEPS,
             log_format: LogFormat::Text,
             api_token: None,

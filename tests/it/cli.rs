@@ -164,3 +164,16 @@ fn solve_flags_override_the_request() {
     assert_eq!(code, 2);
     assert!(err.contains("obstacles[0].radius"), "{err}");
 }
+
+#[test]
+fn the_command_lines_defaults_are_the_configs_defaults() {
+    use clap::Parser;
+    if std::env::vars().any(|(k, _)| k.starts_with("WHEELOPT_")) {
+        return; // the environment would override the defaults under test
+    }
+    let parsed = wheelopt::api::cli::Cli::try_parse_from(["wheelopt"]).unwrap();
+    assert_eq!(
+        format!("{:?}", parsed.config),
+        format!("{:?}", wheelopt::config::Config::default())
+    );
+}
