@@ -52,6 +52,58 @@ pub struct ProblemDetails {
     pub errors: Vec<FieldProblem>,
 }
 
+/// The problem+json answers every work route (/solve, /sweep and their plots) may give, as the
+/// OpenAPI document lists them.
+#[derive(utoipa::IntoResponses)]
+pub enum WorkErrors {
+    /// The body is not JSON.
+    #[response(
+        status = 400,
+        description = "Malformed JSON",
+        content_type = "application/problem+json"
+    )]
+    MalformedJson(ProblemDetails),
+    /// No or a wrong token.
+    #[response(
+        status = 401,
+        description = "Missing or wrong bearer token (when WHEELOPT_API_TOKEN is set)",
+        content_type = "application/problem+json"
+    )]
+    Unauthorized(ProblemDetails),
+    /// Too large a body.
+    #[response(
+        status = 413,
+        description = "Body too large",
+        content_type = "application/problem+json"
+    )]
+    TooLarge(ProblemDetails),
+    /// Not JSON by its content type.
+    #[response(
+        status = 415,
+        description = "Content-Type is not application/json",
+        content_type = "application/problem+json"
+    )]
+    UnsupportedMediaType(ProblemDetails),
+    /// Invalid values.
+    #[response(
+        status = 422,
+        description = "Invalid values, naming the field (for a sweep, also too many points)",
+        content_type = "application/problem+json"
+    )]
+    Unprocessable(ProblemDetails),
+    /// A failure of ours.
+    #[response(
+        status = 500,
+        description = "Unexpected failure",
+        content_type = "application/problem+json"
+    )]
+    Internal(ProblemDetails),
+    /// Every solve slot busy.
+    #[response(status = 503, description = "All solve slots busy; see Retry-After", content_type = "application/problem+json",
+        headers(("Retry-After" = u32, description = "Seconds to wait")))]
+    Overloaded(ProblemDetails),
+}
+
 /// Everything a handler can fail with.
 #[derive(Debug, thiserror::Error)]
 pub enum ApiError {

@@ -1,5 +1,5 @@
 //! The figures: POST /solve/plot and /sweep/plot, and the inputs `wheelopt plot` accepts.
-use super::error::{ApiError, ProblemDetails};
+use super::error::{ApiError, WorkErrors};
 use super::extract::ApiJson;
 use super::solve::{InitialGuess, SolveJob, SolveRequest, ValidationError, check_initial_guess};
 use super::state::{AppState, on_blocking_pool, record};
@@ -227,14 +227,7 @@ fn svg_response(svg: String) -> Response {
     request_body(content = SolvePlotRequest, content_type = "application/json"),
     responses(
         (status = 200, description = "The figure, 800 px wide", body = String, content_type = "image/svg+xml"),
-        (status = 400, description = "Malformed JSON", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 401, description = "Missing or wrong bearer token (when WHEELOPT_API_TOKEN is set)", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 413, description = "Body too large", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 415, description = "Content-Type is not application/json", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 422, description = "Invalid values, naming the field", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 500, description = "Unexpected failure", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 503, description = "All solve slots busy; see Retry-After", body = ProblemDetails, content_type = "application/problem+json",
-            headers(("Retry-After" = u32, description = "Seconds to wait"))),
+        WorkErrors,
     )
 )]
 pub async fn solve_plot(
@@ -268,14 +261,7 @@ pub async fn solve_plot(
     request_body(content = SweepRequest, content_type = "application/json"),
     responses(
         (status = 200, description = "The figure, 800 px wide", body = String, content_type = "image/svg+xml"),
-        (status = 400, description = "Malformed JSON", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 401, description = "Missing or wrong bearer token (when WHEELOPT_API_TOKEN is set)", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 413, description = "Body too large", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 415, description = "Content-Type is not application/json", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 422, description = "Invalid values, naming the field; too many points", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 500, description = "Unexpected failure", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 503, description = "All solve slots busy; see Retry-After", body = ProblemDetails, content_type = "application/problem+json",
-            headers(("Retry-After" = u32, description = "Seconds to wait"))),
+        WorkErrors,
     )
 )]
 pub async fn sweep_plot(

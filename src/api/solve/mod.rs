@@ -9,7 +9,7 @@ pub use convert::{SolveJob, check_initial_guess};
 pub use request::*;
 pub use response::*;
 
-use super::error::{ApiError, ProblemDetails};
+use super::error::{ApiError, WorkErrors};
 use super::extract::ApiJson;
 use super::state::{AppState, on_blocking_pool, record};
 use axum::Json;
@@ -21,14 +21,7 @@ use axum::extract::State;
     request_body(content = SolveRequest, content_type = "application/json"),
     responses(
         (status = 200, description = "A solver outcome (see `status`)", body = SolveResponse),
-        (status = 400, description = "Malformed JSON", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 401, description = "Missing or wrong bearer token (when WHEELOPT_API_TOKEN is set)", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 413, description = "Body too large", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 415, description = "Content-Type is not application/json", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 422, description = "Invalid values, naming the field", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 500, description = "Unexpected failure", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 503, description = "All solve slots busy; see Retry-After", body = ProblemDetails, content_type = "application/problem+json",
-            headers(("Retry-After" = u32, description = "Seconds to wait"))),
+        WorkErrors,
     )
 )]
 pub async fn solve(

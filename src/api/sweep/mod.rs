@@ -5,7 +5,7 @@ mod types;
 pub use types::*;
 
 use super::error::FieldProblem;
-use super::error::{ApiError, ProblemDetails};
+use super::error::{ApiError, WorkErrors};
 use super::extract::ApiJson;
 use super::solve::{SolveResponse, Status, ValidationError};
 use super::state::{AppState, CancelOnDrop, join_error, record, take_slot};
@@ -185,14 +185,7 @@ fn wants_ndjson(headers: &HeaderMap) -> bool {
     responses(
         (status = 200, description = "All points in (scenario, energy weight, time weight) order and a summary; with `Accept: application/x-ndjson`, one SweepPoint per line as they finish, then a SweepSummaryLine",
             content((SweepResponse = "application/json"), (SweepPoint = "application/x-ndjson"))),
-        (status = 400, description = "Malformed JSON", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 401, description = "Missing or wrong bearer token (when WHEELOPT_API_TOKEN is set)", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 413, description = "Body too large", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 415, description = "Content-Type is not application/json", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 422, description = "Invalid values, naming the field; too many points", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 500, description = "Unexpected failure", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 503, description = "All solve slots busy; see Retry-After", body = ProblemDetails, content_type = "application/problem+json",
-            headers(("Retry-After" = u32, description = "Seconds to wait"))),
+        WorkErrors,
     )
 )]
 pub async fn sweep(

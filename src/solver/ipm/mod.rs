@@ -196,22 +196,14 @@ impl<'a, P: Ocp> Solver<'a, P> {
             let alpha_p = ws.max_primal_step(tau);
 
             // The filter line search; after repeated failure the solve gives up.
-            let search = filter.search(ws, problem, mu, tau, alpha_p, || clock.past());
-            let alpha_d = match search {
-                Search::OutOfTime => break Some(Status::TimeLimit),
-                _ => ws.max_dual_step(tau),
-            };
-            let alpha = match search {
-                Search::Accepted(alpha) => {
-                    failed_searches = 0;
-                    alpha
-                }
-                Search::Failed(alpha) => {
-                    failed_searches += 1;
-                    alpha
-                }
-                Search::OutOfTime => unreachable!("handled above"),
-            };
+            let (alpha, accepted) =
+                match filter.search(ws, problem, mu, tau, alpha_p, || clock.past()) {
+                    Search::Accepted(alpha) => (alpha, true),
+                    Search::Failed(alpha) => (alpha, false),
+                    Search::OutOfTime => break Some(Status::TimeLimit),
+                };
+            failed_searches = if accepted { 0 } else { failed_searches + 1 };
+            let alpha_d = ws.max_dual_step(tau);
             ws.accept(alpha, alpha_d, mu);
             ws.complete_derivatives(problem);
             iterations += 1;
