@@ -2,9 +2,9 @@
 //! (Shahab, Khoukhi & Al-Sunni), served over HTTP/JSON.
 //!
 //! Layers, from the maths outwards:
-//! - [`model`]: the robot (M, V, τ = M u + V ν, body velocities, the discrete model f_D of eq. 7,
-//!   and the RK4 discretization); [`jet`]: the second-order automatic differentiation its
-//!   RK4 and obstacle derivatives use;
+//! - [`model`]: the robot (M, V, τ = M u + V ν, body velocities) and its discrete steps: the
+//!   exact step (the default), the paper's Taylor step f_D of eq. 7 and RK4; [`jet`]: the
+//!   second-order automatic differentiation the RK4 and obstacle derivatives use;
 //! - [`problem`]: the NLP of eq. (25) — cost, constraints g1–g8, validation;
 //! - [`solver`]: a structure-exploiting interior-point method with exact derivatives;
 //! - [`guess`]: default initial guesses; [`plan`]: re-simulation and the reported figures;

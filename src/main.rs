@@ -26,7 +26,8 @@ fn main() -> ExitCode {
             repeat,
             json,
             starts,
-        } => cli::bench(repeat, json, starts).map(|out| print!("{out}")),
+            discretization,
+        } => cli::bench(repeat, json, starts, discretization).map(|out| print!("{out}")),
         command @ (Command::Serve | Command::Healthcheck) => {
             let runtime = match tokio::runtime::Builder::new_multi_thread()
                 .enable_all()

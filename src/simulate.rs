@@ -43,15 +43,14 @@ pub struct Fidelity {
 }
 
 /// Gauss–Legendre panels per part of a period (see [`FIDELITY_PART_TURN`]) in the fidelity
-/// check's integration ([`crate::model::Robot::integrate_exact`]) with the Taylor model: 1.
-/// Only the position is integrated numerically, with an error of O(h⁶): over a 2 s period in
-/// ten parts at wheel accelerations of 2–3 rad/s², 6e-11 m from a 4000-step RK4 integration
-/// (`model` tests), far below the Taylor model's centimetres. With the RK4 model of n
-/// substeps, ⌈n/8⌉ (at most 4).
+/// check's integration ([`crate::model::Robot::integrate_exact`]) with the Taylor and exact
+/// models, at least: 1, and more where a part would otherwise turn by more than
+/// [`FIDELITY_PART_TURN`]. Only the position is integrated numerically, with an error of
+/// O((φ' h)⁶) of its length. With the RK4 model of n substeps, ⌈n/8⌉ (at most 4).
 pub const FIDELITY_PANELS: usize = 1;
 
-/// The most a part of a period may turn the heading (rad) when the fidelity check integrates a
-/// period in fewer than ten parts: 0.002. A Gauss–Legendre panel's error is O((φ' h)⁶) of its
+/// The most a part of a period (or a panel of one) may turn the heading (rad) in the fidelity
+/// check: 0.002. A Gauss–Legendre panel's error is O((φ' h)⁶) of its
 /// length, so the integration stays at roundoff (within 1e-12 m over Example 1's default guess
 /// at N = 40, 400 and 2000 of a reference ten times finer; unit test) while periods that turn
 /// the robot little, as the short ones of a long horizon do, take as few as one part.
@@ -64,11 +63,7 @@ fn fidelity_parts(problem: &Problem, x: &State, u: [f64; 2], t: f64) -> usize {
     if !problem.spec().obstacles.is_empty() {
         return CHECKS_PER_STEP;
     }
-    let robot = problem.robot();
-    // φ' is linear in t (the wheel speeds are): its largest size is at an end of the period.
-    let rate_at = |t: f64| robot.heading_rate(x[5] + u[0] * t, x[6] + u[1] * t).abs();
-    let rate = rate_at(0.0).max(rate_at(t));
-    let parts = (rate * t / FIDELITY_PART_TURN).ceil();
+    let parts = (period_turn(problem, x, u, t) / FIDELITY_PART_TURN).ceil();
     if parts.is_finite() && parts < CHECKS_PER_STEP as f64 {
         (parts as usize).max(1)
     } else {
@@ -76,10 +71,21 @@ fn fidelity_parts(problem: &Problem, x: &State, u: [f64; 2], t: f64) -> usize {
     }
 }
 
+/// A bound on the turn of a period of `t` from `x` under `u`: φ' is linear in time (the wheel
+/// speeds are), so its largest size is at an end of the period.
+fn period_turn(problem: &Problem, x: &State, u: [f64; 2], t: f64) -> f64 {
+    let robot = problem.robot();
+    let rate_at = |t: f64| robot.heading_rate(x[5] + u[0] * t, x[6] + u[1] * t).abs();
+    rate_at(0.0).max(rate_at(t)) * t
+}
+
+/// Most panels per part in the fidelity check: 4096, a turn of 80 rad per part.
+const MAX_FIDELITY_PANELS: usize = 4096;
+
 /// Panels per part of a period of the accurate integration behind [`Fidelity`].
 fn fidelity_panels(problem: &Problem) -> usize {
     match problem.spec().discretization {
-        Discretization::Taylor2 => FIDELITY_PANELS,
+        Discretization::Exact | Discretization::Taylor2 => FIDELITY_PANELS,
         Discretization::Rk4 { substeps } => FIDELITY_PANELS.max(substeps.div_ceil(8)),
     }
 }
@@ -102,8 +108,27 @@ pub fn fidelity(
     let mut margin = (!spec.obstacles.is_empty()).then_some(f64::INFINITY);
     for (uk, &tk) in u.iter().zip(ts) {
         let parts = fidelity_parts(problem, &x, *uk, tk);
-        for _ in 0..parts {
-            x = robot.integrate_exact(&x, *uk, tk / parts as f64, panels);
+        // Panels enough that none turns by more than FIDELITY_PART_TURN, whatever the parts.
+        let turn = period_turn(problem, &x, *uk, tk) / parts as f64;
+        let more = (turn / FIDELITY_PART_TURN).ceil();
+        let panels = if more.is_finite() && more > panels as f64 {
+            (more as usize).min(MAX_FIDELITY_PANELS)
+        } else {
+            panels
+        };
+        // Each part from the state the closed form gives at its start: rounding does not build
+        // up over the parts of a period.
+        let start = x;
+        for j in 0..parts {
+            let (t0, t1) = (
+                tk * j as f64 / parts as f64,
+                tk * (j + 1) as f64 / parts as f64,
+            );
+            let mut from = robot.evolve(&start, *uk, t0);
+            (from[0], from[1]) = (x[0], x[1]);
+            let end = robot.integrate_exact(&from, *uk, t1 - t0, panels);
+            x = robot.evolve(&start, *uk, t1);
+            (x[0], x[1]) = (end[0], end[1]);
             if let Some(m) = margin.as_mut() {
                 *m = m.min(problem.obstacle_margin(x[0], x[1]));
             }

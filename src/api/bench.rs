@@ -5,7 +5,7 @@
 //! solve (guesses, solves, re-simulation) is reported. With `starts` = 1 that is one
 //! single-threaded solve from the default guess; otherwise the multi-start runs its starts in
 //! parallel on rayon's pool (0 = the default count).
-use super::solve::SolveRequest;
+use super::solve::{DiscretizationMethod, SolveRequest};
 use crate::config::Config;
 use crate::search::Strategy;
 use std::time::Instant;
@@ -67,13 +67,21 @@ pub struct BenchRow {
     pub e_optimal: f64,
 }
 
-/// Runs every paper case `repeat` times.
-pub fn run(repeat: usize, starts: usize) -> Result<Vec<BenchRow>, String> {
+/// Runs every paper case `repeat` times, with `discretization` in place of the files' own.
+pub fn run(
+    repeat: usize,
+    starts: usize,
+    discretization: Option<DiscretizationMethod>,
+) -> Result<Vec<BenchRow>, String> {
     let repeat = repeat.max(1);
     let ceiling = Config::default().time_limit_ceiling();
     let mut rows = Vec::new();
     for (name, text) in PAPER_CASES {
-        let req: SolveRequest = serde_json::from_str(text).map_err(|e| format!("{name}: {e}"))?;
+        let mut req: SolveRequest =
+            serde_json::from_str(text).map_err(|e| format!("{name}: {e}"))?;
+        if let Some(method) = discretization {
+            req.discretization.method = method;
+        }
         let (problem, settings) = req
             .to_problem(ceiling)
             .map_err(|e| format!("{name}: {e}"))?;

@@ -59,6 +59,9 @@ pub enum Command {
         /// Multi-start count (default: the service's default).
         #[arg(long)]
         starts: Option<usize>,
+        /// `discretization.method` of every case (default: the service's default, exact).
+        #[arg(long, value_enum)]
+        discretization: Option<DiscretizationMethod>,
     },
     /// Print the OpenAPI document.
     Openapi,
@@ -69,7 +72,7 @@ pub enum Command {
 /// `wheelopt solve` options that override fields of the request.
 #[derive(Debug, Clone, Default, clap::Args)]
 pub struct SolveOverrides {
-    /// `discretization.method`: taylor2 (the paper's) or rk4.
+    /// `discretization.method`: exact (the default), taylor2 (the paper's) or rk4.
     #[arg(long, value_enum)]
     pub discretization: Option<DiscretizationMethod>,
     /// `discretization.substeps`: RK4 substeps per period (1 to 32).
@@ -287,8 +290,14 @@ pub fn plot_file(file: &str) -> Result<String, CliError> {
 }
 
 /// `wheelopt bench`.
-pub fn bench(repeat: usize, json: bool, starts: Option<usize>) -> Result<String, CliError> {
-    let rows = super::bench::run(repeat, starts.unwrap_or(0)).map_err(CliError::Serve)?;
+pub fn bench(
+    repeat: usize,
+    json: bool,
+    starts: Option<usize>,
+    discretization: Option<DiscretizationMethod>,
+) -> Result<String, CliError> {
+    let rows =
+        super::bench::run(repeat, starts.unwrap_or(0), discretization).map_err(CliError::Serve)?;
     Ok(if json {
         serde_json::to_string_pretty(&rows).unwrap_or_default() + "\n"
     } else {

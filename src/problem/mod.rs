@@ -18,11 +18,12 @@
 //! recovered when the plan is re-simulated with the full f_D (see [`crate::plan`]).
 #![allow(non_snake_case)]
 
+mod exact;
 mod field;
 mod ocp;
 mod spec;
 mod stage;
-mod taylor2;
+mod steps;
 #[cfg(test)]
 mod tests;
 mod validate;

@@ -108,7 +108,7 @@ pub struct ProblemSpec {
     pub obstacles: Vec<Obstacle>,
     /// The robot's own radius (m), added to every obstacle's. Default 0.
     pub clearance: f64,
-    /// How the dynamics are discretized over a period. Default the paper's Taylor step.
+    /// How the dynamics are discretized over a period. Default the exact step.
     pub discretization: Discretization,
 }
 
@@ -161,7 +161,7 @@ impl Default for ProblemSpec {
             goal_heading_wrap: false,
             obstacles: Vec::new(),
             clearance: 0.0,
-            discretization: Discretization::Taylor2,
+            discretization: Discretization::Exact,
         }
     }
 }

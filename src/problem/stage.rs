@@ -3,7 +3,7 @@
 //! and second order) through [`crate::model::Robot::offsets`].
 use super::Problem;
 use super::spec::CHECKS_PER_STEP;
-use super::taylor2::Upper;
+use super::steps::Upper;
 use crate::jet::{Dual, Jet, NV, Scalar};
 use crate::model::Discretization;
 use crate::solver::ocp::{HessZ, NZ, StageEval, VecU, VecX};
@@ -90,7 +90,7 @@ impl Problem {
             }
             let f = &mut out.f;
             let jf = &mut out.jf;
-            let rk4 = self.spec.discretization != Discretization::Taylor2;
+            let rk4 = matches!(self.spec.discretization, Discretization::Rk4 { .. });
             let obstacles = !self.spec.obstacles.is_empty();
             // RK4: duals of the position change, at the checkpoints too.
             let mut dual_store;
@@ -160,7 +160,7 @@ impl Problem {
                     h.add($i, $j, $v)
                 };
             }
-            let rk4 = self.spec.discretization != Discretization::Taylor2;
+            let rk4 = matches!(self.spec.discretization, Discretization::Rk4 { .. });
             let obstacles = !self.spec.obstacles.is_empty();
             // (sin φ, cos φ) for the Taylor terms, kept by eval_stage (RK4's jets carry their own).
             let trig = if rk4 { (0.0, 0.0) } else { (eval.aux[0], eval.aux[1]) };

@@ -29,11 +29,13 @@ fn problems() -> Vec<Problem> {
             out.push(Problem::new(spec).unwrap());
         }
     }
-    // The RK4 discretization and obstacles (with either discretization).
+    // Each discretization, with and without obstacles.
     for (disc, obstacles) in [
         (Discretization::Rk4 { substeps: 3 }, 0),
         (Discretization::Taylor2, 2),
         (Discretization::Rk4 { substeps: 4 }, 1),
+        (Discretization::Taylor2, 0),
+        (Discretization::Exact, 2),
     ] {
         let spec = ProblemSpec {
             discretization: disc,
@@ -61,10 +63,18 @@ fn problems() -> Vec<Problem> {
 /// The stage the derivative tests evaluate: its checkpoints include the sample itself.
 const K: usize = 1;
 
+/// A random stage point; one in four has wheel speeds and a period that turn the robot by up to
+/// 35 rad within the period.
 fn random_point(seed: &mut u64) -> (VecX, VecU) {
-    let x = VecX::from_fn(|_, _| 6.0 * lcg(seed) - 3.0);
+    let fast = lcg(seed) < 0.25;
+    let mut x = VecX::from_fn(|_, _| 6.0 * lcg(seed) - 3.0);
     let mut u = VecU::from_fn(|_, _| 4.0 * lcg(seed) - 2.0);
     u[2] = 0.05 + 1.9 * lcg(seed);
+    if fast {
+        x[3] *= 10.0;
+        x[4] = -x[3];
+        u[2] *= 3.0;
+    }
     (x, u)
 }
 

@@ -81,7 +81,7 @@ fn heading_wrap_picks_the_shorter_turn() {
 
 #[test]
 fn fidelity_of_example_1_is_reported() {
-    let (_, p) = solve(example1());
+    let (_, p) = solve(taylor(example1()));
     let f = p.fidelity;
     println!(
         "Example 1 fidelity: position {:.4e} m, heading {:.4e} rad",
@@ -90,7 +90,7 @@ fn fidelity_of_example_1_is_reported() {
     assert!(f.position_error.is_finite() && f.position_error > 0.0);
     assert!(f.heading_error.is_finite());
     // A plan of short steps is more faithful than one of long steps (Taylor error grows with T_s).
-    let mut fine = example1();
+    let mut fine = taylor(example1());
     fine["steps"] = 400.into();
     fine["sampling_period"] = serde_json::json!({"min": 0.01, "max": 0.2});
     fine["solver"] = serde_json::json!({"starts": 1});
@@ -103,9 +103,15 @@ fn example1() -> serde_json::Value {
     crate::common::example("example1-time-energy.json")
 }
 
+/// `req` on the paper's Taylor model.
+fn taylor(mut req: serde_json::Value) -> serde_json::Value {
+    req["discretization"] = serde_json::json!({"method": "taylor2"});
+    req
+}
+
 #[test]
 fn rk4_planning_cuts_the_fidelity_error_tenfold() {
-    let (_, taylor) = solve(example1());
+    let (_, taylor) = solve(taylor(example1()));
     let mut req = example1();
     req["discretization"] = serde_json::json!({"method": "rk4", "substeps": 4});
     let (_, rk4) = solve(req);

@@ -12,7 +12,7 @@ const RECORD: &str = concat!(
     "/tests/it/data/golden-plans.json"
 );
 
-fn wheelopt(args: &[&str], stdin: &str) -> Value {
+pub fn wheelopt(args: &[&str], stdin: &str) -> Value {
     let mut child = Command::new(env!("CARGO_BIN_EXE_wheelopt"))
         .args(args)
         .current_dir(env!("CARGO_MANIFEST_DIR"))

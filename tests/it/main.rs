@@ -5,6 +5,7 @@ mod beyond;
 mod cli;
 mod common;
 mod deploy;
+mod exact;
 mod golden;
 mod hardening;
 mod http;

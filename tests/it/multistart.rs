@@ -1,7 +1,7 @@
 //! The best optimum, not the first one found: multi-start objectives on the paper's cases, warm
 //! starts, sweep continuation trends, determinism and scale invariance.
 use wheelopt::api::bench::PAPER_CASES;
-use wheelopt::api::solve::SolveRequest;
+use wheelopt::api::solve::{DiscretizationMethod, SolveRequest};
 use wheelopt::api::sweep::SweepRequest;
 use wheelopt::api::sweep::validate_sweep;
 use wheelopt::config::Config;
@@ -27,6 +27,13 @@ fn job(text: &str) -> (Problem, Settings) {
     req.to_problem(std::time::Duration::from_secs(60)).unwrap()
 }
 
+/// [`job`] on the paper's model, the Taylor step, on which the CasADi references were computed.
+fn paper_job(text: &str) -> (Problem, Settings) {
+    let mut req: SolveRequest = serde_json::from_str(text).unwrap();
+    req.discretization.method = DiscretizationMethod::Taylor2;
+    req.to_problem(std::time::Duration::from_secs(60)).unwrap()
+}
+
 fn solve(problem: &Problem, settings: &Settings, strategy: &Strategy) -> Plan {
     search::solve(problem, settings, strategy).unwrap()
 }
@@ -34,7 +41,7 @@ fn solve(problem: &Problem, settings: &Settings, strategy: &Strategy) -> Plan {
 #[test]
 fn default_multistart_reaches_the_best_casadi_objective_within_a_tenth_of_a_percent() {
     for (name, text) in PAPER_CASES {
-        let (problem, settings) = job(text);
+        let (problem, settings) = paper_job(text);
         let plan = solve(&problem, &settings, &Strategy::default());
         let best = casadi_best(name);
         assert_eq!(plan.status, Status::Optimal, "{name}");
@@ -68,7 +75,7 @@ fn pure_time_winners_are_polished_below_the_best_casadi_start() {
     let ex1_text = PAPER_CASES.iter().find(|c| c.0 == name).unwrap().1;
     let best_ex1 = casadi_best(name);
     for (text, casadi) in [(ex1_text, best_ex1), (SCENARIO_SEED101, 225.6929)] {
-        let (problem, settings) = job(text);
+        let (problem, settings) = paper_job(text);
         assert!(problem.weighs_time_only());
         let plan = solve(&problem, &settings, &Strategy::default());
         assert_eq!(plan.status, Status::Optimal);

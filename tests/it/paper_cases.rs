@@ -1,6 +1,7 @@
-//! The paper's cases (Examples 1–3) from the default guess: status, re-simulated constraints and
-//! Table I.
+//! The paper's cases (Examples 1–3) on the paper's model, the Taylor step, from the default guess:
+//! status, re-simulated constraints and Table I.
 use std::f64::consts::PI;
+use wheelopt::model::Discretization;
 use wheelopt::plan::Plan;
 use wheelopt::problem::{Pose, Problem, ProblemSpec};
 use wheelopt::search;
@@ -20,6 +21,7 @@ fn solve(start: (f64, f64, f64), goal: (f64, f64, f64), alpha: f64, beta: f64) -
         },
         energy_weight: alpha,
         time_weight: beta,
+        discretization: Discretization::Taylor2,
         ..Default::default()
     };
     let problem = Problem::new(spec).unwrap();

@@ -131,7 +131,7 @@ impl SolveRequest {
         }
         // The core checks substeps for rk4; the contract's range holds for either method.
         let substeps = self.discretization.substeps;
-        if self.discretization.method == DiscretizationMethod::Taylor2
+        if self.discretization.method != DiscretizationMethod::Rk4
             && !(1..=MAX_SUBSTEPS as u64).contains(&substeps)
         {
             errors.push(FieldProblem {
@@ -205,6 +205,7 @@ impl From<Obstacle> for problem::Obstacle {
 impl From<Discretization> for model::Discretization {
     fn from(d: Discretization) -> Self {
         match d.method {
+            DiscretizationMethod::Exact => Self::Exact,
             DiscretizationMethod::Taylor2 => Self::Taylor2,
             DiscretizationMethod::Rk4 => Self::Rk4 {
                 substeps: usize::try_from(d.substeps).unwrap_or(usize::MAX),

@@ -263,21 +263,25 @@ pub struct Obstacle {
 )]
 #[serde(rename_all = "snake_case")]
 pub enum DiscretizationMethod {
-    /// The paper's 2nd-order Taylor step f_D (eq. 7). The default.
+    /// The exact step under the plan's constant wheel accelerations: heading, wheel angles and
+    /// speeds in closed form, the position by quadrature to rounding error. The default.
     #[default]
+    Exact,
+    /// The paper's 2nd-order Taylor step f_D (eq. 7): its plans end centimetres off on the real
+    /// motion.
     Taylor2,
     /// The classical Runge-Kutta method on the continuous dynamics, `substeps` per period.
     Rk4,
 }
 
 /// The discretization the plan is optimised on (the heading and wheel speeds are exact with
-/// either; the position differs).
+/// each; the position differs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct Discretization {
-    /// "taylor2" (default) or "rk4".
+    /// "exact" (default), "taylor2" or "rk4".
     pub method: DiscretizationMethod,
-    /// RK4 substeps per sampling period, 1 to 32. Default 4. Not used by taylor2 (but checked).
+    /// RK4 substeps per sampling period, 1 to 32. Default 4. Used by rk4 alone (but checked).
     #[schema(minimum = 1, maximum = 32)]
     pub substeps: u64,
 }
@@ -285,7 +289,7 @@ pub struct Discretization {
 impl Default for Discretization {
     fn default() -> Self {
         Self {
-            method: DiscretizationMethod::Taylor2,
+            method: DiscretizationMethod::Exact,
             substeps: crate::model::DEFAULT_SUBSTEPS as u64,
         }
     }
@@ -419,7 +423,7 @@ pub struct SolveRequest {
     #[schema(minimum = 0, maximum = 1e6)]
     pub clearance: f64,
     /// The discretization of the dynamics the plan is optimised (and re-simulated) on. Default
-    /// taylor2, the paper's.
+    /// exact.
     #[serde(default, skip_serializing_if = "Discretization::is_default")]
     #[serde(deserialize_with = "crate::api::object::object")]
     pub discretization: Discretization,

@@ -1,6 +1,6 @@
-//! The paper's discrete model f_D (eq. 7, the 2nd-order Taylor step) as the NLP sees it: values,
-//! exact first derivatives and the Lagrangian's stage Hessian, written out by hand, and the
-//! cost and torque rows every discretization shares.
+//! The stage rows with hand-written derivatives: the position change of the paper's Taylor step
+//! f_D (eq. 7) or of the exact step ([`super::exact`]), the heading and wheel-speed rows both
+//! share, and the cost and torque rows every discretization shares.
 use super::Problem;
 use super::spec::KineticEnergy;
 use crate::jet::NV;
@@ -49,11 +49,34 @@ impl Problem {
         (t, [g0, g1])
     }
 
-    /// Displacement along the heading (a1) and across it (a2) over one step, with their
-    /// gradients over z = (x, y, φ, v_R, v_L, u_R, u_L, T_s):
-    /// a1 = r/2 T_s (v_R + v_L) + r/4 T_s² (u_R + u_L), a2 = r²/(8b) T_s² (v_R² − v_L²), so that
-    /// f_D's position rows are p + R(φ) (a1, a2).
+    /// Displacement along the heading (a1) and across it (a2) over one step of the Taylor or the
+    /// exact step, with their gradients over z = (x, y, φ, v_R, v_L, u_R, u_L, T_s), so that the
+    /// position rows are p + R(φ) (a1, a2).
+    #[inline(always)]
     pub(super) fn displacement(&self, x: &VecX, u: &VecU) -> (f64, f64, VecZ, VecZ) {
+        if self.spec.discretization == Discretization::Exact {
+            self.exact_displacement(x, u)
+        } else {
+            self.taylor2_displacement(x, u)
+        }
+    }
+
+    /// [`Problem::displacement`] without its gradients.
+    #[inline(always)]
+    fn displacement_value(&self, x: &VecX, u: &VecU) -> (f64, f64) {
+        if self.spec.discretization == Discretization::Exact {
+            let a = self.robot.swept_value(&[x[3], x[4], u[0], u[1], u[2]]);
+            (a[0], a[1])
+        } else {
+            let (a1, a2, _, _) = self.taylor2_displacement(x, u);
+            (a1, a2)
+        }
+    }
+
+    /// [`Problem::displacement`] of the Taylor step:
+    /// a1 = r/2 T_s (v_R + v_L) + r/4 T_s² (u_R + u_L), a2 = r²/(8b) T_s² (v_R² − v_L²).
+    #[inline(always)]
+    fn taylor2_displacement(&self, x: &VecX, u: &VecU) -> (f64, f64, VecZ, VecZ) {
         let (r, b) = (self.robot.r(), self.robot.b());
         let (vr, vl) = (x[3], x[4]);
         let ts = u[2];
@@ -75,10 +98,15 @@ impl Problem {
         (a1, a2, da1, da2)
     }
 
-    /// The Taylor change of position over the fraction `s` of the period (τ = s T_s) from (x, u),
-    /// with its gradient over (φ, v_R, v_L, u_R, u_L, T_s).
+    /// The Taylor or exact change of position over the fraction `s` of the period (τ = s T_s) from
+    /// (x, u), with its gradient over (φ, v_R, v_L, u_R, u_L, T_s).
     pub(super) fn taylor2_check(&self, x: &VecX, u: &VecU, s: f64) -> ([f64; 2], [[f64; NV]; 2]) {
-        let (a1, a2, da1, da2) = self.displacement(x, &VecU::new(u[0], u[1], u[2] * s));
+        let part = VecU::new(u[0], u[1], u[2] * s);
+        let (mut a1, mut a2, da1, da2) = self.displacement(x, &part);
+        if self.spec.discretization == Discretization::Exact {
+            // The exact step's gradient comes from a coarser quadrature than its value.
+            (a1, a2) = self.displacement_value(x, &part);
+        }
         let (sn, cs) = x[2].sin_cos();
         let mut g = [[0.0; NV]; 2];
         g[0][0] = -a1 * sn - a2 * cs;
@@ -92,8 +120,8 @@ impl Problem {
         ([a1 * cs - a2 * sn, a1 * sn + a2 * cs], g)
     }
 
-    /// Adds to `h` the Hessian over z of λ_x Δx + λ_y Δy, (Δx, Δy) the Taylor change of position
-    /// over the fraction `s` of the period (s = 1: f_D's position rows). With P = λ_x cos φ +
+    /// Adds to `h` the Hessian over z of λ_x Δx + λ_y Δy, (Δx, Δy) the Taylor or exact change of
+    /// position over the fraction `s` of the period (s = 1: the position rows). With P = λ_x cos φ +
     /// λ_y sin φ and Q = −λ_x sin φ + λ_y cos φ it is that of a1 P + a2 Q.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
@@ -107,6 +135,10 @@ impl Problem {
         ly: f64,
         h: &mut Upper,
     ) {
+        if self.spec.discretization == Discretization::Exact {
+            self.add_exact_position_hessian(x, u, (sn, cs), s, lx, ly, h);
+            return;
+        }
         let (r, b) = (self.robot.r(), self.robot.b());
         let (vr, vl) = (x[3], x[4]);
         let usum = u[0] + u[1];
@@ -180,7 +212,7 @@ impl Problem {
         out.aux = [sn, cs];
         let (diff, udiff) = (vr - vl, ur - ul);
         let t2 = ts * ts;
-        let (a1, a2, _, _) = self.displacement(x, u);
+        let (a1, a2) = self.displacement_value(x, u);
 
         let f = &mut out.f;
         f[0] = x[0] + a1 * cs - a2 * sn;
@@ -336,9 +368,10 @@ impl Problem {
         }
     }
 
-    /// Whether a stage's evaluation has more than the Taylor step's torque rows: RK4 dynamics or
-    /// obstacle checkpoints.
+    /// Whether a stage's evaluation has more than the closed-form steps' torque rows: RK4
+    /// dynamics or obstacle checkpoints.
     pub(super) fn beyond_taylor2(&self) -> bool {
-        self.spec.discretization != Discretization::Taylor2 || !self.spec.obstacles.is_empty()
+        matches!(self.spec.discretization, Discretization::Rk4 { .. })
+            || !self.spec.obstacles.is_empty()
     }
 }

@@ -14,13 +14,19 @@
 use crate::jet::Scalar;
 use nalgebra::{Matrix2, SMatrix, Vector2};
 
+mod exact;
+pub use exact::{Accuracy, Stretch, Weighted};
+
 /// How one sampling period of the dynamics is discretized, in the NLP and in its re-simulation.
-/// The heading and wheel speeds are exact under constant u with either (they are polynomials in
+/// The heading and wheel speeds are exact under constant u with each (they are polynomials in
 /// time); the methods differ in the position.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Discretization {
-    /// The paper's 2nd-order Taylor step f_D (eq. 7), the default.
+    /// The exact step: the position's integral by Gauss–Legendre quadrature to rounding error
+    /// ([`Robot::swept`]). The default.
     #[default]
+    Exact,
+    /// The paper's 2nd-order Taylor step f_D (eq. 7).
     Taylor2,
     /// The classical Runge-Kutta method on ẋ = f(x) + g u with this many equal substeps per
     /// period (1 to [`MAX_SUBSTEPS`]).
@@ -237,11 +243,23 @@ impl Robot {
                 py += v * s;
             }
         }
-        let t = duration;
+        let mut end = self.evolve(x, u, duration);
+        end[0] = px;
+        end[1] = py;
+        end
+    }
+
+    /// The state `t` after `x` under constant `u`, exact in closed form but for the position,
+    /// which is left as it is: the heading and wheel angles are quadratic in time, the speeds
+    /// linear.
+    pub fn evolve(&self, x: &State, u: [f64; 2], t: f64) -> State {
+        let (r, b) = (self.r(), self.b());
+        let (vr, vl) = (x[5], x[6]);
+        let turn = r / (2.0 * b) * ((vr - vl) * t + (u[0] - u[1]) * t * t / 2.0);
         [
-            px,
-            py,
-            heading(t),
+            x[0],
+            x[1],
+            x[2] + turn,
             x[3] + vr * t + u[0] * t * t / 2.0,
             x[4] + vl * t + u[1] * t * t / 2.0,
             vr + u[0] * t,
@@ -268,15 +286,24 @@ impl Robot {
         ]
     }
 
-    /// One step of `disc` from `x` under `u` for `ts`: [`Robot::step`] for Taylor2; for RK4 the
-    /// position of [`Robot::offsets`] and the exact heading, wheel angles and speeds.
+    /// One step of `disc` from `x` under `u` for `ts`: [`Robot::step`] for Taylor2; otherwise
+    /// the position of the exact step or of RK4 and the exact heading, wheel angles and speeds.
     pub fn advance(&self, x: &State, u: [f64; 2], ts: f64, disc: Discretization) -> State {
         let mut next = self.step(x, u, ts);
-        if let Discretization::Rk4 { .. } = disc {
-            let d = self.offsets(disc, x[2], x[5], x[6], u[0], u[1], ts, &mut []);
-            next[0] = x[0] + d[0];
-            next[1] = x[1] + d[1];
-        }
+        let d = match disc {
+            Discretization::Taylor2 => return next,
+            Discretization::Exact => {
+                let q = [x[5], x[6], u[0], u[1], ts];
+                let a = self.swept_value(&q);
+                let (s, c) = x[2].sin_cos();
+                [a[0] * c - a[1] * s, a[0] * s + a[1] * c]
+            }
+            Discretization::Rk4 { .. } => {
+                self.offsets(disc, x[2], x[5], x[6], u[0], u[1], ts, &mut [])
+            }
+        };
+        next[0] = x[0] + d[0];
+        next[1] = x[1] + d[1];
         next
     }
 
@@ -314,8 +341,8 @@ impl Robot {
     /// The change of position over one period `ts` by `disc`, from heading φ and wheel speeds
     /// (v_R, v_L) under constant (u_R, u_L). When `checks` is not empty it also receives the
     /// change of position at the fractions j/m of the period, j = 0..m with m = `checks.len()`:
-    /// for Taylor2 the Taylor step of that length; for RK4 one RK4 step from the last substep
-    /// boundary before it (shorter than a substep).
+    /// for Taylor2 and the exact step, that step of that length; for RK4 one RK4 step from the
+    /// last substep boundary before it (shorter than a substep).
     #[allow(clippy::too_many_arguments)]
     pub fn offsets<S: Scalar>(
         &self,
@@ -330,6 +357,21 @@ impl Robot {
     ) -> [S; 2] {
         let m = checks.len();
         match disc {
+            Discretization::Exact => {
+                let (s, c) = phi.sin_cos();
+                let turned = |tau: S| {
+                    let a = self.swept(vr, vl, ur, ul, tau, Accuracy::Value);
+                    [a[0] * c - a[1] * s, a[0] * s + a[1] * c]
+                };
+                for (j, check) in checks.iter_mut().enumerate() {
+                    *check = if j == 0 {
+                        [S::cst(0.0), S::cst(0.0)]
+                    } else {
+                        turned(ts.scale(j as f64 / m as f64))
+                    };
+                }
+                turned(ts)
+            }
             Discretization::Taylor2 => {
                 for (j, c) in checks.iter_mut().enumerate() {
                     *c = if j == 0 {
