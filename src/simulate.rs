@@ -79,6 +79,43 @@ fn period_turn(problem: &Problem, x: &State, u: [f64; 2], t: f64) -> f64 {
     rate_at(0.0).max(rate_at(t)) * t
 }
 
+/// The largest distance the fidelity check lets the robot move between two samples of its
+/// obstacle margin: 0.5 mm, so that the margin between samples is within 3e-8 m / ρ of theirs for
+/// an inflated obstacle of radius ρ (the sagitta of a chord).
+pub const MARGIN_STEP: f64 = 5e-4;
+
+/// Most margin samples in one part of a period.
+const MAX_MARGIN_SAMPLES: usize = 10_000;
+
+/// The smallest obstacle margin over a part of length `t` from `from` to `to`: at its end, and
+/// where the part comes within its own length of an obstacle, every [`MARGIN_STEP`] along it.
+fn part_margin(problem: &Problem, from: &State, u: [f64; 2], t: f64, to: &State) -> f64 {
+    let robot = problem.robot();
+    let at_end = problem.obstacle_margin(to[0], to[1]);
+    let speed = |s: &State| robot.body_velocity(s[5], s[6])[0].abs();
+    let length = t * speed(from).max(speed(to));
+    let near = problem.obstacle_margin(from[0], from[1]).min(at_end) <= length;
+    let samples = (length / MARGIN_STEP).ceil();
+    if !near || !(samples > 1.0) {
+        return at_end;
+    }
+    let n = if samples < MAX_MARGIN_SAMPLES as f64 {
+        samples as usize
+    } else {
+        MAX_MARGIN_SAMPLES
+    };
+    let mut worst = at_end;
+    let mut x = *from;
+    for i in 1..n {
+        let mut next = robot.evolve(from, u, t * i as f64 / n as f64);
+        let d = robot.integrate_exact(&x, u, t / n as f64, 1);
+        (next[0], next[1]) = (d[0], d[1]);
+        x = next;
+        worst = worst.min(problem.obstacle_margin(x[0], x[1]));
+    }
+    worst
+}
+
 /// Most panels per part in the fidelity check: 4096, a turn of 80 rad per part.
 const MAX_FIDELITY_PANELS: usize = 4096;
 
@@ -92,8 +129,8 @@ fn fidelity_panels(problem: &Problem) -> usize {
 
 /// The fidelity of controls `u`, `ts` from `x0` against the discrete final state `planned`, and
 /// the smallest obstacle margin (distance from the robot's centre to each obstacle's centre less
-/// radius and clearance) of that accurately integrated motion, sampled ten times a period (`None`
-/// without obstacles).
+/// radius and clearance) of that accurately integrated motion, sampled ten times a period and
+/// every [`MARGIN_STEP`] near an obstacle (`None` without obstacles).
 pub fn fidelity(
     problem: &Problem,
     x0: &State,
@@ -130,7 +167,7 @@ pub fn fidelity(
             x = robot.evolve(&start, *uk, t1);
             (x[0], x[1]) = (end[0], end[1]);
             if let Some(m) = margin.as_mut() {
-                *m = m.min(problem.obstacle_margin(x[0], x[1]));
+                *m = m.min(part_margin(problem, &from, *uk, t1 - t0, &x));
             }
         }
     }

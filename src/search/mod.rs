@@ -17,6 +17,9 @@
 //! local optimum through a neighbouring problem this way is what continuation does across a
 //! sweep's grid, within one solve.
 //!
+//! With obstacles, a winner whose motion cuts into an inflated obstacle between the samples the
+//! NLP constrains is re-solved with the clearance raised by the shortfall ([`clearance`]).
+//!
 //! The winner is chosen by a total order that does not depend on which start finishes first:
 //! optimal before feasible before anything else, then the lower objective z(N) (or, for plans that
 //! are neither, the lower constraint violation), then the lower start index. Every start is itself
@@ -24,12 +27,14 @@
 //! or the load — unless the time limit or a cancellation cuts a start short.
 
 mod budget;
+mod clearance;
 mod family;
 mod polish;
 #[cfg(test)]
 mod tests;
 
 pub use budget::{post_solve_reserve, prewarm};
+pub use clearance::{CLEARANCE_ROUNDS, MARGIN_TOLERANCE};
 pub use family::{DEFAULT_STARTS, FAMILY, HOMOTOPY_SIDE_TOLERANCE, MAX_STARTS, Start, Strategy};
 pub use polish::{POLISH_FACTORS, POLISH_ROUNDS, PURE_TIME_POLISH_FACTORS};
 
@@ -230,10 +235,12 @@ fn solve_fixed(
         plan,
         &mut report,
     );
-    plan.solver.solve_time = started.elapsed();
     plan.solver.starts = report;
     // Fidelity for the winner only (each start's plan skips it).
-    Ok(plan::with_fidelity(problem, plan))
+    let plan = plan::with_fidelity(problem, plan);
+    let mut plan = clearance::keep_clear(problem, settings, &pace, started, plan);
+    plan.solver.solve_time = started.elapsed();
+    Ok(plan)
 }
 
 /// The starts of `strategy` (the warm start first), each with its origin: in parallel, or one

@@ -56,8 +56,9 @@ pub struct Starts {
     pub total_iterations: u64,
 }
 
-/// How far the continuous dynamics (eq. 3, integrated by RK4 with 64 substeps per step under the
-/// same piecewise-constant inputs) end from the plan's final pose predicted by the discrete model.
+/// How far the continuous dynamics (eq. 3) under the same piecewise-constant inputs end from the
+/// plan's final pose predicted by the discrete model: the heading and speeds in closed form, the
+/// position by 3-point Gauss–Legendre panels that each turn the robot by at most 0.002 rad.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct Fidelity {
     /// Distance between the final positions (m).
@@ -107,8 +108,9 @@ pub struct SolveResponse {
     /// The discrete model's accuracy over this plan.
     pub fidelity: Fidelity,
     /// With obstacles: the smallest distance, less radius and clearance, between the robot's
-    /// centre and any obstacle's along the accurately integrated motion sampled ten times per
-    /// period (m). Negative when the motion enters an inflated obstacle.
+    /// centre and any obstacle's along the accurately integrated motion, sampled ten times per
+    /// period and every 0.5 mm near an obstacle (m). Negative when the motion enters an inflated
+    /// obstacle.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub obstacle_margin: Option<f64>,
     /// Solver report.
