@@ -96,7 +96,7 @@ fn part_margin(problem: &Problem, from: &State, u: [f64; 2], t: f64, to: &State)
     let length = t * speed(from).max(speed(to));
     let near = problem.obstacle_margin(from[0], from[1]).min(at_end) <= length;
     let samples = (length / MARGIN_STEP).ceil();
-    if !near || !(samples > 1.0) {
+    if !near || samples.is_nan() || samples <= 1.0 {
         return at_end;
     }
     let n = if samples < MAX_MARGIN_SAMPLES as f64 {
