@@ -499,14 +499,22 @@ fn guess_along(problem: &Problem, path: &Path, pace: f64) -> Guess {
     }
 }
 
+/// Largest constraint violation of a warm start's re-simulated controls for which it starts
+/// with the warm barrier ([`crate::solver::ipm::WARM_MU_INIT`]): a guess that meets the
+/// constraints this closely is near a solution; any other (a robot left at rest, say) starts
+/// with a cold start's barrier from its point, as the tiny warm barrier would stall there.
+pub const WARM_VIOLATION: f64 = 1e-4;
+
 /// A warm start from a previous plan's controls `u` and periods `ts` (N of each). The states are
 /// `states` (x, y, φ, v_R, v_L per sample, N+1 of them) when given, else the re-simulation of the
-/// controls from the problem's start with f_D. The caller has checked the lengths.
+/// controls from the problem's start. The caller has checked the lengths.
 pub fn warm(problem: &Problem, u: &[[f64; 2]], ts: &[f64], states: Option<&[[f64; 5]]>) -> Guess {
     let n = problem.spec().steps;
+    let ev = crate::simulate::evaluate(problem, u, ts);
+    let near = ev.constraint_violation <= WARM_VIOLATION;
     let x: Vec<VecX> = match states {
         Some(st) => st.iter().map(|s| VecX::from_column_slice(s)).collect(),
-        None => crate::simulate::evaluate(problem, u, ts)
+        None => ev
             .trajectory
             .iter()
             .map(|s| VecX::new(s.state[0], s.state[1], s.state[2], s.state[5], s.state[6]))
@@ -525,6 +533,6 @@ pub fn warm(problem: &Problem, u: &[[f64; 2]], ts: &[f64], states: Option<&[[f64
     Guess {
         x,
         u,
-        mu_init: Some(crate::solver::ipm::WARM_MU_INIT),
+        mu_init: near.then_some(crate::solver::ipm::WARM_MU_INIT),
     }
 }

@@ -98,6 +98,7 @@ pub fn solve_one(
     settings: Settings,
     guess: Option<&Guess>,
 ) -> Result<Plan, SettingsError> {
+    let (tolerance, max_iterations) = (settings.tolerance, settings.max_iterations);
     let mut solver = Solver::new(problem, settings)?;
     let default;
     let (guess, origin) = match guess {
@@ -114,6 +115,20 @@ pub fn solve_one(
         sol.status = Status::NumericalError;
     }
     let mut plan = plan::finish(problem, sol);
+    // A claim of `optimal` or `feasible` must hold for the re-simulated plan, not only for the
+    // solver's iterate (whose dynamics may still have defects within its tolerance).
+    if matches!(plan.status, Status::Optimal | Status::Feasible)
+        && (plan.solver.constraint_violation.is_nan()
+            || plan.solver.constraint_violation > tolerance.max(1e-8))
+    {
+        plan.status = if plan.status == Status::Optimal {
+            Status::NumericalError
+        } else if plan.solver.iterations >= max_iterations {
+            Status::IterationLimit
+        } else {
+            Status::TimeLimit
+        };
+    }
     plan.solver.starts = StartsReport {
         ran: 1,
         converged: usize::from(plan::converged(problem, plan.status)),

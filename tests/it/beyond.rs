@@ -265,3 +265,51 @@ fn detour_guesses_pass_the_obstacle_on_either_side() {
     clear["obstacles"] = serde_json::json!([{"x": 5, "y": 8, "radius": 1}]);
     assert!(!detours_apply(&job(clear).problem));
 }
+
+#[test]
+fn fixed_sampling_periods_solve_like_free_ones() {
+    for (period, steps) in [(0.5, 40), (0.8, 40), (0.02, 1200)] {
+        let mut req = example1();
+        req["steps"] = steps.into();
+        req["sampling_period"] = serde_json::json!({"min": period, "max": period});
+        let (j, p) = solve(req);
+        assert_eq!(p.status, Status::Optimal, "T_s = {period} s, N = {steps}");
+        assert!(p.solver.constraint_violation <= 1e-8);
+        let tol = 1e-9 * period;
+        assert!(
+            p.ts.iter().all(|t| (t - period).abs() <= tol),
+            "T_s = {period} s: periods {:?}",
+            &p.ts[..3]
+        );
+        assert_eq!(j.problem.spec().steps, steps);
+    }
+}
+
+#[test]
+fn a_warm_start_at_rest_converges_as_a_cold_start_does() {
+    let mut req = example1();
+    let n = req["steps"].as_u64().unwrap_or(40) as usize;
+    req["solver"] = serde_json::json!({
+        "starts": 1,
+        "initial_guess": {"u": vec![[0.0, 0.0]; n], "ts": vec![0.5; n]},
+    });
+    let (_, p) = solve(req);
+    assert_eq!(p.status, Status::Optimal);
+    assert_eq!(p.solver.starts.provenance.to_string(), "warm");
+}
+
+#[test]
+fn feasible_is_claimed_only_for_a_plan_whose_re_simulation_meets_the_constraints() {
+    // Stopped after 20 iterations at a loose tolerance: the solver's iterate is within its
+    // tolerance, the re-simulated plan is 3.8 mm off in y (the position tolerance is 1 mm).
+    let req = serde_json::json!({
+        "start": {"x": 7, "y": 1, "heading": std::f64::consts::FRAC_PI_2},
+        "goal": {"x": -7, "y": 5, "heading": 1},
+        "steps": 40,
+        "solver": {"max_iterations": 20, "starts": 1, "tolerance": 0.001},
+        "discretization": {"method": "rk4", "substeps": 4},
+    });
+    let (_, p) = solve(req);
+    assert!(p.solver.constraint_violation > 1e-3);
+    assert_eq!(p.status, Status::IterationLimit);
+}

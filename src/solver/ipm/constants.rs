@@ -76,3 +76,8 @@ pub(super) const SHORT_STEP_DELTA_MIN: f64 = 1e-4;
 /// A converged iterate with primal residual below this fraction of the tolerance is accepted
 /// without re-simulating its controls; above it, the re-simulated plan must meet the tolerance.
 pub(super) const RESIMULATION_FREE: f64 = 0.01;
+
+/// The narrowest band, relative to its bounds' size (at least 1), that a variable bounded on both
+/// sides is given: a fixed sampling period (min = max) would otherwise start with no gap to
+/// either bound and end the solve at its first iteration.
+pub const MIN_BOUND_BAND: f64 = 1e-10;

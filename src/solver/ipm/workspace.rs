@@ -3,6 +3,7 @@
 use super::super::ocp::{NU, NX, Ocp, StageEval, TerminalEval, VecU, VecX};
 use super::super::refill;
 use super::super::riccati::{KktStage, Riccati, Weights};
+use super::constants::MIN_BOUND_BAND;
 use nalgebra::SMatrix;
 
 pub(super) type MatX = SMatrix<f64, NX, NX>;
@@ -300,6 +301,15 @@ impl Workspace {
             let (lo, hi) = problem.state_bounds(k + 1);
             self.wl[xi(k + 1)..xi(k + 1) + NX].copy_from_slice(lo.as_slice());
             self.wu[xi(k + 1)..xi(k + 1) + NX].copy_from_slice(hi.as_slice());
+        }
+        // A fixed or nearly fixed variable leaves no room for the barrier: its band is widened
+        // about its middle to the least the method handles.
+        for (lo, hi) in self.wl.iter_mut().zip(self.wu.iter_mut()) {
+            let least = MIN_BOUND_BAND * lo.abs().max(hi.abs()).max(1.0);
+            if lo.is_finite() && hi.is_finite() && *hi - *lo < least {
+                let mid = 0.5 * (*lo + *hi);
+                (*lo, *hi) = (mid - 0.5 * least, mid + 0.5 * least);
+            }
         }
         self.bounded.clear();
         let (wl, wu) = (&self.wl, &self.wu);
