@@ -80,3 +80,40 @@ pub fn objects_opt<'de, D: Deserializer<'de>, T: Deserialize<'de>>(
 ) -> Result<Option<Vec<T>>, D::Error> {
     Option::<Vec<Obj<T>>>::deserialize(d).map(|o| o.map(|v| v.into_iter().map(|o| o.0).collect()))
 }
+
+/// Two numbers, such as a row of wheel accelerations: a row of any other length is a data error
+/// that names its place (a fixed-size array's own check reports a third number as a syntax error).
+struct Pair([f64; 2]);
+
+impl<'de> Deserialize<'de> for Pair {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Visit;
+        impl<'de> serde::de::Visitor<'de> for Visit {
+            type Value = Pair;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("an array of 2 numbers")
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<Pair, A::Error> {
+                let mut row = [0.0; 2];
+                let mut n = 0;
+                while let Some(v) = seq.next_element::<f64>()? {
+                    if n < 2 {
+                        row[n] = v;
+                    }
+                    n += 1;
+                }
+                if n == 2 {
+                    Ok(Pair(row))
+                } else {
+                    Err(serde::de::Error::invalid_length(n, &self))
+                }
+            }
+        }
+        d.deserialize_seq(Visit)
+    }
+}
+
+/// `deserialize_with` for rows of two numbers.
+pub fn pairs<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<[f64; 2]>, D::Error> {
+    Vec::<Pair>::deserialize(d).map(|v| v.into_iter().map(|p| p.0).collect())
+}

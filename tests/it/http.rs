@@ -189,6 +189,22 @@ async fn every_error_class_is_problem_json() {
     .await;
     assert_eq!(fields(&body), vec!["robot.wheel_radus".to_string()]);
 
+    // A row of three numbers is well-formed JSON of the wrong shape.
+    let mut req = example("example1-time.json");
+    let mut rows = vec![json!([0.0, 0.0]); 40];
+    rows[3] = json!([0.0, 0.0, 1.0]);
+    req["solver"] = json!({"initial_guess": {"u": rows, "ts": vec![0.5; 40]}});
+    let body = problem(
+        c.post(&url).json(&req).send().await.unwrap(),
+        StatusCode::UNPROCESSABLE_ENTITY,
+    )
+    .await;
+    assert_eq!(
+        fields(&body),
+        vec!["solver.initial_guess.u[3]".to_string()],
+        "{body}"
+    );
+
     let mut req = example("example1-time.json");
     req["goal"]["heading"] = json!("north");
     let body = problem(

@@ -352,6 +352,7 @@ impl Default for SolverOptions {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct InitialGuess {
     /// Wheel accelerations (u_R, u_L) per step, rad/s² (N rows).
+    #[serde(deserialize_with = "crate::api::object::pairs")]
     pub u: Vec<[f64; 2]>,
     /// Sampling periods T_s per step, s (N entries).
     pub ts: Vec<f64>,
