@@ -12,7 +12,9 @@ pub enum Status {
     Optimal,
     /// Constraints hold; optimality not proven (limit hit, or nothing to optimise).
     Feasible,
-    /// Locally infeasible.
+    /// No plan can exist: the start, or every goal position the tolerance allows, lies inside an
+    /// obstacle inflated by the clearance. Given only with that evidence; a solve that fails to
+    /// meet the constraints otherwise answers `numerical_error`, `iteration_limit` or `time_limit`.
     Infeasible,
     /// Iteration limit reached before a feasible point.
     IterationLimit,

@@ -117,10 +117,16 @@ pub fn solve_one(
     let mut plan = plan::finish(problem, sol);
     // A claim of `optimal` or `feasible` must hold for the re-simulated plan, not only for the
     // solver's iterate (whose dynamics may still have defects within its tolerance).
-    if matches!(plan.status, Status::Optimal | Status::Feasible)
-        && (plan.solver.constraint_violation.is_nan()
-            || plan.solver.constraint_violation > tolerance.max(1e-8))
-    {
+    let meets = plan.solver.constraint_violation <= tolerance.max(1e-8);
+    if plan.status == Status::Infeasible {
+        // The solver's local infeasibility proves nothing about the problem.
+        plan.status = Status::NumericalError;
+    }
+    if meets && plan.status != Status::Optimal {
+        // Whatever stopped the solve, a plan that meets every constraint is feasible.
+        plan.status = Status::Feasible;
+    }
+    if matches!(plan.status, Status::Optimal | Status::Feasible) && !meets {
         plan.status = if plan.status == Status::Optimal {
             Status::NumericalError
         } else if plan.solver.iterations >= max_iterations {

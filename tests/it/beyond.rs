@@ -313,3 +313,20 @@ fn feasible_is_claimed_only_for_a_plan_whose_re_simulation_meets_the_constraints
     assert!(p.solver.constraint_violation > 1e-3);
     assert_eq!(p.status, Status::IterationLimit);
 }
+
+#[test]
+fn a_plan_that_meets_every_constraint_is_never_called_infeasible() {
+    let req = serde_json::json!({
+        "start": {"x": 0, "y": 0, "heading": 0},
+        "goal": {"x": 1e6, "y": 0, "heading": 0},
+        "sampling_period": {"min": 0.01, "max": 1e4},
+        "torque": {"min": -1e6, "max": 1e6},
+    });
+    let (_, p) = solve(req);
+    assert!(p.solver.constraint_violation <= 1e-8);
+    assert!(
+        matches!(p.status, Status::Optimal | Status::Feasible),
+        "{:?}",
+        p.status
+    );
+}
