@@ -330,3 +330,15 @@ fn a_plan_that_meets_every_constraint_is_never_called_infeasible() {
         p.status
     );
 }
+
+#[test]
+fn no_start_is_named_the_winner_when_none_converged() {
+    let mut req = example1();
+    req["solver"] = serde_json::json!({"max_iterations": 2, "starts": 2});
+    let resp = crate::golden::wheelopt(&["solve", "-"], &req.to_string());
+    let starts = &resp["solver"]["starts"];
+    assert_eq!(starts["converged"], 0, "{resp}");
+    assert!(starts.get("winner_name").is_none(), "{starts}");
+    let resp = crate::golden::wheelopt(&["solve", "-"], &example1().to_string());
+    assert!(resp["solver"]["starts"]["winner_name"].is_string());
+}

@@ -51,7 +51,9 @@ pub struct Starts {
     /// Index of the winning start (0 = the first; the warm start comes first when given).
     pub winner: u64,
     /// Name of the winning start: "warm" for `initial_guess`, else the family member's name.
-    pub winner_name: String,
+    /// Left out when no start converged (`converged` is 0): no start's plan is then claimed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub winner_name: Option<String>,
     /// Interior-point iterations over all starts.
     pub total_iterations: u64,
 }
@@ -181,7 +183,8 @@ impl From<&Plan> for SolveResponse {
                     ran: p.solver.starts.ran as u64,
                     converged: p.solver.starts.converged as u64,
                     winner: p.solver.starts.winner as u64,
-                    winner_name: p.solver.starts.provenance.to_string(),
+                    winner_name: (p.solver.starts.converged > 0)
+                        .then(|| p.solver.starts.provenance.to_string()),
                     total_iterations: p.solver.starts.total_iterations as u64,
                 },
             },
