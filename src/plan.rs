@@ -91,6 +91,23 @@ pub struct SolverReport {
     pub starts: StartsReport,
 }
 
+/// Why a plan is not optimal: what stopped its solve, or what rules the problem out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Reason {
+    /// The solve reached its iteration limit first.
+    IterationLimit,
+    /// The solve reached its time limit first, or was cancelled.
+    TimeLimit,
+    /// The solver could not make progress (no acceptable step, or non-finite values).
+    NumericalError,
+    /// Both weights are 0: every plan that meets the constraints is as good as another.
+    NothingToOptimise,
+    /// The start lies inside an obstacle inflated by the clearance.
+    StartBlocked,
+    /// Every goal position the tolerance allows lies inside an inflated obstacle.
+    GoalBlocked,
+}
+
 /// A motion plan with its evaluation.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Plan {
@@ -121,6 +138,8 @@ pub struct Plan {
     pub obstacle_margin: Option<f64>,
     /// Solver report.
     pub solver: SolverReport,
+    /// Why the plan is not optimal (`None` when it is).
+    pub reason: Option<Reason>,
 }
 
 /// `plan` with its [`Fidelity`] computed (an RK4 integration of the whole plan).
@@ -155,7 +174,9 @@ pub fn of_default_guess(problem: &Problem, status: Status) -> Plan {
     let g = default_guess(problem);
     let u: Vec<[f64; 2]> = g.u.iter().map(|c| [c[0], c[1]]).collect();
     let ts: Vec<f64> = g.u.iter().map(|c| c[2]).collect();
-    from_controls(problem, &u, &ts, status)
+    let mut p = from_controls(problem, &u, &ts, status);
+    p.reason = (status == Status::TimeLimit).then_some(Reason::TimeLimit);
+    p
 }
 
 /// `plan` (of a problem differing from `problem` at most in its weights) as a plan of `problem`:
@@ -170,6 +191,7 @@ pub fn reweighted(problem: &Problem, plan: &Plan) -> Plan {
     );
     p.fidelity = plan.fidelity;
     p.obstacle_margin = plan.obstacle_margin;
+    p.reason = plan.reason;
     p
 }
 
@@ -198,6 +220,7 @@ fn assemble(
         obstacle_margin: None,
         goal_heading: problem.spec().goal.heading,
         solver,
+        reason: None,
     }
 }
 

@@ -50,3 +50,68 @@ impl From<solver::Status> for Status {
         }
     }
 }
+
+/// Why a plan is not optimal, for a program to act on; `message` says the same to a person.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Reason {
+    /// The solve reached `solver.max_iterations` first.
+    IterationLimit,
+    /// The solve reached `solver.time_limit_ms` first, or was cancelled.
+    TimeLimit,
+    /// The solver could not make progress from any start.
+    NumericalError,
+    /// Both weights are 0: nothing is optimised.
+    NothingToOptimise,
+    /// The start lies inside an obstacle inflated by the clearance.
+    StartBlocked,
+    /// Every goal position the tolerance allows lies inside an inflated obstacle.
+    GoalBlocked,
+}
+
+impl Reason {
+    /// One sentence on what happened and what to change.
+    pub fn message(self) -> &'static str {
+        match self {
+            Reason::IterationLimit => {
+                "The solve stopped at solver.max_iterations before converging: raise it, or pass \
+                 this plan as solver.initial_guess to go on from it."
+            }
+            Reason::TimeLimit => {
+                "The solve stopped at solver.time_limit_ms (or was cancelled) before converging: \
+                 raise the limit, or pass this plan as solver.initial_guess to go on from it."
+            }
+            Reason::NumericalError => {
+                "The solver made no progress from any start: check that the goal can be reached \
+                 in steps × sampling_period.max under the torque bounds, or try more \
+                 solver.starts or a solver.initial_guess."
+            }
+            Reason::NothingToOptimise => {
+                "Both weights are 0, so any plan that meets the constraints is as good as \
+                 another: set weights.energy or weights.time to optimise."
+            }
+            Reason::StartBlocked => {
+                "The start lies inside an obstacle inflated by the clearance: move the start, \
+                 or lower the clearance or that obstacle's radius."
+            }
+            Reason::GoalBlocked => {
+                "Every goal position the tolerance allows lies inside an obstacle inflated by \
+                 the clearance: move the goal, or lower the clearance or that obstacle's radius."
+            }
+        }
+    }
+}
+
+impl From<crate::plan::Reason> for Reason {
+    fn from(r: crate::plan::Reason) -> Self {
+        use crate::plan::Reason as R;
+        match r {
+            R::IterationLimit => Self::IterationLimit,
+            R::TimeLimit => Self::TimeLimit,
+            R::NumericalError => Self::NumericalError,
+            R::NothingToOptimise => Self::NothingToOptimise,
+            R::StartBlocked => Self::StartBlocked,
+            R::GoalBlocked => Self::GoalBlocked,
+        }
+    }
+}

@@ -39,7 +39,7 @@ pub use family::{DEFAULT_STARTS, FAMILY, HOMOTOPY_SIDE_TOLERANCE, MAX_STARTS, St
 pub use polish::{POLISH_FACTORS, POLISH_ROUNDS, PURE_TIME_POLISH_FACTORS};
 
 use crate::guess::{DETOURS, Recipe, default_guess, detours_apply};
-use crate::plan::{self, Origin, Plan, StartsReport};
+use crate::plan::{self, Origin, Plan, Reason, StartsReport};
 use crate::problem::Problem;
 use crate::solver::ipm::SettingsError;
 use crate::solver::{Guess, Settings, Solver, Status};
@@ -76,6 +76,7 @@ pub fn compare(a: &Plan, b: &Plan) -> Ordering {
 fn first_as(problem: &Problem, other: &Plan) -> Plan {
     let mut p = plan::reweighted(problem, other);
     p.status = Status::TimeLimit;
+    p.reason = Some(Reason::TimeLimit);
     p
 }
 
@@ -109,6 +110,7 @@ pub fn solve_one(
         }
     };
     let mut sol = solver.solve(guess);
+    let raw = sol.status;
     if sol.u.iter().any(|c| !c.iter().all(|v| v.is_finite())) {
         // A broken-down solve reports the (finite) starting controls rather than garbage.
         sol.u.clone_from(&guess.u);
@@ -126,6 +128,17 @@ pub fn solve_one(
         // Whatever stopped the solve, a plan that meets every constraint is feasible.
         plan.status = Status::Feasible;
     }
+    plan.reason = match plan.status {
+        Status::Optimal => None,
+        Status::Feasible if !problem.has_objective() => Some(Reason::NothingToOptimise),
+        _ => Some(match raw {
+            Status::IterationLimit => Reason::IterationLimit,
+            Status::TimeLimit => Reason::TimeLimit,
+            Status::Feasible if plan.solver.iterations >= max_iterations => Reason::IterationLimit,
+            Status::Feasible => Reason::TimeLimit,
+            Status::Optimal | Status::Infeasible | Status::NumericalError => Reason::NumericalError,
+        }),
+    };
     if matches!(plan.status, Status::Optimal | Status::Feasible) && !meets {
         plan.status = if plan.status == Status::Optimal {
             Status::NumericalError
@@ -174,6 +187,12 @@ pub fn solve(
     if problem.is_blocked() {
         // The start or the goal lies inside an inflated obstacle: no plan can exist.
         let mut p = plan::of_default_guess(problem, Status::Infeasible);
+        let start = &problem.spec().start;
+        p.reason = Some(if problem.obstacle_margin(start.x, start.y) < 0.0 {
+            Reason::StartBlocked
+        } else {
+            Reason::GoalBlocked
+        });
         p.solver.solve_time = started.elapsed();
         return Ok(p);
     }

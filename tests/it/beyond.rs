@@ -342,3 +342,35 @@ fn no_start_is_named_the_winner_when_none_converged() {
     let resp = crate::golden::wheelopt(&["solve", "-"], &example1().to_string());
     assert!(resp["solver"]["starts"]["winner_name"].is_string());
 }
+
+#[test]
+fn every_answer_but_an_optimal_one_says_why_and_what_to_change() {
+    let mut cut = example1();
+    cut["solver"] = serde_json::json!({"max_iterations": 2, "starts": 1});
+    let mut idle = example1();
+    idle["weights"] = serde_json::json!({"energy": 0, "time": 0});
+    let mut blocked = example1();
+    blocked["obstacles"] = serde_json::json!([{"x": 7, "y": 1, "radius": 0.5}]);
+    for (req, status, reason, hint) in [
+        (
+            cut,
+            "iteration_limit",
+            "iteration_limit",
+            "solver.max_iterations",
+        ),
+        (idle, "feasible", "nothing_to_optimise", "weights"),
+        (blocked, "infeasible", "start_blocked", "clearance"),
+    ] {
+        let resp = crate::golden::wheelopt(&["solve", "-"], &req.to_string());
+        assert_eq!(resp["status"], status, "{}", resp["message"]);
+        assert_eq!(resp["reason"], reason);
+        assert!(
+            resp["message"].as_str().unwrap().contains(hint),
+            "{}",
+            resp["message"]
+        );
+    }
+    let resp = crate::golden::wheelopt(&["solve", "-"], &example1().to_string());
+    assert_eq!(resp["status"], "optimal");
+    assert!(resp.get("reason").is_none() && resp.get("message").is_none());
+}

@@ -44,8 +44,19 @@ fn solves_within_limit(req: &SolveRequest) -> Result<(), TestCaseError> {
         plan.solver.solve_time,
         limit
     );
-    let json = serde_json::to_string(&wheelopt::api::solve::SolveResponse::from(&plan));
-    prop_assert!(json.is_ok());
+    let resp = wheelopt::api::solve::SolveResponse::from(&plan);
+    prop_assert!(serde_json::to_string(&resp).is_ok());
+    // Every answer but an optimal one says why, and a feasible or optimal one is true of the
+    // re-simulated plan.
+    let optimal = plan.status == wheelopt::solver::Status::Optimal;
+    prop_assert_eq!(resp.reason.is_none(), optimal);
+    prop_assert_eq!(resp.message.is_none(), optimal);
+    if matches!(
+        plan.status,
+        wheelopt::solver::Status::Optimal | wheelopt::solver::Status::Feasible
+    ) {
+        prop_assert!(plan.solver.constraint_violation <= job.settings.tolerance.max(1e-8));
+    }
     Ok(())
 }
 

@@ -1,6 +1,6 @@
 //! The answer of POST /solve: the plan (u, T_s, torques, trajectory), its figures and the report
 //! of the solve behind it.
-use super::super::status::Status;
+use super::super::status::{Reason, Status};
 use crate::plan::Plan;
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
@@ -89,6 +89,12 @@ pub struct SolverReport {
 pub struct SolveResponse {
     /// How the solve ended.
     pub status: Status,
+    /// Why the plan is not optimal; left out when it is.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reason: Option<Reason>,
+    /// The reason in one sentence, with what to change; left out when the plan is optimal.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub message: Option<String>,
     /// Final time t_f = Σ T_s (eq. 28), s.
     pub t_f: f64,
     /// E_optimal (eq. 27), J.
@@ -132,8 +138,11 @@ fn finite(v: f64) -> f64 {
 
 impl From<&Plan> for SolveResponse {
     fn from(p: &Plan) -> Self {
+        let reason = p.reason.map(Reason::from);
         Self {
             status: p.status.into(),
+            reason,
+            message: reason.map(|r| r.message().to_string()),
             t_f: finite(p.t_f),
             e_optimal: finite(p.e_optimal),
             objective: finite(p.objective),
