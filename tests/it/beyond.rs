@@ -374,3 +374,22 @@ fn every_answer_but_an_optimal_one_says_why_and_what_to_change() {
     assert_eq!(resp["status"], "optimal");
     assert!(resp.get("reason").is_none() && resp.get("message").is_none());
 }
+
+#[test]
+fn sweep_points_say_why_they_are_not_optimal() {
+    let req = crate::common::example("example3-sweep.json");
+    let resp = crate::golden::wheelopt(&["sweep", "-"], &req.to_string());
+    let points = resp["points"].as_array().expect("points");
+    for p in points {
+        if p["status"] == "optimal" {
+            assert!(p.get("reason").is_none(), "{p}");
+        } else {
+            assert!(p["reason"].is_string(), "{p}");
+        }
+    }
+    assert!(
+        points
+            .iter()
+            .any(|p| p["reason"] == "nothing_to_optimise" && p["energy_weight"] == 0.0)
+    );
+}

@@ -147,6 +147,7 @@ pub fn point_of(task: &SweepTask, plan: &Plan, include_solution: bool) -> SweepP
         energy_weight: task.energy_weight,
         time_weight: task.time_weight,
         status: solution.status,
+        reason: solution.reason,
         t_f: solution.t_f,
         e_optimal: solution.e_optimal,
         objective: solution.objective,

@@ -1,6 +1,7 @@
 //! The body and answer of POST /sweep: a weight grid over one or more scenarios, its points and
 //! summary.
 use super::super::solve::{Goal, SolveRequest, SolveResponse, Start, Status};
+use super::super::status::Reason;
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
@@ -50,6 +51,10 @@ pub struct SweepPoint {
     pub time_weight: f64,
     /// How the solve ended.
     pub status: Status,
+    /// Why the point's plan is not optimal (the solution's `message` says what to change); left
+    /// out when it is.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reason: Option<Reason>,
     /// t_f (s).
     pub t_f: f64,
     /// E_optimal (J).
