@@ -509,18 +509,35 @@ pub const WARM_VIOLATION: f64 = 1e-4;
 /// `states` (x, y, φ, v_R, v_L per sample, N+1 of them) when given, else the re-simulation of the
 /// controls from the problem's start. The caller has checked the lengths.
 pub fn warm(problem: &Problem, u: &[[f64; 2]], ts: &[f64], states: Option<&[[f64; 5]]>) -> Guess {
-    let n = problem.spec().steps;
     let ev = crate::simulate::evaluate(problem, u, ts);
-    let near = ev.constraint_violation <= WARM_VIOLATION;
-    let x: Vec<VecX> = match states {
-        Some(st) => st.iter().map(|s| VecX::from_column_slice(s)).collect(),
-        None => ev
-            .trajectory
-            .iter()
-            .map(|s| VecX::new(s.state[0], s.state[1], s.state[2], s.state[5], s.state[6]))
-            .collect(),
+    let mu =
+        (ev.constraint_violation <= WARM_VIOLATION).then_some(crate::solver::ipm::WARM_MU_INIT);
+    let simulated: Vec<[f64; 5]>;
+    let states = match states {
+        Some(st) => st,
+        None => {
+            simulated = ev
+                .trajectory
+                .iter()
+                .map(|s| [s.state[0], s.state[1], s.state[2], s.state[5], s.state[6]])
+                .collect();
+            &simulated
+        }
     };
-    let mut x = x;
+    warm_at(problem, u, ts, states, mu)
+}
+
+/// A guess of controls `u`, periods `ts` and their `states` with initial barrier `mu_init`, for a
+/// caller that knows how near a solution they are (a plan of the same or a neighbouring problem).
+pub fn warm_at(
+    problem: &Problem,
+    u: &[[f64; 2]],
+    ts: &[f64],
+    states: &[[f64; 5]],
+    mu_init: Option<f64>,
+) -> Guess {
+    let n = problem.spec().steps;
+    let mut x: Vec<VecX> = states.iter().map(|s| VecX::from_column_slice(s)).collect();
     if let Some(first) = x.first_mut() {
         *first = problem.initial_state();
     }
@@ -530,9 +547,5 @@ pub fn warm(problem: &Problem, u: &[[f64; 2]], ts: &[f64], states: Option<&[[f64
             VecU::new(c[0], c[1], ts.get(k).copied().unwrap_or(1.0))
         })
         .collect();
-    Guess {
-        x,
-        u,
-        mu_init: near.then_some(crate::solver::ipm::WARM_MU_INIT),
-    }
+    Guess { x, u, mu_init }
 }

@@ -87,9 +87,7 @@ pub fn warm_from(problem: &Problem, plan: &Plan, mu: f64) -> Guess {
         .iter()
         .map(|s| [s.state[0], s.state[1], s.state[2], s.state[5], s.state[6]])
         .collect();
-    let mut g = crate::guess::warm(problem, &plan.u, &plan.ts, Some(&states));
-    g.mu_init = Some(mu);
-    g
+    crate::guess::warm_at(problem, &plan.u, &plan.ts, &states, Some(mu))
 }
 
 /// Solves `problem` from one guess, `guess` or the default guess when `None` (see [`solve`]
