@@ -116,8 +116,9 @@ fn part_margin(problem: &Problem, from: &State, u: [f64; 2], t: f64, to: &State)
     worst
 }
 
-/// Most panels per part in the fidelity check: 4096, a turn of 80 rad per part.
-const MAX_FIDELITY_PANELS: usize = 4096;
+/// Most panels per part in the fidelity check: 16, a turn of 0.032 rad per part at full accuracy,
+/// so that an absurd plan cannot make the check cost seconds.
+const MAX_FIDELITY_PANELS: usize = 16;
 
 /// Panels per part of a period of the accurate integration behind [`Fidelity`].
 fn fidelity_panels(problem: &Problem) -> usize {
