@@ -105,6 +105,10 @@ fn legend<'a, 'b: 'a>(
         .map_err(err)
 }
 
+/// Time kept per step for drawing a plan's figure when a solve and its figure share one time
+/// limit: the figure of N = 2000 takes about 4 ms in a release build, and 15 ms unoptimised.
+pub const FIGURE_TIME_PER_STEP: std::time::Duration = std::time::Duration::from_micros(8);
+
 /// The figure of a plan of `problem`: top view, torques, sampling periods.
 pub fn plan_figure(problem: &Problem, plan: &Plan) -> Result<Figure, PlotError> {
     let spec = problem.spec();

@@ -243,6 +243,13 @@ pub async fn solve_plot(
         PlotJob::Solve(job) => {
             let mut settings = job.settings;
             settings.cancel = cancel;
+            // The figure is drawn within the same time limit: its share is kept from the solve.
+            let steps = u32::try_from(job.problem.spec().steps).unwrap_or(u32::MAX);
+            let figure = crate::plot::FIGURE_TIME_PER_STEP.saturating_mul(steps);
+            settings.time_limit = settings
+                .time_limit
+                .saturating_sub(figure)
+                .max(std::time::Duration::from_micros(1));
             let plan = crate::search::solve(&job.problem, &settings, &job.strategy)
                 .map_err(|e| ApiError::Internal(e.to_string()))?;
             record(&metrics, &plan);

@@ -1,32 +1,67 @@
 //! The time budget of a multi-start: the reserve kept for the work after the last iteration,
 //! the deadline every start shares, and the pace below which no solve is begun.
+use crate::model::Discretization;
 use crate::plan::Plan;
 use crate::problem::Problem;
 use crate::solver::Settings;
 use std::sync::atomic::{AtomicU64, Ordering as AtomicOrdering};
 use std::time::{Duration, Instant};
 
-/// The share of a time limit kept for the work after the last iteration (finishing the starts,
-/// the fidelity integration, a figure, the response) for a horizon of `steps`: 2% of the limit,
-/// at most 200 ms, plus 4 µs per step; at most half the limit. A 10 s limit at N = 40 leaves
-/// 9.8 s of iterations; a 20 ms one at N = 2000 leaves 11.6 ms.
-pub fn post_solve_reserve(limit: Duration, steps: usize) -> Duration {
-    let per_step =
-        Duration::from_micros(4).saturating_mul(u32::try_from(steps).unwrap_or(u32::MAX));
-    ((limit / 50).min(Duration::from_millis(200)) + per_step).min(limit / 2)
+/// The share of a time limit kept for the work after the last iteration (re-simulating the
+/// starts' plans, the fidelity integration, a figure, the response) for `problem`: 2% of the
+/// limit, at most 200 ms, plus per step [`RESERVE_PER_STEP`], [`RESERVE_PER_OBSTACLE_STEP`] per
+/// obstacle and, with RK4, [`RESERVE_PER_SUBSTEP`] per substep; at most the whole limit. A 20 ms
+/// limit at N = 2000 leaves 11.6 ms of iterations on the Taylor and exact models without
+/// obstacles, and none with RK4 of 32 substeps, whose re-simulation alone takes about 12 ms.
+pub fn post_solve_reserve(limit: Duration, problem: &Problem) -> Duration {
+    let spec = problem.spec();
+    let per_step = RESERVE_PER_STEP
+        + match spec.discretization {
+            Discretization::Rk4 { substeps } => {
+                RESERVE_PER_SUBSTEP.saturating_mul(u32::try_from(substeps).unwrap_or(u32::MAX))
+            }
+            Discretization::Exact | Discretization::Taylor2 => Duration::ZERO,
+        };
+    let obstacles = u32::try_from(spec.obstacles.len()).unwrap_or(u32::MAX);
+    let per_step = per_step + RESERVE_PER_OBSTACLE_STEP.saturating_mul(obstacles);
+    let steps = u32::try_from(spec.steps).unwrap_or(u32::MAX);
+    ((limit / 50).min(Duration::from_millis(200)) + per_step.saturating_mul(steps)).min(limit)
 }
 
+/// Reserve per step for the work after the last iteration on any model: the re-simulation, the
+/// fidelity check (ten parts a period near obstacles) and the response take about 2 µs together.
+pub const RESERVE_PER_STEP: Duration = Duration::from_micros(4);
+
+/// Further reserve per step and obstacle: the fidelity check samples the motion every half
+/// millimetre near an obstacle, and each start's clearance is re-measured.
+pub const RESERVE_PER_OBSTACLE_STEP: Duration = Duration::from_micros(2);
+
+/// Further reserve per step and RK4 substep: each substep of the re-simulation takes about
+/// 0.18 µs.
+pub const RESERVE_PER_SUBSTEP: Duration = Duration::from_nanos(350);
+
 /// Gives every thread of the current rayon pool (the one the starts run on) a workspace for a
-/// problem of `steps` steps (at most [`crate::problem::MAX_STEPS`]; 0 for none), as
-/// [`crate::solver::ipm::prewarm`] does for one thread: a server calls this once at start-up.
+/// problem of `steps` steps (at most [`crate::problem::MAX_STEPS`]; 0 for none) with as many
+/// obstacles as the limits accept there, as [`crate::solver::ipm::prewarm`] does for one thread:
+/// a server calls this once at start-up.
 pub fn prewarm(steps: usize) {
+    use crate::problem::{MAX_OBSTACLE_STEPS, MAX_OBSTACLES, Obstacle, ProblemSpec};
     let steps = steps.min(crate::problem::MAX_STEPS);
     if steps == 0 {
         return;
     }
-    let spec = crate::problem::ProblemSpec {
+    // Far from the default start and goal: only their number of constraint rows matters.
+    let obstacles = (0..(MAX_OBSTACLE_STEPS / steps).min(MAX_OBSTACLES))
+        .map(|i| Obstacle {
+            x: 1e3,
+            y: 10.0 * i as f64,
+            radius: 1.0,
+        })
+        .collect();
+    let spec = ProblemSpec {
         steps,
-        ..crate::problem::ProblemSpec::default()
+        obstacles,
+        ..ProblemSpec::default()
     };
     if let Ok(problem) = Problem::new(spec) {
         rayon::broadcast(|_| crate::solver::ipm::prewarm(&problem));

@@ -175,8 +175,7 @@ pub fn solve(
     // both legs of a homotopy or a polishing step, and the goal headings one after another.
     let started = Instant::now();
     let limit = settings.limit_from(started);
-    let budget =
-        (limit - post_solve_reserve(limit, problem.spec().steps)).max(Duration::from_micros(1));
+    let budget = (limit - post_solve_reserve(limit, problem)).max(Duration::from_micros(1));
     let settings = &Settings {
         time_limit: budget,
         deadline: Some(started + budget),
@@ -250,16 +249,15 @@ fn solve_fixed(
             best = Some((i, p));
         }
     }
+    let checked = best.is_none();
     let (winner, origin, plan) = match best {
         Some((i, p)) => (i, origins.get(i).copied().unwrap_or_default(), p.clone()),
-        // Every start was skipped by the deadline: one default start of a millisecond past it
-        // still returns a plan.
+        // Every start was skipped by the deadline: the plan of the default guess, re-simulated,
+        // is the answer (a solve begun now could not finish an iteration).
         None => {
-            let mut s = settings.clone();
-            s.time_limit = Duration::from_millis(1);
-            s.deadline = None;
-            report.ran = 1;
-            (0, FAMILY[0].origin(), solve_one(problem, s, None)?)
+            report.ran = 0;
+            let plan = plan::of_default_guess(problem, Status::TimeLimit);
+            (0, FAMILY[0].origin(), plan)
         }
     };
     report.winner = winner;
@@ -274,8 +272,12 @@ fn solve_fixed(
         &mut report,
     );
     plan.solver.starts = report;
-    // Fidelity for the winner only (each start's plan skips it).
-    let plan = plan::with_fidelity(problem, plan);
+    // Fidelity for the winner only (each start's plan skips it; the default guess's has it).
+    let plan = if checked {
+        plan
+    } else {
+        plan::with_fidelity(problem, plan)
+    };
     let mut plan = clearance::keep_clear(problem, settings, &pace, started, plan);
     plan.solver.solve_time = started.elapsed();
     Ok(plan)

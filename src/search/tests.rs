@@ -15,10 +15,10 @@ fn prewarming_leaves_a_workspace_of_that_horizon_in_every_thread_of_the_pool() {
     assert_eq!(kept(), [0, 0]);
     pool.install(|| prewarm(0));
     assert_eq!(kept(), [0, 0]);
-    // Past the largest horizon: that of the largest, about 10 MB.
+    // Past the largest horizon: that of the largest, with its two obstacles, about 22 MB.
     pool.install(|| prewarm(usize::MAX));
     for bytes in kept() {
-        assert!((8 << 20..16 << 20).contains(&bytes), "{bytes}");
+        assert!((16 << 20..24 << 20).contains(&bytes), "{bytes}");
     }
     // A smaller solve on such a thread takes the kept workspace and gives it back, its
     // buffers still that large (only the per-stage rows past its horizon are freed).

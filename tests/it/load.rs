@@ -225,3 +225,58 @@ async fn a_sweep_whose_client_disconnects_stops_using_cpu_within_100_ms() {
     println!("after disconnect: {used} ticks of CPU in 500 ms");
     assert!(used <= 3, "the sweep kept running: {used} ticks in 500 ms");
 }
+
+/// The slowest model the limits accept at the largest N: RK4 with 32 substeps and as many
+/// obstacles as N = 2000 allows, and the same with Taylor steps. Set-up, every derivative pass
+/// and the work after the iterations look at the deadline, so a 20 ms limit is held within
+/// 15 ms, with a figure as without.
+#[tokio::test]
+async fn a_20_ms_limit_holds_within_15_ms_on_rk4_with_obstacles_at_the_largest_n() {
+    let _serial = SERIAL.lock().await;
+    let server = Server::start(&[]).await;
+    let client = reqwest::Client::new();
+    let mut req = example("beyond-obstacle.json");
+    req["steps"] = json!(2000);
+    assert_eq!(
+        req["obstacles"].as_array().unwrap().len() * 2000,
+        wheelopt::problem::MAX_OBSTACLE_STEPS
+    );
+    req["solver"] = json!({ "time_limit_ms": 20 });
+    client
+        .get(format!("{}/healthz", server.base))
+        .send()
+        .await
+        .unwrap();
+    for discretization in [
+        json!({ "method": "rk4", "substeps": 32 }),
+        json!({ "method": "taylor2" }),
+    ] {
+        req["discretization"] = discretization.clone();
+        for path in ["/solve", "/solve/plot"] {
+            let mut times = Vec::new();
+            for _ in 0..5 {
+                let t0 = Instant::now();
+                let resp = client
+                    .post(format!("{}{path}", server.base))
+                    .json(&req)
+                    .send()
+                    .await
+                    .unwrap();
+                assert_eq!(resp.status(), StatusCode::OK);
+                let bytes = resp.bytes().await.unwrap();
+                times.push(t0.elapsed());
+                if path == "/solve" {
+                    let body: Value = serde_json::from_slice(&bytes).unwrap();
+                    assert_eq!(body["u"].as_array().unwrap().len(), 2000);
+                    assert!(body["obstacle_margin"].as_f64().is_some());
+                }
+            }
+            let worst = times.iter().copied().max().unwrap_or_default();
+            println!("{discretization} {path}: 20 ms limit, responses {times:?}");
+            assert!(
+                worst <= Duration::from_millis(35),
+                "{discretization} {path} took {worst:?}"
+            );
+        }
+    }
+}

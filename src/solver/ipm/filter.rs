@@ -98,6 +98,9 @@ impl Filter {
                 return Search::OutOfTime;
             }
             ws.trial(problem, alpha);
+            if ws.watch.tripped() {
+                return Search::OutOfTime;
+            }
             let (th, ph) = ws.trial_measures(mu);
             if th < least_theta.0 {
                 least_theta = (th, alpha);
@@ -118,6 +121,9 @@ impl Filter {
         // No acceptable step: forget the filter and take the step that reduced θ most.
         self.entries.clear();
         ws.trial(problem, least_theta.1);
+        if ws.watch.tripped() {
+            return Search::OutOfTime;
+        }
         Search::Failed(least_theta.1)
     }
 
@@ -137,6 +143,9 @@ impl Filter {
         ws.newton_step(mu);
         let a_soc = ws.max_primal_step(tau);
         ws.trial(problem, a_soc);
+        if ws.watch.tripped() {
+            return None;
+        }
         let (th, ph) = ws.trial_measures(mu);
         self.acceptable(at, alpha, th, ph)
             .map(|f_type| (f_type, a_soc))

@@ -9,7 +9,7 @@ use super::constants::{
     BOUND_PUSH, KAPPA_SIGMA, KAPPA_SIGMA_LOW, LSQ_INIT_MAX, MU_INIT, WARM_Z_MAX,
 };
 use super::residuals::{Best, Metrics, down, up};
-use super::workspace::{NS, Workspace, constraint_value, control, evaluate, state, ui, xi};
+use super::workspace::{NS, Watch, Workspace, constraint_value, control, evaluate, state, ui, xi};
 
 impl Workspace {
     pub(super) fn trial<P: Ocp>(&mut self, problem: &P, alpha: f64) {
@@ -25,6 +25,10 @@ impl Workspace {
         // accepted one gets its derivatives in `complete_derivatives`.
         let mut partial = false;
         for (k, e) in self.trial.evals.iter_mut().enumerate() {
+            if self.watch.stop_at(k) {
+                // The trial point is incomplete: the caller sees the watch tripped.
+                return;
+            }
             let (x, u) = (state(&self.trial.w, &self.x0, k), control(&self.trial.w, k));
             partial |= !problem.eval_stage_values(k, &x, &u, e);
         }
@@ -42,6 +46,9 @@ impl Workspace {
             return;
         }
         for (k, e) in self.cur.evals.iter_mut().enumerate() {
+            if self.watch.stop_at(k) {
+                return;
+            }
             let (x, u) = (state(&self.cur.w, &self.x0, k), control(&self.cur.w, k));
             problem.eval_stage_derivatives(k, &x, &u, e);
         }
@@ -164,13 +171,16 @@ impl Workspace {
             self.zl[i] = z_init(self.cur.w[i] - self.wl[i]);
             self.zu[i] = z_init(self.wu[i] - self.cur.w[i]);
         }
-        evaluate(
+        if !evaluate(
             problem,
             &self.cur.w,
             &self.x0,
             &mut self.cur.evals,
             &mut self.cur.term,
-        );
+            &mut self.watch,
+        ) {
+            return (MU_INIT, warm.is_some());
+        }
         self.cur.partial = false;
         for k in 0..=n {
             for j in self.goff[k]..self.goff[k + 1] {
@@ -207,6 +217,17 @@ impl Workspace {
         tol: f64,
     ) -> (Status, Metrics) {
         let limit_status = status.unwrap_or(Status::IterationLimit);
+        if self.watch.tripped() {
+            // Stopped inside an evaluation: the current point's evaluations are incomplete.
+            // Return the best point seen (or the current one) as it is, without evaluating more.
+            if let Some(m) = best.metrics {
+                self.cur.w.copy_from_slice(&self.best_w);
+                self.cur.s.copy_from_slice(&self.best_s);
+                self.lam.copy_from_slice(&self.best_lam);
+                return (Status::TimeLimit, m);
+            }
+            return (Status::TimeLimit, Metrics::unknown());
+        }
         let final_metrics = self.residuals(0.0);
         if limit_status == Status::Optimal {
             return (Status::Optimal, final_metrics);
@@ -221,6 +242,7 @@ impl Workspace {
                 &self.x0,
                 &mut self.cur.evals,
                 &mut self.cur.term,
+                &mut Watch::default(),
             );
             self.cur.partial = false;
             self.cur.barrier = None;

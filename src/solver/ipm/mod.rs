@@ -41,7 +41,7 @@ use filter::{Filter, Search};
 use inertia::{Factorization, Inertia};
 use residuals::{Best, Metrics};
 use std::time::{Duration, Instant};
-use workspace::Workspace;
+use workspace::{Watch, Workspace};
 
 /// A starting point: states x_0..x_N (x_0 is replaced by the problem's) and controls u_0..u_{N−1}.
 #[derive(Debug, Clone, PartialEq)]
@@ -155,6 +155,7 @@ impl<'a, P: Ocp> Solver<'a, P> {
             settings,
         };
         let tol = settings.tolerance;
+        ws.watch = Watch::new(start + clock.limit, settings.cancel.clone());
         let (mut mu, warm) = ws.start_from(problem, guess);
         let kappa_eps = if warm { KAPPA_EPS_WARM } else { KAPPA_EPS };
         let mut filter = Filter::new(ws.theta_current(), mu);
@@ -163,6 +164,9 @@ impl<'a, P: Ocp> Solver<'a, P> {
         let mut iterations = 0;
         let mut failed_searches = 0;
         let status = loop {
+            if ws.watch.tripped() {
+                break Some(Status::TimeLimit);
+            }
             let metrics = ws.residuals(mu);
             best.offer(&metrics, ws);
             if !metrics.all_finite() {
@@ -181,6 +185,9 @@ impl<'a, P: Ocp> Solver<'a, P> {
 
             // The Newton system, regularised until its inertia is right, and its step.
             ws.hessians(problem);
+            if ws.watch.tripped() {
+                break Some(Status::TimeLimit);
+            }
             ws.fill_rhs();
             ws.build_kkt(mu);
             if clock.past() {
@@ -207,6 +214,9 @@ impl<'a, P: Ocp> Solver<'a, P> {
             ws.accept(alpha, alpha_d, mu);
             ws.complete_derivatives(problem);
             iterations += 1;
+            if ws.watch.tripped() {
+                break Some(Status::TimeLimit);
+            }
             if failed_searches >= MAX_FAILED_SEARCHES {
                 let metrics = ws.residuals(0.0);
                 best.offer(&metrics, ws);
@@ -234,6 +244,7 @@ impl<'a, P: Ocp> Solver<'a, P> {
             );
         };
         let (status, metrics) = ws.finish(problem, status, &best, tol);
+        ws.watch = Watch::default();
         Solution {
             status,
             iterations,

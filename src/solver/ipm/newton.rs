@@ -13,6 +13,9 @@ impl Workspace {
     pub(super) fn hessians<P: Ocp>(&mut self, problem: &P) {
         let n = self.n;
         for k in 0..n {
+            if self.watch.stop_at(k) {
+                return;
+            }
             let (a, b) = (self.goff[k], self.goff[k + 1]);
             problem.stage_hessian(
                 k,
@@ -267,6 +270,9 @@ impl Workspace {
     /// magnitude.
     pub(super) fn estimate_multipliers<P: Ocp>(&mut self, problem: &P, mu: f64, largest: f64) {
         self.hessians(problem);
+        if self.watch.tripped() {
+            return;
+        }
         self.fill_rhs();
         self.build_kkt(mu);
         if self

@@ -13,10 +13,10 @@ use super::workspace::Workspace;
 /// exactly what a new one holds, so results do not depend on it.
 const POOL_SIZE: usize = 4;
 
-/// The most memory a thread's pool keeps (by [`Workspace::footprint`]): a workspace of the
-/// largest N without obstacles (about 10 MB) is kept, since faulting in a fresh one costs more
-/// than a short time limit leaves for the setup.
-pub(super) const POOL_MAX_BYTES: usize = 16 << 20;
+/// The most memory a thread's pool keeps (by [`Workspace::footprint`]): a workspace of the most
+/// constraint rows the limits accept (two obstacles at N = 2000, about 22 MB) is kept, since
+/// faulting in a fresh one takes more than a short time limit leaves for the setup (13 ms).
+pub(super) const POOL_MAX_BYTES: usize = 24 << 20;
 
 thread_local! {
     pub(super) static POOL: std::cell::RefCell<Vec<Workspace>> = const { std::cell::RefCell::new(Vec::new()) };

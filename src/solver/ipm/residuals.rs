@@ -18,6 +18,18 @@ pub(super) struct Metrics {
 }
 
 impl Metrics {
+    /// The measures of a point whose evaluation was cut short: unknown.
+    pub(super) fn unknown() -> Self {
+        Self {
+            dual: f64::INFINITY,
+            primal: f64::INFINITY,
+            compl: f64::INFINITY,
+            sd: 1.0,
+            sc: 1.0,
+            objective: f64::NAN,
+        }
+    }
+
     pub(super) fn error(&self) -> f64 {
         (self.dual / self.sd)
             .max(self.primal)
@@ -170,6 +182,9 @@ impl Workspace {
         let mut worst = 0.0_f64;
         let over = |v: f64, lo: f64, hi: f64| up(up(lo - v, v - hi), 0.0);
         for k in 0..n {
+            if self.watch.stop_at(k) {
+                return f64::INFINITY;
+            }
             if k > 0 {
                 for (i, v) in x.iter().enumerate() {
                     let j = xi(k) + i;

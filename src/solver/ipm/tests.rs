@@ -225,11 +225,19 @@ fn the_pool_keeps_the_largest_horizon_and_not_past_its_memory_budget() {
     assert_eq!(kept(), 0, "the solve took the kept workspace");
     assert_eq!(solver.ws.footprint(), bytes, "and reallocated nothing");
     drop(solver);
-    // Two obstacles at N = 2000: over the budget, so the pool gives its workspace (the
-    // largest) and takes back none.
+    // Two obstacles at N = 2000, the most constraint rows the limits accept: about 22 MB, kept;
+    // a second one is not, the two being over the budget.
     let bytes = footprint_after(&with_obstacles);
-    assert!(bytes > POOL_MAX_BYTES, "{bytes}");
-    assert_eq!(kept(), 0);
+    assert!(bytes <= POOL_MAX_BYTES, "{bytes}");
+    assert!(bytes > 16 << 20 && 2 * bytes > POOL_MAX_BYTES, "{bytes}");
+    assert_eq!(kept(), bytes);
+    let problem = Problem::new(with_obstacles.clone()).unwrap();
+    let (a, b) = (
+        Solver::new(&problem, Settings::default()).unwrap(),
+        Solver::new(&problem, Settings::default()).unwrap(),
+    );
+    drop((a, b));
+    assert_eq!(kept(), bytes);
     POOL.with(|p| p.borrow_mut().clear());
 }
 

@@ -5,6 +5,9 @@ use super::super::refill;
 use super::super::riccati::{KktStage, Riccati, Weights};
 use super::constants::MIN_BOUND_BAND;
 use nalgebra::SMatrix;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
 
 pub(super) type MatX = SMatrix<f64, NX, NX>;
 
@@ -176,6 +179,48 @@ pub(super) struct Workspace {
     pub(super) best_w: Vec<f64>,
     pub(super) best_s: Vec<f64>,
     pub(super) best_lam: Vec<VecX>,
+    /// The deadline of the solve under way, checked inside the stage loops.
+    pub(super) watch: Watch,
+}
+
+/// Stages evaluated between two looks at the clock: one look costs about as much as a tenth of
+/// the cheapest stage, and a stage of RK4 with 32 substeps takes tens of microseconds.
+const STAGES_PER_CHECK: usize = 8;
+
+/// The deadline and cancellation flags of the solve under way, looked at inside every stage loop
+/// (set-up, derivatives, Hessians, trial points): an evaluation of a long horizon can take more
+/// than a short time limit. Once past, it stays tripped and every loop returns at once.
+#[derive(Default)]
+pub(super) struct Watch {
+    until: Option<Instant>,
+    cancel: Vec<Arc<AtomicBool>>,
+    tripped: bool,
+}
+
+impl Watch {
+    /// A watch for a solve that must end by `until` or when a flag of `cancel` is set.
+    pub(super) fn new(until: Instant, cancel: Vec<Arc<AtomicBool>>) -> Self {
+        Self {
+            until: Some(until),
+            cancel,
+            tripped: false,
+        }
+    }
+
+    /// Whether a stage loop at stage `k` must stop (the clock is read every few stages).
+    #[inline]
+    pub(super) fn stop_at(&mut self, k: usize) -> bool {
+        if !self.tripped && k % STAGES_PER_CHECK == 0 {
+            self.tripped = self.until.is_some_and(|u| Instant::now() >= u)
+                || self.cancel.iter().any(|c| c.load(Ordering::Relaxed));
+        }
+        self.tripped
+    }
+
+    /// Whether a loop stopped early: the point it was evaluating is incomplete.
+    pub(super) fn tripped(&self) -> bool {
+        self.tripped
+    }
 }
 
 impl Workspace {
@@ -352,18 +397,24 @@ pub(super) fn control(w: &[f64], k: usize) -> VecU {
     VecU::from_column_slice(&w[ui(k)..ui(k) + NU])
 }
 
+/// Values and first derivatives of every stage at `w`; `false` when `watch` stopped it part way.
 pub(super) fn evaluate<P: Ocp>(
     problem: &P,
     w: &[f64],
     x0: &VecX,
     evals: &mut [StageEval],
     term: &mut TerminalEval,
-) {
+    watch: &mut Watch,
+) -> bool {
     let n = evals.len();
     for (k, e) in evals.iter_mut().enumerate() {
+        if watch.stop_at(k) {
+            return false;
+        }
         problem.eval_stage(k, &state(w, x0, k), &control(w, k), e);
     }
     problem.eval_terminal(&state(w, x0, n), term);
+    true
 }
 
 pub(super) fn constraint_value(
