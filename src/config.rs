@@ -10,7 +10,12 @@ const DEFAULT_MAX_SWEEP_TIME_MS: u64 = 300_000;
 const DEFAULT_MAX_BODY_BYTES: usize = 1 << 20;
 const DEFAULT_MAX_SWEEP_POINTS: usize = 2_500;
 const DEFAULT_MAX_SCENARIOS: usize = 100;
+const DEFAULT_MAX_SWEEP_STEPS: usize = 100_000;
 const DEFAULT_SHUTDOWN_GRACE_S: u64 = 10;
+const DEFAULT_MAX_CONNECTIONS: usize = 4096;
+const DEFAULT_HEADER_READ_TIMEOUT_MS: u64 = 10_000;
+const DEFAULT_BODY_READ_TIMEOUT_MS: u64 = 10_000;
+const DEFAULT_WRITE_STALL_TIMEOUT_MS: u64 = 10_000;
 
 /// Log output format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
@@ -65,6 +70,15 @@ pub struct Config {
         default_value_t = DEFAULT_MAX_SWEEP_POINTS
     )]
     pub max_sweep_points: usize,
+    /// Most steps in one sweep, its points times N: what a sweep holds in memory grows with it,
+    /// by at most about 0.6 kB a step (every point's plan and its continuation rounds').
+    #[arg(
+        long,
+        global = true,
+        env = "WHEELOPT_MAX_SWEEP_STEPS",
+        default_value_t = DEFAULT_MAX_SWEEP_STEPS
+    )]
+    pub max_sweep_steps: usize,
     /// Most scenarios in one sweep.
     #[arg(
         long,
@@ -81,10 +95,40 @@ pub struct Config {
         default_value_t = DEFAULT_SHUTDOWN_GRACE_S
     )]
     pub shutdown_grace_s: u64,
-    /// Horizon of the solver workspace that each solver thread is given at start-up, so that the
-    /// first solves up to that size touch no fresh memory (about 5 kB a step and thread; at most
-    /// 2000, the largest N; 0 for none): faulting in a fresh workspace of the largest N can take
-    /// more than a 20 ms time limit leaves for the whole setup.
+    /// Most open client connections; a connection past it is closed at once (counted in
+    /// /metrics as `connections`).
+    #[arg(long, global = true, env = "WHEELOPT_MAX_CONNECTIONS", default_value_t = DEFAULT_MAX_CONNECTIONS)]
+    pub max_connections: usize,
+    /// Time a client has to send a request's headers (ms), from its connection or from the end
+    /// of its previous response: an idle kept-alive connection is closed after it too.
+    #[arg(
+        long,
+        global = true,
+        env = "WHEELOPT_HEADER_READ_TIMEOUT_MS",
+        default_value_t = DEFAULT_HEADER_READ_TIMEOUT_MS
+    )]
+    pub header_read_timeout_ms: u64,
+    /// Time a client has to send a whole request body (ms), answered 408 past it.
+    #[arg(
+        long,
+        global = true,
+        env = "WHEELOPT_BODY_READ_TIMEOUT_MS",
+        default_value_t = DEFAULT_BODY_READ_TIMEOUT_MS
+    )]
+    pub body_read_timeout_ms: u64,
+    /// Longest a client may leave a response unread while it is being sent (ms): the connection
+    /// is then closed, and the work of its request cancelled.
+    #[arg(
+        long,
+        global = true,
+        env = "WHEELOPT_WRITE_STALL_TIMEOUT_MS",
+        default_value_t = DEFAULT_WRITE_STALL_TIMEOUT_MS
+    )]
+    pub write_stall_timeout_ms: u64,
+    /// Horizon of the solver workspace that each solver thread is given at start-up, with as
+    /// many obstacles as the limits accept there, so that the first solves up to that size touch
+    /// no fresh memory (about 11 kB a step and thread, 22 MB at 2000, the largest N; 0 for none):
+    /// faulting in a fresh workspace of the largest N with obstacles takes about 13 ms.
     #[arg(
         long,
         global = true,
@@ -115,7 +159,12 @@ impl Default for Config {
             max_body_bytes: DEFAULT_MAX_BODY_BYTES,
             max_sweep_points: DEFAULT_MAX_SWEEP_POINTS,
             max_scenarios: DEFAULT_MAX_SCENARIOS,
+            max_sweep_steps: DEFAULT_MAX_SWEEP_STEPS,
             shutdown_grace_s: DEFAULT_SHUTDOWN_GRACE_S,
+            max_connections: DEFAULT_MAX_CONNECTIONS,
+            header_read_timeout_ms: DEFAULT_HEADER_READ_TIMEOUT_MS,
+            body_read_timeout_ms: DEFAULT_BODY_READ_TIMEOUT_MS,
+            write_stall_timeout_ms: DEFAULT_WRITE_STALL_TIMEOUT_MS,
             prewarm_steps: crate::problem::MAX_STEPS,
             log_format: LogFormat::Text,
             api_token: None,

@@ -119,6 +119,8 @@ pub struct Plan {
     pub e_optimal: f64,
     /// z(N) of eq. (25).
     pub objective: f64,
+    /// The part of z(N) the energy weight multiplies: z(N) = α · effort + β · t_f.
+    pub effort: f64,
     /// Wheel accelerations (u_R, u_L) per step (rad/s²).
     pub u: Vec<[f64; 2]>,
     /// Sampling periods T_s(k) (s).
@@ -180,8 +182,19 @@ pub fn of_default_guess(problem: &Problem, status: Status) -> Plan {
 }
 
 /// `plan` (of a problem differing from `problem` at most in its weights) as a plan of `problem`:
-/// the same controls, status, solver report and fidelity, with the objective of these weights.
+/// the same controls, status, solver report and fidelity, with the objective of these weights,
+/// α · effort + β · t_f (no re-simulation: a sweep answers many points so).
 pub fn reweighted(problem: &Problem, plan: &Plan) -> Plan {
+    let spec = problem.spec();
+    let mut p = plan.clone();
+    p.objective = spec.energy_weight * plan.effort + spec.time_weight * plan.t_f;
+    p
+}
+
+/// `plan` (of a problem differing from `problem` in its constraints, say a larger clearance)
+/// re-simulated as a plan of `problem`: the same controls, status and solver report, with the
+/// violation of `problem`'s constraints (fidelity left for [`with_fidelity`]).
+pub fn re_evaluated(problem: &Problem, plan: &Plan) -> Plan {
     let mut p = assemble(
         problem,
         plan.u.clone(),
@@ -189,8 +202,6 @@ pub fn reweighted(problem: &Problem, plan: &Plan) -> Plan {
         plan.status,
         |_| plan.solver.clone(),
     );
-    p.fidelity = plan.fidelity;
-    p.obstacle_margin = plan.obstacle_margin;
     p.reason = plan.reason;
     p
 }
@@ -211,6 +222,7 @@ fn assemble(
         t_f: ev.t_f,
         e_optimal: ev.e_optimal,
         objective: ev.objective,
+        effort: ev.effort,
         u,
         ts,
         torque: ev.torque,

@@ -199,6 +199,9 @@ pub struct Evaluation {
     pub e_optimal: f64,
     /// z(N) (eq. 25).
     pub objective: f64,
+    /// The part of z(N) that the energy weight α multiplies, Σ T_s(k) (τᵀτ + kinetic term):
+    /// z(N) = α · effort + β · t_f for any weights.
+    pub effort: f64,
     /// Torques per step.
     pub torque: Vec<[f64; 2]>,
     /// Trajectory samples.
@@ -229,7 +232,7 @@ pub fn evaluate(problem: &Problem, u: &[[f64; 2]], ts: &[f64]) -> Evaluation {
     let mut trajectory = vec![Sample { t, state: x }];
     let mut torque = Vec::with_capacity(u.len());
     let (alpha, beta) = (spec.energy_weight, spec.time_weight);
-    let (mut objective, mut energy) = (0.0, 0.0);
+    let (mut objective, mut energy, mut effort) = (0.0, 0.0, 0.0);
     let mut viol = 0.0_f64;
     let over = |v: f64, lo: f64, hi: f64| (lo - v).max(v - hi).max(0.0);
     for (uk, &tk) in u.iter().zip(ts) {
@@ -241,6 +244,7 @@ pub fn evaluate(problem: &Problem, u: &[[f64; 2]], ts: &[f64]) -> Evaluation {
         };
         let tt = tau[0] * tau[0] + tau[1] * tau[1];
         objective += tk * (alpha * (tt + ke) + beta);
+        effort += tk * (tt + ke);
         energy += tk * (spec.gain_torque * tt + spec.gain_kinetic * (v * v + w * w));
         for ti in tau {
             viol = viol.max(over(ti, spec.torque.min, spec.torque.max));
@@ -305,6 +309,7 @@ pub fn evaluate(problem: &Problem, u: &[[f64; 2]], ts: &[f64]) -> Evaluation {
         t_f: t,
         e_optimal: energy,
         objective,
+        effort,
         torque,
         trajectory,
         terminal_error,

@@ -14,10 +14,10 @@
 use crate::plan::{self, Origin, Plan};
 use crate::problem::Problem;
 use crate::search::{self, Strategy, compare, solve_one, warm_from};
-use crate::solver::{Settings, Status};
+use crate::solver::Settings;
 use rayon::prelude::*;
 use std::cmp::Ordering;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering as AtomicOrdering};
+use std::sync::atomic::{AtomicUsize, Ordering as AtomicOrdering};
 use std::sync::{Arc, OnceLock};
 use std::time::Instant;
 
@@ -65,25 +65,18 @@ pub struct SweepTask {
     pub problem: Problem,
 }
 
-/// Solves every task; `on_point(index, task, plan)` is called as each point's final plan is known
-/// (from worker threads, a scenario at a time) and may return `false` to stop the remaining
-/// points. `starts` is the multi-start count of each point (0 = [`SWEEP_DEFAULT_STARTS`], or
+/// Solves every task; `on_point(index, task, plan)` is called in task order as each scenario's
+/// plans are known, on the calling thread, and may return `false` to stop the remaining points.
+/// `plan` is `None` for a point the sweep's deadline left unsolved: past it, every point not yet
+/// reached is answered so at once, at no cost. After a cancellation nothing more is answered.
+/// `starts` is the multi-start count of each point (0 = [`SWEEP_DEFAULT_STARTS`], or
 /// [`search::DEFAULT_STARTS`] for pure-time and pure-energy points).
-/// Returns the plans in task order (`None` for points skipped after a stop or a cancellation).
-pub fn run<F>(
-    tasks: &[SweepTask],
-    settings: &Settings,
-    starts: usize,
-    on_point: F,
-) -> Vec<Option<Plan>>
+pub fn run<F>(tasks: &[SweepTask], settings: &Settings, starts: usize, mut on_point: F)
 where
-    F: Fn(usize, &SweepTask, &Plan) -> bool + Sync,
+    F: FnMut(usize, &SweepTask, Option<Plan>) -> bool,
 {
-    let stop = AtomicBool::new(false);
-    let stopped = || stop.load(AtomicOrdering::Relaxed) || settings.cancelled();
     let expired = || settings.deadline.is_some_and(|d| Instant::now() >= d);
-    let halted = || stopped() || expired();
-    let mut plans: Vec<Option<Plan>> = vec![None; tasks.len()];
+    let halted = || settings.cancelled() || expired();
     let mut begin = 0;
     while begin < tasks.len() {
         let scenario = tasks[begin].scenario;
@@ -94,43 +87,22 @@ where
         let group = &tasks[begin..end];
         let solved = solve_group(group, settings, starts, &halted);
         for (i, p) in solved.into_iter().enumerate() {
-            if let Some(p) = p {
-                if !stopped() && !on_point(begin + i, &group[i], &p) {
-                    stop.store(true, AtomicOrdering::Relaxed);
-                }
-                plans[begin + i] = Some(p);
+            if settings.cancelled() || !on_point(begin + i, &group[i], p) {
+                return;
             }
-        }
-        if halted() {
-            break;
         }
         begin = end;
     }
-    // Past the sweep's deadline (and not stopped), the points never reached are still answered:
-    // `time_limit`, with the plan of their default initial guess.
-    // The guess does not depend on the weights: one per scenario.
-    if !stopped() {
-        let mut guess: Option<(usize, Plan)> = None;
-        for (i, task) in tasks.iter().enumerate() {
-            if plans[i].is_some() {
-                continue;
-            }
-            let p = match &guess {
-                Some((scenario, g)) if *scenario == task.scenario => {
-                    plan::reweighted(&task.problem, g)
-                }
-                _ => {
-                    let p = plan::of_default_guess(&task.problem, Status::TimeLimit);
-                    guess = Some((task.scenario, p.clone()));
-                    p
-                }
-            };
-            if !on_point(i, task, &p) {
-                break;
-            }
-            plans[i] = Some(p);
-        }
-    }
+}
+
+/// [`run`] with every point's plan kept, in task order (`None` where the deadline left a point
+/// unsolved or a cancellation unanswered).
+pub fn collect(tasks: &[SweepTask], settings: &Settings, starts: usize) -> Vec<Option<Plan>> {
+    let mut plans = vec![None; tasks.len()];
+    run(tasks, settings, starts, |i, _, p| {
+        plans[i] = p;
+        true
+    });
     plans
 }
 
@@ -201,9 +173,9 @@ fn solve_group(
         .map(|i| {
             let rep = last[class[i]].as_ref()?;
             if class[i] == i {
-                return Some(plan::with_fidelity(&group[i].problem, rep.clone()));
+                return Some(rep.clone());
             }
-            // Same NLP: the same controls, evaluated with this point's weights.
+            // Same NLP: the same controls, with this point's weights.
             Some(plan::reweighted(&group[i].problem, rep))
         })
         .collect()
@@ -400,7 +372,9 @@ fn improve(
             best = Some(p);
         }
     }
-    best
+    // The fidelity of an improvement now, on this worker: the plans a group ends with need
+    // nothing more, whenever its deadline passes.
+    best.map(|p| plan::with_fidelity(&task.problem, p))
 }
 
 /// Whether `p` is better than `bar` by more than rounding: a strictly better status or, at equal

@@ -1,12 +1,12 @@
 //! The command line: `serve` (default), `solve FILE|-`, `sweep FILE|-`, `openapi`.
 use super::solve::{DiscretizationMethod, Obstacle, SolveRequest, SolveResponse, ValidationError};
-use super::sweep::{SweepRequest, SweepResponse, point_of, summarize, validate_sweep};
+use super::sweep::{SweepRequest, SweepResponse, answer, validate_sweep};
 use super::{AppState, app};
 use crate::config::{Config, LogFormat};
 use clap::{Parser, Subcommand};
 use std::io::{IsTerminal, Read};
 use std::sync::atomic::Ordering;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// Time-energy optimal motions for differential-drive robots.
 #[derive(Debug, Parser)]
@@ -227,7 +227,6 @@ pub fn sweep_file(file: &str) -> Result<String, CliError> {
     let req: SweepRequest = parse(&input_name(file), &text)?;
     let (tasks, settings, starts) = validate_sweep(&req, &Config::default())
         .map_err(|e| CliError::Invalid(input_name(file), e))?;
-    let started = Instant::now();
     let bar = std::io::stderr().is_terminal().then(|| {
         let b = indicatif::ProgressBar::new(tasks.len() as u64);
         b.set_style(
@@ -236,21 +235,25 @@ pub fn sweep_file(file: &str) -> Result<String, CliError> {
         );
         b
     });
-    let plans = crate::sweep::run(&tasks, &settings, starts, |_, _, _| {
-        if let Some(b) = &bar {
-            b.inc(1);
-        }
-        true
-    });
+    let mut points = Vec::with_capacity(tasks.len());
+    let summary = answer(
+        &tasks,
+        &settings,
+        starts,
+        req.include_solutions,
+        None,
+        |p| {
+            if let Some(b) = &bar {
+                b.inc(1);
+            }
+            points.push(p.clone());
+            true
+        },
+    );
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-    let points = tasks
-        .iter()
-        .zip(&plans)
-        .filter_map(|(t, p)| p.as_ref().map(|p| point_of(t, p, req.include_solutions)))
-        .collect();
-    let summary = summarize(&tasks, &plans, started);
+    let summary = summary.ok_or_else(|| CliError::Serve("the sweep was cancelled".into()))?;
     Ok(serde_json::to_string_pretty(&SweepResponse { points, summary }).unwrap_or_default())
 }
 
@@ -271,7 +274,7 @@ pub fn plot_file(file: &str) -> Result<String, CliError> {
         PlotInput::SweepRequest(req) => {
             let (tasks, settings, starts) = validate_sweep(&req, &Config::default())
                 .map_err(|e| CliError::Invalid(name.clone(), e))?;
-            let plans = crate::sweep::run(&tasks, &settings, starts, |_, _, _| true);
+            let plans = crate::sweep::collect(&tasks, &settings, starts);
             sweep_svg(&tasks, &plans)
         }
         PlotInput::Solve(req) => {
@@ -331,6 +334,15 @@ pub async fn serve(config: Config) -> Result<(), CliError> {
         ));
     }
     init_tracing(config.log_format);
+    if let Some(files) = super::server::raise_open_file_limit()
+        && files < config.max_connections as u64 + 64
+    {
+        tracing::warn!(
+            files,
+            max_connections = config.max_connections,
+            "the open-file limit is below the connection cap: accepts fail before the cap"
+        );
+    }
     let listener = tokio::net::TcpListener::bind(config.addr)
         .await
         .map_err(|e| CliError::Serve(format!("cannot listen on {}: {e}", config.addr)))?;
@@ -361,12 +373,17 @@ pub async fn serve(config: Config) -> Result<(), CliError> {
         std::process::exit(1);
     });
     let mut rx = stop_rx;
-    axum::serve(listener, router)
-        .with_graceful_shutdown(async move {
+    let limits = super::server::ConnectionLimits::of(&state.config);
+    super::server::serve(
+        listener,
+        router,
+        limits,
+        state.metrics.clone(),
+        async move {
             let _ = rx.wait_for(|v| *v).await;
-        })
-        .await
-        .map_err(|e| CliError::Serve(e.to_string()))?;
+        },
+    )
+    .await;
     tracing::info!("stopped");
     Ok(())
 }

@@ -127,6 +127,9 @@ pub enum ApiError {
     /// Values out of range.
     #[error(transparent)]
     Invalid(#[from] ValidationError),
+    /// The body did not arrive within the body-read timeout.
+    #[error("the request body did not arrive within {0} ms")]
+    BodyTimeout(u64),
     /// All solve slots busy.
     #[error("all solver slots are busy; retry shortly")]
     Overloaded,
@@ -151,6 +154,7 @@ impl ApiError {
             ApiError::Unprocessable { .. } | ApiError::Invalid(_) => {
                 StatusCode::UNPROCESSABLE_ENTITY
             }
+            ApiError::BodyTimeout(_) => StatusCode::REQUEST_TIMEOUT,
             ApiError::Overloaded => StatusCode::SERVICE_UNAVAILABLE,
             ApiError::Unauthorized => StatusCode::UNAUTHORIZED,
             ApiError::NotFound => StatusCode::NOT_FOUND,
@@ -200,6 +204,7 @@ impl ApiError {
             ApiError::PayloadTooLarge(_) => ("payload-too-large", "Payload too large"),
             ApiError::Unprocessable { .. } => ("invalid-request", "Invalid request"),
             ApiError::Invalid(_) => ("invalid-request", "Invalid request"),
+            ApiError::BodyTimeout(_) => ("body-timeout", "Request body timed out"),
             ApiError::Overloaded => ("overloaded", "Service overloaded"),
             ApiError::Unauthorized => ("unauthorized", "Unauthorized"),
             ApiError::NotFound => ("not-found", "Not found"),

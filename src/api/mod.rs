@@ -2,8 +2,9 @@
 //! here converts to and from the numerical core; none of the core depends on it.
 //!
 //! One module per resource, each with its routes and types: [`solve`], [`sweep`], [`plot`] and
-//! [`health`]; around them the [`router`], the shared [`state`], the body [`extract`]or, the [`status`] names,
-//! the [`error`]s as problem+json, [`metrics`], the [`openapi`] document, the [`cli`] and [`bench`].
+//! [`health`]; around them the [`router`], the [`server`] that accepts its connections, the shared
+//! [`state`], the body [`extract`]or, the [`status`] names, the [`error`]s as problem+json,
+//! [`metrics`], the [`openapi`] document, the [`cli`] and [`bench`].
 pub mod bench;
 pub mod cli;
 pub mod error;
@@ -14,6 +15,7 @@ pub mod object;
 pub mod openapi;
 pub mod plot;
 pub mod router;
+pub mod server;
 pub mod solve;
 pub mod state;
 pub mod status;

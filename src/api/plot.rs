@@ -178,11 +178,14 @@ pub fn sweep_response_svg(resp: &SweepResponse) -> Result<Figure, PlotError> {
         .points
         .iter()
         .filter(|p| p.scenario == 0)
-        .map(|p| SweepDatum {
-            energy_weight: p.energy_weight,
-            time_weight: p.time_weight,
-            t_f: p.t_f,
-            e_optimal: p.e_optimal,
+        .filter_map(|p| {
+            // A point the sweep did not reach has no figures to draw.
+            Some(SweepDatum {
+                energy_weight: p.energy_weight,
+                time_weight: p.time_weight,
+                t_f: p.t_f?,
+                e_optimal: p.e_optimal?,
+            })
         })
         .collect();
     plot::sweep_figure(&data, &title(scenarios as usize))
@@ -279,8 +282,12 @@ pub async fn sweep_plot(
     let metrics = state.metrics.clone();
     let figure = on_blocking_pool(&state, move |cancel| {
         settings.cancel = cancel;
-        let plans = crate::sweep::run(&tasks, &settings, starts, |_, _, plan| {
-            record(&metrics, plan);
+        let mut plans = vec![None; tasks.len()];
+        crate::sweep::run(&tasks, &settings, starts, |i, _, plan| {
+            if let Some(p) = &plan {
+                record(&metrics, p);
+            }
+            plans[i] = plan;
             true
         });
         sweep_svg(&tasks, &plans).map_err(|e| ApiError::Internal(e.to_string()))

@@ -54,7 +54,7 @@ pub(super) fn keep_clear(
         if !plan::converged(&tight, p.status) {
             break;
         }
-        let mut next = plan::with_fidelity(problem, plan::reweighted(problem, &p));
+        let mut next = plan::with_fidelity(problem, plan::re_evaluated(problem, &p));
         next.solver.iterations += plan.solver.iterations;
         next.solver.starts = plan.solver.starts.clone();
         next.solver.starts.total_iterations += p.solver.iterations;

@@ -1,6 +1,7 @@
 //! Test helpers: start the real server on an ephemeral port.
 
 use std::net::SocketAddr;
+use wheelopt::api::server::{ConnectionLimits, serve};
 use wheelopt::api::{AppState, app};
 use wheelopt::config::Config;
 
@@ -35,9 +36,15 @@ pub async fn spawn_app(mut config: Config) -> TestApp {
     let addr = listener.local_addr().unwrap();
     let state = AppState::new(config);
     let router = app(state.clone());
-    tokio::spawn(async move {
-        axum::serve(listener, router).await.unwrap();
-    });
+    let limits = ConnectionLimits::of(&state.config);
+    let metrics = state.metrics.clone();
+    tokio::spawn(serve(
+        listener,
+        router,
+        limits,
+        metrics,
+        std::future::pending(),
+    ));
     TestApp {
         addr,
         state,

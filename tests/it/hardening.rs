@@ -71,9 +71,19 @@ async fn request_ids_outside_the_charset_or_over_128_characters_are_replaced() {
     assert_eq!(echoed(fine.clone()).await, fine);
     let longest = "x".repeat(128);
     assert_eq!(echoed(longest.clone()).await, longest);
+    // A head past the connection's 64 KiB read buffer is refused before any route sees it.
+    let resp = app
+        .client
+        .get(app.url("/healthz"))
+        .header("x-request-id", "x".repeat(500_000))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(resp.status(), StatusCode::REQUEST_HEADER_FIELDS_TOO_LARGE);
+    assert!(resp.headers().get("x-request-id").is_none());
     for bad in [
         "x".repeat(129),
-        "x".repeat(500_000),
+        "x".repeat(60_000),
         "a\tb".into(),
         "a b".into(),
     ] {

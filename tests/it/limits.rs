@@ -175,7 +175,7 @@ async fn deep_nesting_and_unrepresentable_numbers_are_rejected_cleanly() {
 #[tokio::test]
 async fn a_sweep_past_its_budget_answers_every_point() {
     // A budget far below what the grid needs: the points reached are solved, the rest answer
-    // `time_limit` with their initial guess, and none is lost, as JSON and as NDJSON.
+    // `time_limit` without a plan, and none is lost, as JSON and as NDJSON.
     let app = spawn_app(Config {
         max_sweep_time_ms: 30,
         ..Config::default()
@@ -193,12 +193,22 @@ async fn a_sweep_past_its_budget_answers_every_point() {
         .count();
     assert!(timed_out > 0, "{body}");
     assert_eq!(body["summary"]["statuses"]["time_limit"], json!(timed_out));
+    let mut unreached = 0;
     for (i, p) in points.iter().enumerate() {
-        assert!(
-            p["t_f"].as_f64().is_some_and(f64::is_finite),
-            "point {i}: {p}"
-        );
+        if p["t_f"].is_null() {
+            // Not reached: no plan, and said so.
+            unreached += 1;
+            assert_eq!(p["status"], "time_limit", "point {i}: {p}");
+            assert_eq!(p["reason"], "time_limit", "point {i}: {p}");
+            assert!(p["e_optimal"].is_null() && p["objective"].is_null(), "{p}");
+        } else {
+            assert!(
+                p["t_f"].as_f64().is_some_and(f64::is_finite),
+                "point {i}: {p}"
+            );
+        }
     }
+    assert!(unreached > 0, "{body}");
 
     let text = app
         .client

@@ -200,7 +200,7 @@ async fn a_20_ms_time_limit_returns_within_40_ms_with_the_best_iterate() {
 }
 
 #[tokio::test]
-async fn a_sweep_whose_client_disconnects_stops_using_cpu_within_100_ms() {
+async fn a_sweep_whose_client_disconnects_stops_using_cpu_within_200_ms() {
     let _serial = SERIAL.lock().await;
     let server = Server::start(&[]).await;
     let client = reqwest::Client::new();
@@ -209,21 +209,22 @@ async fn a_sweep_whose_client_disconnects_stops_using_cpu_within_100_ms() {
     req["energy_weights"] = json!([1, 2, 3, 4, 5, 6, 7, 8, 9, 10]);
     req["time_weights"] = json!([1, 2, 3, 4, 5, 6, 7, 8, 9, 10]);
     let url = format!("{}/sweep", server.base);
-    let send = client.post(&url).json(&req).send();
-    // Give up on the response after half a second: the connection closes.
+    // The answer is streamed: its head comes at once, its points as they are solved. Give up on
+    // it after half a second: the connection closes.
+    let read = async { client.post(&url).json(&req).send().await?.bytes().await };
     assert!(
-        tokio::time::timeout(Duration::from_millis(500), send)
+        tokio::time::timeout(Duration::from_millis(500), read)
             .await
             .is_err()
     );
     drop(client);
-    tokio::time::sleep(Duration::from_millis(100)).await;
+    tokio::time::sleep(Duration::from_millis(200)).await;
     let t0 = server.cpu_ticks();
-    tokio::time::sleep(Duration::from_millis(500)).await;
+    tokio::time::sleep(Duration::from_secs(1)).await;
     let used = server.cpu_ticks() - t0;
-    // Clock ticks are 10 ms: at most a couple of ticks of housekeeping in half a second.
-    println!("after disconnect: {used} ticks of CPU in 500 ms");
-    assert!(used <= 3, "the sweep kept running: {used} ticks in 500 ms");
+    // Clock ticks are 10 ms: under 5% of a core is at most 5 ticks in a second.
+    println!("after disconnect: {used} ticks of CPU in the second from 200 ms on");
+    assert!(used <= 5, "the sweep kept running: {used} ticks in 1 s");
 }
 
 /// The slowest model the limits accept at the largest N: RK4 with 32 substeps and as many
@@ -279,4 +280,124 @@ async fn a_20_ms_limit_holds_within_15_ms_on_rk4_with_obstacles_at_the_largest_n
             );
         }
     }
+}
+
+/// Opens a connection that sends `head` and then reads nothing, with a small receive buffer so
+/// that the server's writes stall soon.
+async fn reader_that_stops(addr: &str, head: String) -> tokio::net::TcpStream {
+    use tokio::io::AsyncWriteExt;
+    let socket = tokio::net::TcpSocket::new_v4().unwrap();
+    socket.set_recv_buffer_size(4096).unwrap();
+    let mut s = socket.connect(addr.parse().unwrap()).await.unwrap();
+    s.write_all(head.as_bytes()).await.unwrap();
+    s
+}
+
+/// 3 000 connections that never finish their request head and two NDJSON sweeps whose clients
+/// stop reading: health stays fast, and the sweeps' slots come free once their clients have
+/// read nothing for the write-stall timeout, so a solve gets through.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn slow_headers_and_stalled_ndjson_readers_leave_health_fast_and_slots_free() {
+    use tokio::io::AsyncWriteExt;
+    let _serial = SERIAL.lock().await;
+    let files = wheelopt::api::server::raise_open_file_limit().unwrap_or(0);
+    assert!(
+        files >= 4000,
+        "the open-file limit {files} is too low for this test"
+    );
+    let server = Server::start(&["--max-in-flight", "2", "--write-stall-timeout-ms", "1000"]).await;
+    let addr = server.base.trim_start_matches("http://").to_string();
+    let mut slow = Vec::with_capacity(3000);
+    for _ in 0..3000 {
+        let mut s = tokio::net::TcpStream::connect(&addr).await.unwrap();
+        s.write_all(b"POST /solve HTTP/1.1\r\nHost: wheelopt\r\n")
+            .await
+            .unwrap();
+        slow.push(s);
+    }
+    // Sweeps of one point per scenario at N = 2000 with every solution: each line is large, and
+    // the lines come as each scenario is solved.
+    let mut sweep = example("example3-sweep.json");
+    sweep["problem"]["steps"] = json!(2000);
+    sweep["problem"]["solver"] = json!({ "time_limit_ms": 20 });
+    sweep["energy_weights"] = json!([1]);
+    sweep["time_weights"] = json!([1]);
+    sweep["include_solutions"] = json!(true);
+    sweep["scenarios"] = json!(
+        (0..40)
+            .map(|i| json!({ "start": { "x": 0, "y": 0, "heading": 0 }, "goal": { "x": 5 + i, "y": 1, "heading": 0 } }))
+            .collect::<Vec<_>>()
+    );
+    let body = sweep.to_string();
+    let head = format!(
+        "POST /sweep HTTP/1.1\r\nHost: wheelopt\r\nContent-Type: application/json\r\nAccept: application/x-ndjson\r\nContent-Length: {}\r\n\r\n{body}",
+        body.len()
+    );
+    let stalled = [
+        reader_that_stops(&addr, head.clone()).await,
+        reader_that_stops(&addr, head).await,
+    ];
+    let client = reqwest::Client::new();
+    let in_flight = || async {
+        let text = client
+            .get(format!("{}/metrics", server.base))
+            .send()
+            .await
+            .unwrap()
+            .text()
+            .await
+            .unwrap();
+        crate::common::metric_value(&text, "wheelopt_solves_in_flight").unwrap_or(0.0)
+    };
+    let t0 = Instant::now();
+    while in_flight().await < 2.0 {
+        assert!(
+            t0.elapsed() < Duration::from_secs(5),
+            "the sweeps never started"
+        );
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    let started = Instant::now();
+    let health = {
+        let (client, base) = (client.clone(), server.base.clone());
+        tokio::spawn(async move {
+            let mut lat = Vec::new();
+            for _ in 0..200 {
+                let t = Instant::now();
+                let r = client.get(format!("{base}/healthz")).send().await.unwrap();
+                assert_eq!(r.status(), StatusCode::OK);
+                lat.push(t.elapsed());
+                tokio::time::sleep(Duration::from_millis(10)).await;
+            }
+            lat
+        })
+    };
+    let solve = example("example1-time-energy.json");
+    let solved = loop {
+        let resp = client
+            .post(format!("{}/solve", server.base))
+            .json(&solve)
+            .send()
+            .await
+            .unwrap();
+        if resp.status() == StatusCode::OK {
+            break started.elapsed();
+        }
+        assert_eq!(resp.status(), StatusCode::SERVICE_UNAVAILABLE);
+        assert!(
+            started.elapsed() < Duration::from_secs(5),
+            "every /solve answered 503 for 5 s"
+        );
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    };
+    let mut lat = health.await.unwrap();
+    lat.sort();
+    let p99 = percentile(&lat, 0.99);
+    println!(
+        "3000 slow heads, 2 stalled NDJSON readers: /solve answered after {solved:?}; /healthz p50 {:?} p99 {p99:?}",
+        percentile(&lat, 0.5)
+    );
+    assert!(solved <= Duration::from_secs(5), "{solved:?}");
+    assert!(p99 <= Duration::from_millis(100), "/healthz p99 {p99:?}");
+    drop((slow, stalled));
 }

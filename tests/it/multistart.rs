@@ -177,7 +177,7 @@ fn same_sweep_gives_the_same_plans_whatever_the_thread_count() {
             .num_threads(threads)
             .build()
             .unwrap()
-            .install(|| wheelopt::sweep::run(&tasks, &settings, starts, |_, _, _| true))
+            .install(|| wheelopt::sweep::collect(&tasks, &settings, starts))
             .into_iter()
             .map(Option::unwrap)
             .collect()
@@ -224,7 +224,7 @@ fn example3_sweep_trends_hold_and_continuation_beats_each_neighbour() {
     let req: SweepRequest =
         serde_json::from_str(include_str!("../../examples/example3-sweep.json")).unwrap();
     let (tasks, settings, starts) = validate_sweep(&req, &Config::default()).unwrap();
-    let plans: Vec<Plan> = wheelopt::sweep::run(&tasks, &settings, starts, |_, _, _| true)
+    let plans: Vec<Plan> = wheelopt::sweep::collect(&tasks, &settings, starts)
         .into_iter()
         .map(Option::unwrap)
         .collect();
@@ -304,7 +304,7 @@ fn sweep_pure_time_and_pure_energy_points_are_no_worse_than_a_standalone_solve()
     }))
     .unwrap();
     let (tasks, settings, starts) = validate_sweep(&req, &Config::default()).unwrap();
-    let plans = wheelopt::sweep::run(&tasks, &settings, starts, |_, _, _| true);
+    let plans = wheelopt::sweep::collect(&tasks, &settings, starts);
     let mut checked = 0;
     for (task, plan) in tasks.iter().zip(&plans) {
         // Pure-time and pure-energy points only.

@@ -7,17 +7,19 @@ pub use types::*;
 use super::error::FieldProblem;
 use super::error::{ApiError, WorkErrors};
 use super::extract::ApiJson;
+use super::metrics::Metrics;
 use super::solve::{SolveResponse, Status, ValidationError};
-use super::state::{AppState, CancelOnDrop, join_error, record, take_slot};
+use super::state::{AppState, CancelOnDrop, record, take_slot};
+use super::status::Reason;
 use crate::config::Config;
 use crate::plan::Plan;
 use crate::solver::Settings;
 use crate::sweep::SweepTask;
-use axum::Json;
 use axum::body::Body;
+use axum::body::Bytes;
 use axum::extract::State;
 use axum::http::{HeaderMap, HeaderValue, header};
-use axum::response::{IntoResponse, Response};
+use axum::response::Response;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
@@ -65,15 +67,7 @@ pub fn validate_sweep(
         );
     }
     let points = scenarios.len() * req.energy_weights.len() * req.time_weights.len();
-    if points > config.max_sweep_points {
-        fail(
-            "energy_weights".into(),
-            format!(
-                "the sweep has {points} points (scenarios × energy weights × time weights); at most {}",
-                config.max_sweep_points
-            ),
-        );
-    }
+    check_size(req, points, config, &mut fail);
     if req.problem.solver.initial_guess.is_some() {
         fail(
             "problem.solver.initial_guess".into(),
@@ -139,8 +133,52 @@ pub fn validate_sweep(
     Ok((tasks, settings, starts))
 }
 
-/// The response point of one task.
-pub fn point_of(task: &SweepTask, plan: &Plan, include_solution: bool) -> SweepPoint {
+/// The sweep's size against the limits: its points, and its points times N.
+fn check_size(
+    req: &SweepRequest,
+    points: usize,
+    config: &Config,
+    fail: &mut impl FnMut(String, String),
+) {
+    if points > config.max_sweep_points {
+        fail(
+            "energy_weights".into(),
+            format!(
+                "the sweep has {points} points (scenarios × energy weights × time weights); at most {}",
+                config.max_sweep_points
+            ),
+        );
+    }
+    let steps = points.saturating_mul(usize::try_from(req.problem.steps).unwrap_or(usize::MAX));
+    if steps > config.max_sweep_steps {
+        fail(
+            "energy_weights".into(),
+            format!(
+                "the sweep has {points} points of {} steps, {steps} steps in all; at most {} \
+                 (fewer weights or scenarios, or a smaller problem.steps)",
+                req.problem.steps, config.max_sweep_steps
+            ),
+        );
+    }
+}
+
+/// The response point of one task: its plan's figures, or, for a point the sweep's budget did not
+/// reach (`None`), `time_limit` without a plan.
+pub fn point_of(task: &SweepTask, plan: Option<&Plan>, include_solution: bool) -> SweepPoint {
+    let Some(plan) = plan else {
+        return SweepPoint {
+            scenario: task.scenario as u64,
+            energy_weight: task.energy_weight,
+            time_weight: task.time_weight,
+            status: Status::TimeLimit,
+            reason: Some(Reason::TimeLimit),
+            t_f: None,
+            e_optimal: None,
+            objective: None,
+            solve_time_ms: 0.0,
+            solution: None,
+        };
+    };
     let solution = SolveResponse::from(plan);
     SweepPoint {
         scenario: task.scenario as u64,
@@ -148,25 +186,54 @@ pub fn point_of(task: &SweepTask, plan: &Plan, include_solution: bool) -> SweepP
         time_weight: task.time_weight,
         status: solution.status,
         reason: solution.reason,
-        t_f: solution.t_f,
-        e_optimal: solution.e_optimal,
-        objective: solution.objective,
+        t_f: Some(solution.t_f),
+        e_optimal: Some(solution.e_optimal),
+        objective: Some(solution.objective),
         solve_time_ms: solution.solver.solve_time_ms,
         solution: include_solution.then_some(solution),
     }
 }
 
-/// Counts by status and wall time; skipped points (after a stop) count as time_limit.
-pub fn summarize(tasks: &[SweepTask], plans: &[Option<Plan>], started: Instant) -> SweepSummary {
+/// Runs a sweep and hands `emit` every point in (scenario, energy weight, time weight) order as
+/// each scenario's plans are known; `emit` returns `false` to stop (the client went away).
+/// Points a cancellation left unanswered are answered as not reached. Returns the summary.
+pub fn answer(
+    tasks: &[SweepTask],
+    settings: &Settings,
+    starts: usize,
+    include_solutions: bool,
+    metrics: Option<&Metrics>,
+    mut emit: impl FnMut(&SweepPoint) -> bool,
+) -> Option<SweepSummary> {
+    let started = Instant::now();
     let mut statuses = StatusCounts::default();
-    for p in plans {
-        statuses.add(p.as_ref().map_or(Status::TimeLimit, |p| p.status.into()));
+    let mut answered = 0;
+    let mut gone = false;
+    crate::sweep::run(tasks, settings, starts, |i, task, plan| {
+        if let (Some(m), Some(p)) = (metrics, &plan) {
+            record(m, p);
+        }
+        let point = point_of(task, plan.as_ref(), include_solutions);
+        statuses.add(point.status);
+        answered = i + 1;
+        gone = !emit(&point);
+        !gone
+    });
+    if gone {
+        return None;
     }
-    SweepSummary {
+    for task in &tasks[answered..] {
+        let point = point_of(task, None, include_solutions);
+        statuses.add(point.status);
+        if !emit(&point) {
+            return None;
+        }
+    }
+    Some(SweepSummary {
         points: tasks.len() as u64,
         statuses,
         wall_time_ms: started.elapsed().as_secs_f64() * 1e3,
-    }
+    })
 }
 
 fn wants_ndjson(headers: &HeaderMap) -> bool {
@@ -179,12 +246,78 @@ fn wants_ndjson(headers: &HeaderMap) -> bool {
         })
 }
 
+/// JSON gathered before it is handed to the connection.
+const CHUNK_BYTES: usize = 64 << 10;
+
+/// Chunks queued between a sweep and its connection: with the chunk being written, what a
+/// client that stops reading can hold (about three points' JSON, or 192 KiB of small ones).
+const QUEUED_CHUNKS: usize = 2;
+
+/// Writes a sweep's answer as it goes: as one JSON document (points in chunks of
+/// [`CHUNK_BYTES`]) or as NDJSON (a line per point, sent at once), never built whole.
+struct SweepWriter {
+    tx: mpsc::Sender<Vec<u8>>,
+    ndjson: bool,
+    buf: Vec<u8>,
+    points: usize,
+}
+
+impl SweepWriter {
+    fn point(&mut self, p: &SweepPoint) -> bool {
+        if !self.ndjson {
+            self.buf.extend_from_slice(if self.points == 0 {
+                b"{\"points\":["
+            } else {
+                b","
+            });
+        }
+        self.points += 1;
+        if serde_json::to_writer(&mut self.buf, p).is_err() {
+            return false;
+        }
+        if self.ndjson {
+            self.buf.push(b'\n');
+            return self.flush();
+        }
+        self.buf.len() < CHUNK_BYTES || self.flush()
+    }
+
+    fn finish(mut self, summary: SweepSummary) {
+        let tail = if self.ndjson {
+            serde_json::to_vec(&SweepSummaryLine { summary }).map(|mut l| {
+                l.push(b'\n');
+                l
+            })
+        } else {
+            if self.points == 0 {
+                self.buf.extend_from_slice(b"{\"points\":[");
+            }
+            self.buf.extend_from_slice(b"],\"summary\":");
+            serde_json::to_vec(&summary).map(|mut l| {
+                l.push(b'}');
+                l
+            })
+        };
+        if let Ok(tail) = tail {
+            self.buf.extend_from_slice(&tail);
+            self.flush();
+        }
+    }
+
+    /// Hands the buffer to the connection, waiting while the queue is full; `false` once the
+    /// connection is gone (a client that stops reading is dropped by the write-stall timeout).
+    fn flush(&mut self) -> bool {
+        let chunk = std::mem::take(&mut self.buf);
+        self.tx.blocking_send(chunk).is_ok()
+    }
+}
+
 /// Solve a grid of weights over one or more scenarios.
 #[utoipa::path(
     post, path = "/sweep", tag = "planning",
     request_body(content = SweepRequest, content_type = "application/json"),
     responses(
-        (status = 200, description = "All points in (scenario, energy weight, time weight) order and a summary; with `Accept: application/x-ndjson`, one SweepPoint per line as they finish, then a SweepSummaryLine",
+        (status = 200, description = "All points in (scenario, energy weight, time weight) order, then a summary, written as the points are known; with `Accept: application/x-ndjson`, one SweepPoint per line in the same order, each sent as soon as its scenario's plans are known, then a SweepSummaryLine",
             content((SweepResponse = "application/json"), (SweepPoint = "application/x-ndjson"))),
         WorkErrors,
     )
@@ -200,74 +333,55 @@ pub async fn sweep(
     settings.cancel = vec![flag.clone(), state.abort.clone()];
     let include = req.include_solutions;
     let metrics = state.metrics.clone();
-    let started = Instant::now();
-
-    if wants_ndjson(&headers) {
-        let (tx, rx) = mpsc::channel::<String>(64);
-        let guard = CancelOnDrop {
-            flag: flag.clone(),
-            metrics: metrics.clone(),
-            armed: true,
-        };
-        tokio::task::spawn_blocking(move || {
-            let _slot = slot;
-            let plans = crate::sweep::run(&tasks, &settings, starts, |_, task, plan| {
-                record(&metrics, plan);
-                let line =
-                    serde_json::to_string(&point_of(task, plan, include)).unwrap_or_default();
-                tx.blocking_send(line + "\n").is_ok()
-            });
-            let summary = summarize(&tasks, &plans, started);
-            let _ = tx.blocking_send(
-                serde_json::to_string(&SweepSummaryLine { summary }).unwrap_or_default() + "\n",
-            );
-        });
-        // The guard travels with the body: dropping the stream (client gone) cancels the sweep.
-        let stream = futures_util::stream::unfold(
-            (rx, guard),
-            |(mut rx, mut guard): (mpsc::Receiver<String>, CancelOnDrop)| async move {
-                match rx.recv().await {
-                    Some(line) => Some((Ok::<_, std::convert::Infallible>(line), (rx, guard))),
-                    None => {
-                        guard.disarm();
-                        None
-                    }
-                }
-            },
-        );
-        let mut resp = Response::new(Body::from_stream(stream));
-        resp.headers_mut().insert(
-            header::CONTENT_TYPE,
-            HeaderValue::from_static("application/x-ndjson"),
-        );
-        resp.headers_mut()
-            .insert(header::CACHE_CONTROL, HeaderValue::from_static("no-cache"));
-        resp.headers_mut()
-            .insert("x-accel-buffering", HeaderValue::from_static("no"));
-        return Ok(resp);
-    }
-
-    let mut guard = CancelOnDrop {
+    let ndjson = wants_ndjson(&headers);
+    let (tx, rx) = mpsc::channel::<Vec<u8>>(QUEUED_CHUNKS);
+    let guard = CancelOnDrop {
         flag,
         metrics: metrics.clone(),
         armed: true,
     };
-    let result = tokio::task::spawn_blocking(move || {
+    tokio::task::spawn_blocking(move || {
         let _slot = slot;
-        let plans = crate::sweep::run(&tasks, &settings, starts, |_, _, plan| {
-            record(&metrics, plan);
-            true
+        let mut out = SweepWriter {
+            tx,
+            ndjson,
+            buf: Vec::new(),
+            points: 0,
+        };
+        let summary = answer(&tasks, &settings, starts, include, Some(&metrics), |p| {
+            out.point(p)
         });
-        let points: Vec<SweepPoint> = tasks
-            .iter()
-            .zip(&plans)
-            .filter_map(|(t, p)| p.as_ref().map(|p| point_of(t, p, include)))
-            .collect();
-        let summary: SweepSummary = summarize(&tasks, &plans, started);
-        SweepResponse { points, summary }
-    })
-    .await;
-    guard.armed = false;
-    let body = result.map_err(join_error)?;
-    Ok(Json(body).into_response())
+        if let Some(summary) = summary {
+            out.finish(summary);
+        }
+    });
+    // The guard travels with the body: dropping the stream (client gone) cancels the sweep.
+    let stream = futures_util::stream::unfold(
+        (rx, guard),
+        |(mut rx, mut guard): (mpsc::Receiver<Vec<u8>>, CancelOnDrop)| async move {
+            match rx.recv().await {
+                Some(chunk) => Some((
+                    Ok::<_, std::convert::Infallible>(Bytes::from(chunk)),
+                    (rx, guard),
+                )),
+                None => {
+                    guard.disarm();
+                    None
+                }
+            }
+        },
+    );
+    let mut resp = Response::new(Body::from_stream(stream));
+    let kind = if ndjson {
+        "application/x-ndjson"
+    } else {
+        "application/json"
+    };
+    resp.headers_mut()
+        .insert(header::CONTENT_TYPE, HeaderValue::from_static(kind));
+    resp.headers_mut()
+        .insert(header::CACHE_CONTROL, HeaderValue::from_static("no-cache"));
+    resp.headers_mut()
+        .insert("x-accel-buffering", HeaderValue::from_static("no"));
+    Ok(resp)
 }

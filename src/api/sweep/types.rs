@@ -55,12 +55,12 @@ pub struct SweepPoint {
     /// out when it is.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reason: Option<Reason>,
-    /// t_f (s).
-    pub t_f: f64,
-    /// E_optimal (J).
-    pub e_optimal: f64,
-    /// z(N).
-    pub objective: f64,
+    /// t_f (s); null for a point the sweep's budget did not reach, which has no plan.
+    pub t_f: Option<f64>,
+    /// E_optimal (J); null for a point not reached.
+    pub e_optimal: Option<f64>,
+    /// z(N); null for a point not reached.
+    pub objective: Option<f64>,
     /// Solve time (ms).
     pub solve_time_ms: f64,
     /// The full solution, when requested.

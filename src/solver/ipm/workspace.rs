@@ -210,7 +210,7 @@ impl Watch {
     /// Whether a stage loop at stage `k` must stop (the clock is read every few stages).
     #[inline]
     pub(super) fn stop_at(&mut self, k: usize) -> bool {
-        if !self.tripped && k % STAGES_PER_CHECK == 0 {
+        if !self.tripped && k.is_multiple_of(STAGES_PER_CHECK) {
             self.tripped = self.until.is_some_and(|u| Instant::now() >= u)
                 || self.cancel.iter().any(|c| c.load(Ordering::Relaxed));
         }
