@@ -57,6 +57,17 @@ impl Server {
             .unwrap()
     }
 
+    /// Peak resident memory of the server process so far (KiB).
+    fn peak_rss_kib(&self) -> u64 {
+        let status = std::fs::read_to_string(format!("/proc/{}/status", self.child.id())).unwrap();
+        status
+            .lines()
+            .find_map(|l| l.strip_prefix("VmHWM:"))
+            .and_then(|v| v.split_whitespace().next())
+            .and_then(|v| v.parse().ok())
+            .unwrap()
+    }
+
     /// CPU time used by the server process so far (clock ticks).
     fn cpu_ticks(&self) -> u64 {
         let stat = std::fs::read_to_string(format!("/proc/{}/stat", self.child.id())).unwrap();
@@ -400,4 +411,147 @@ async fn slow_headers_and_stalled_ndjson_readers_leave_health_fast_and_slots_fre
     assert!(solved <= Duration::from_secs(5), "{solved:?}");
     assert!(p99 <= Duration::from_millis(100), "/healthz p99 {p99:?}");
     drop((slow, stalled));
+}
+
+/// The largest sweep the limits accept at N = 2000, each point on RK4 with 32 substeps and two
+/// obstacles, on a budget of one second: the answer, every point in it, comes within the budget
+/// and 100 ms, as JSON and as NDJSON.
+#[tokio::test]
+async fn a_sweep_answers_within_its_budget_and_100_ms_whatever_its_points_cost() {
+    let _serial = SERIAL.lock().await;
+    let server = Server::start(&["--max-sweep-time-ms", "1000"]).await;
+    let client = reqwest::Client::new();
+    let mut problem = example("beyond-obstacle.json");
+    problem["steps"] = json!(2000);
+    problem["discretization"] = json!({ "method": "rk4", "substeps": 32 });
+    let req = json!({
+        "problem": problem,
+        "energy_weights": [1, 2, 3, 4, 5],
+        "time_weights": [1, 2, 3, 4, 5, 6, 7, 8, 9, 10],
+    });
+    assert_eq!(
+        50 * 2000,
+        wheelopt::config::Config::default().max_sweep_steps
+    );
+    for ndjson in [false, true] {
+        let accept = if ndjson {
+            "application/x-ndjson"
+        } else {
+            "application/json"
+        };
+        let t0 = Instant::now();
+        let text = client
+            .post(format!("{}/sweep", server.base))
+            .header("accept", accept)
+            .json(&req)
+            .send()
+            .await
+            .unwrap()
+            .text()
+            .await
+            .unwrap();
+        let took = t0.elapsed();
+        let points: Vec<Value> = if ndjson {
+            let mut lines: Vec<Value> = text
+                .lines()
+                .map(|l| serde_json::from_str(l).unwrap())
+                .collect();
+            assert_eq!(lines.pop().unwrap()["summary"]["points"], 50);
+            lines
+        } else {
+            let body: Value = serde_json::from_str(&text).unwrap();
+            body["points"].as_array().unwrap().clone()
+        };
+        assert_eq!(points.len(), 50);
+        let unreached = points.iter().filter(|p| p["t_f"].is_null()).count();
+        println!(
+            "sweep of 50 costly points on a 1 s budget ({accept}): {took:?}, {unreached} not reached"
+        );
+        assert!(unreached > 0, "the budget was meant to run out");
+        assert!(took <= Duration::from_millis(1100), "{accept}: {took:?}");
+    }
+}
+
+/// The largest sweep the default limits accept at N = 2000, asked for by two clients at once
+/// (one with every solution), then by eight clients that never read: the server's peak memory
+/// stays within 256 MiB, and afterwards it is back within 50 MiB of where it started.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn the_largest_sweeps_and_clients_that_never_read_stay_within_256_mib() {
+    let _serial = SERIAL.lock().await;
+    let server = Server::start(&["--max-in-flight", "2"]).await;
+    let addr = server.base.trim_start_matches("http://").to_string();
+    let client = reqwest::Client::new();
+    let mut req = example("example3-sweep.json");
+    req["problem"]["steps"] = json!(2000);
+    // Short solves keep the test short; the plans held are as large as with long ones.
+    req["problem"]["solver"] = json!({ "time_limit_ms": 30 });
+    req["energy_weights"] = json!([0, 5, 10, 15, 20]);
+    req["time_weights"] = json!([1, 2, 3, 4, 5, 6, 7, 8, 9, 10]);
+    assert_eq!(
+        50 * 2000,
+        wheelopt::config::Config::default().max_sweep_steps
+    );
+    let mut with_solutions = req.clone();
+    with_solutions["include_solutions"] = json!(true);
+    let before = server.rss_kib();
+    let t0 = Instant::now();
+    let sweeps: Vec<_> = [req, with_solutions.clone()]
+        .into_iter()
+        .map(|body| {
+            let (client, url) = (client.clone(), format!("{}/sweep", server.base));
+            tokio::spawn(async move {
+                let resp = client.post(url).json(&body).send().await.unwrap();
+                assert_eq!(resp.status(), StatusCode::OK);
+                resp.bytes().await.unwrap().len()
+            })
+        })
+        .collect();
+    let mut sizes = Vec::new();
+    for s in sweeps {
+        sizes.push(s.await.unwrap());
+    }
+    let read = t0.elapsed();
+    let body = with_solutions.to_string();
+    let head = format!(
+        "POST /sweep HTTP/1.1\r\nHost: wheelopt\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n{body}",
+        body.len()
+    );
+    let mut silent = Vec::new();
+    for _ in 0..8 {
+        silent.push(reader_that_stops(&addr, head.clone()).await);
+    }
+    // Two get a slot; once their answers are written, the write-stall timeout (10 s by default)
+    // drops them.
+    let t1 = Instant::now();
+    let in_flight = || async {
+        let text = client
+            .get(format!("{}/metrics", server.base))
+            .send()
+            .await
+            .unwrap()
+            .text()
+            .await
+            .unwrap();
+        crate::common::metric_value(&text, "wheelopt_solves_in_flight").unwrap_or(0.0)
+    };
+    tokio::time::sleep(Duration::from_secs(1)).await;
+    while in_flight().await > 0.0 {
+        assert!(
+            t1.elapsed() < Duration::from_secs(120),
+            "the silent clients' sweeps never ended"
+        );
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    let dropped = t1.elapsed();
+    drop(silent);
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let (peak, after) = (server.peak_rss_kib(), server.rss_kib());
+    println!(
+        "largest sweeps: {sizes:?} bytes read in {read:?}; 8 silent clients' sweeps ended after {dropped:?}; RSS {before} KiB -> peak {peak} KiB -> {after} KiB"
+    );
+    assert!(peak <= 256 * 1024, "peak RSS {peak} KiB");
+    assert!(
+        after <= before + 50 * 1024,
+        "RSS {before} KiB -> {after} KiB"
+    );
 }
