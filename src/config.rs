@@ -51,7 +51,7 @@ pub struct Config {
     )]
     pub max_time_limit_ms: u64,
     /// Wall-clock budget of one whole sweep (ms): points not reached by then are answered
-    /// `time_limit` with their initial guess, so a sweep's answer is due within this budget.
+    /// `time_limit` at once, without a plan, so a sweep's answer is due within this budget.
     #[arg(
         long,
         global = true,

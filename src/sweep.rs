@@ -1,5 +1,5 @@
-//! Sweeps: one solve per (scenario, energy weight, time weight), in parallel across the cores,
-//! reported in that nesting order whatever order they finish in.
+//! Sweeps: one solve per (scenario, energy weight, time weight), in parallel across the cores.
+//! Their plans do not depend on the order in which the points finish.
 //!
 //! Each scenario's grid is solved in two phases. First every point runs the multi-start
 //! ([`crate::search`]; unless the request says, [`SWEEP_DEFAULT_STARTS`] starts, or a single
@@ -11,6 +11,9 @@
 //! plans, so the result does not depend on scheduling; rounds stop when nothing improves (at most
 //! [`CONTINUATION_ROUNDS`]). At the end every point is at least as good as each neighbour's plan
 //! re-optimised from there, which keeps the trade-off curves free of jumps between local optima.
+//! [`Continuation::Forward`] instead makes one pass in waves of equal α index + β index, each
+//! point re-solved from its neighbours one index lower, so that each wave is final, and can be
+//! answered, as soon as it is solved.
 use crate::plan::{self, Origin, Plan};
 use crate::problem::Problem;
 use crate::search::{self, Strategy, compare, solve_one, warm_from};
@@ -65,14 +68,32 @@ pub struct SweepTask {
     pub problem: Problem,
 }
 
-/// Solves every task; `on_point(index, task, plan)` is called in task order as each scenario's
-/// plans are known, on the calling thread, and may return `false` to stop the remaining points.
-/// `plan` is `None` for a point the sweep's deadline left unsolved: past it, every point not yet
-/// reached is answered so at once, at no cost. After a cancellation nothing more is answered.
-/// `starts` is the multi-start count of each point (0 = [`SWEEP_DEFAULT_STARTS`], or
-/// [`search::DEFAULT_STARTS`] for pure-time and pure-energy points).
-pub fn run<F>(tasks: &[SweepTask], settings: &Settings, starts: usize, mut on_point: F)
-where
+/// How a sweep continues its points from their grid neighbours' plans.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Continuation {
+    /// Rounds in which every point is re-solved from each of its four neighbours' plans, until
+    /// nothing improves: a scenario's points are known together, at its end.
+    #[default]
+    Rounds,
+    /// One pass in waves of equal α index + β index: each point is re-solved once from the final
+    /// plans of its neighbours one index lower, and is known as soon as its wave is.
+    Forward,
+}
+
+/// Solves every task; `on_point(index, task, plan)` is called on the calling thread as plans are
+/// known, and may return `false` to stop the remaining points: with [`Continuation::Rounds`] in
+/// task order, a scenario at a time; with [`Continuation::Forward`] a wave at a time, each in
+/// task order. `plan` is `None` for a point the sweep's deadline left unsolved: past it, every
+/// point not yet reached is answered so at once, at no cost. After a cancellation nothing more
+/// is answered. `starts` is the multi-start count of each point (0 = [`SWEEP_DEFAULT_STARTS`],
+/// or [`search::DEFAULT_STARTS`] for pure-time and pure-energy points).
+pub fn run<F>(
+    tasks: &[SweepTask],
+    settings: &Settings,
+    starts: usize,
+    continuation: Continuation,
+    mut on_point: F,
+) where
     F: FnMut(usize, &SweepTask, Option<Plan>) -> bool,
 {
     let expired = || settings.deadline.is_some_and(|d| Instant::now() >= d);
@@ -85,11 +106,17 @@ where
             .position(|t| t.scenario != scenario)
             .map_or(tasks.len(), |p| begin + p);
         let group = &tasks[begin..end];
-        let solved = solve_group(group, settings, starts, &halted);
-        for (i, p) in solved.into_iter().enumerate() {
-            if settings.cancelled() || !on_point(begin + i, &group[i], p) {
-                return;
-            }
+        let mut emit =
+            |i: usize, p: Option<Plan>| !settings.cancelled() && on_point(begin + i, &group[i], p);
+        let go_on = match continuation {
+            Continuation::Rounds => solve_group(group, settings, starts, &halted)
+                .into_iter()
+                .enumerate()
+                .all(|(i, p)| emit(i, p)),
+            Continuation::Forward => solve_forward(group, settings, starts, &halted, &mut emit),
+        };
+        if !go_on {
+            return;
         }
         begin = end;
     }
@@ -97,9 +124,14 @@ where
 
 /// [`run`] with every point's plan kept, in task order (`None` where the deadline left a point
 /// unsolved or a cancellation unanswered).
-pub fn collect(tasks: &[SweepTask], settings: &Settings, starts: usize) -> Vec<Option<Plan>> {
+pub fn collect(
+    tasks: &[SweepTask],
+    settings: &Settings,
+    starts: usize,
+    continuation: Continuation,
+) -> Vec<Option<Plan>> {
     let mut plans = vec![None; tasks.len()];
-    run(tasks, settings, starts, |i, _, p| {
+    run(tasks, settings, starts, continuation, |i, _, p| {
         plans[i] = p;
         true
     });
@@ -263,30 +295,13 @@ impl<'a> Rounds<'a> {
         }
     }
 
-    /// The multi-start of representative r (unless the request says, [`default_starts`], and no
-    /// polishing).
     fn multistart(&self, r: usize) -> Option<Plan> {
-        if (self.halted)() {
-            return None;
-        }
-        let problem = &self.group[r].problem;
-        let starts = if self.starts == 0 {
-            default_starts(problem)
-        } else {
-            self.starts
-        };
-        // A pure-time point is polished as a standalone solve is: continuation reaches it from
-        // its mixed-weight neighbours only by long re-solves.
-        let polish_rounds = if problem.weighs_time_only() {
-            None
-        } else {
-            Some(SWEEP_POLISH_ROUNDS)
-        };
-        let strategy = Strategy {
-            polish_rounds,
-            ..Strategy::starts(starts)
-        };
-        search::solve(problem, self.settings, &strategy).ok()
+        multistart(
+            &self.group[r].problem,
+            self.settings,
+            self.starts,
+            self.halted,
+        )
     }
 
     /// Round t ≥ 1 of representative r: its plan re-solved from each neighbour class whose plan
@@ -324,6 +339,89 @@ impl<'a> Rounds<'a> {
             })
             .collect()
     }
+}
+
+/// The multi-start of a point (unless the request says, [`default_starts`], and no polishing);
+/// `None` once the sweep is halted.
+fn multistart(
+    problem: &Problem,
+    settings: &Settings,
+    starts: usize,
+    halted: &(dyn Fn() -> bool + Sync),
+) -> Option<Plan> {
+    if halted() {
+        return None;
+    }
+    let starts = if starts == 0 {
+        default_starts(problem)
+    } else {
+        starts
+    };
+    // A pure-time point is polished as a standalone solve is: continuation reaches it from its
+    // mixed-weight neighbours only by long re-solves.
+    let polish_rounds = if problem.weighs_time_only() {
+        None
+    } else {
+        Some(SWEEP_POLISH_ROUNDS)
+    };
+    let strategy = Strategy {
+        polish_rounds,
+        ..Strategy::starts(starts)
+    };
+    search::solve(problem, settings, &strategy).ok()
+}
+
+/// [`Continuation::Forward`] over one scenario's grid: waves of equal α index + β index, each
+/// solved in parallel and handed to `emit` in task order as soon as it is done. A point of a wave
+/// starts from the plan of an earlier point with the same NLP (weights equal up to scale), or
+/// else from its multi-start, and is then re-solved from the plans of its neighbours one index
+/// lower, the best kept. Returns `false` when `emit` stopped it.
+fn solve_forward(
+    group: &[SweepTask],
+    settings: &Settings,
+    starts: usize,
+    halted: &(dyn Fn() -> bool + Sync),
+    emit: &mut dyn FnMut(usize, Option<Plan>) -> bool,
+) -> bool {
+    let wave = |t: &SweepTask| t.energy_index + t.time_index;
+    let key = |t: &SweepTask| {
+        let w = t.problem.solver_weights();
+        (w.0.to_bits(), w.1.to_bits())
+    };
+    let mut known: Vec<Option<Plan>> = vec![None; group.len()];
+    for d in 0..=group.iter().map(wave).max().unwrap_or(0) {
+        let members: Vec<usize> = (0..group.len()).filter(|&i| wave(&group[i]) == d).collect();
+        let solved: Vec<Option<Plan>> = members
+            .par_iter()
+            .map(|&i| {
+                let task = &group[i];
+                let same = (0..group.len())
+                    .find(|&j| wave(&group[j]) < d && key(&group[j]) == key(task))
+                    .and_then(|j| known[j].as_ref());
+                let own = match same {
+                    Some(p) => plan::reweighted(&task.problem, p),
+                    None => multistart(&task.problem, settings, starts, halted)?,
+                };
+                let sources: Vec<(usize, &Plan)> = (0..group.len())
+                    .filter(|&j| {
+                        let (a, b) = (&group[j], task);
+                        (a.energy_index + 1 == b.energy_index && a.time_index == b.time_index)
+                            || (a.energy_index == b.energy_index
+                                && a.time_index + 1 == b.time_index)
+                    })
+                    .filter_map(|j| Some((j, known[j].as_ref()?)))
+                    .collect();
+                Some(improve(i, group, &own, &sources, settings, halted).unwrap_or(own))
+            })
+            .collect();
+        for (&i, p) in members.iter().zip(solved) {
+            known[i].clone_from(&p);
+            if !emit(i, p) {
+                return false;
+            }
+        }
+    }
+    true
 }
 
 /// The best plan for representative `r` from the neighbour classes whose plans changed in the

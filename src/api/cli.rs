@@ -1,8 +1,9 @@
 //! The command line: `serve` (default), `solve FILE|-`, `sweep FILE|-`, `openapi`.
 use super::solve::{DiscretizationMethod, Obstacle, SolveRequest, SolveResponse, ValidationError};
-use super::sweep::{SweepRequest, SweepResponse, answer, validate_sweep};
+use super::sweep::{Answering, SweepPoint, SweepRequest, SweepResponse, answer, validate_sweep};
 use super::{AppState, app};
 use crate::config::{Config, LogFormat};
+use crate::sweep::Continuation;
 use clap::{Parser, Subcommand};
 use std::io::{IsTerminal, Read};
 use std::sync::atomic::Ordering;
@@ -236,20 +237,20 @@ pub fn sweep_file(file: &str) -> Result<String, CliError> {
         b
     });
     let mut points = Vec::with_capacity(tasks.len());
-    let summary = answer(
-        &tasks,
-        &settings,
-        starts,
-        req.include_solutions,
-        None,
-        |p| {
-            if let Some(b) = &bar {
-                b.inc(1);
-            }
-            points.push(p.clone());
-            true
-        },
-    );
+    let how = Answering {
+        continuation: req
+            .continuation
+            .map_or(Continuation::Rounds, Continuation::from),
+        ordered: true,
+        include_solutions: req.include_solutions,
+    };
+    let summary = answer(&tasks, &settings, starts, how, None, |p: &SweepPoint| {
+        if let Some(b) = &bar {
+            b.inc(1);
+        }
+        points.push(p.clone());
+        true
+    });
     if let Some(b) = bar {
         b.finish_and_clear();
     }
@@ -274,7 +275,10 @@ pub fn plot_file(file: &str) -> Result<String, CliError> {
         PlotInput::SweepRequest(req) => {
             let (tasks, settings, starts) = validate_sweep(&req, &Config::default())
                 .map_err(|e| CliError::Invalid(name.clone(), e))?;
-            let plans = crate::sweep::collect(&tasks, &settings, starts);
+            let continuation = req
+                .continuation
+                .map_or(Continuation::Rounds, Continuation::from);
+            let plans = crate::sweep::collect(&tasks, &settings, starts, continuation);
             sweep_svg(&tasks, &plans)
         }
         PlotInput::Solve(req) => {

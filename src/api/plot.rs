@@ -8,7 +8,7 @@ use crate::plan::{self, Plan};
 use crate::plot::{self, Figure, PlotError, SweepDatum};
 use crate::problem::Problem;
 use crate::solver::Status;
-use crate::sweep::SweepTask;
+use crate::sweep::{Continuation, SweepTask};
 use axum::body::Body;
 use axum::extract::State;
 use axum::http::{HeaderValue, header};
@@ -283,7 +283,10 @@ pub async fn sweep_plot(
     let figure = on_blocking_pool(&state, move |cancel| {
         settings.cancel = cancel;
         let mut plans = vec![None; tasks.len()];
-        crate::sweep::run(&tasks, &settings, starts, |i, _, plan| {
+        let continuation = req
+            .continuation
+            .map_or(Continuation::Rounds, Continuation::from);
+        crate::sweep::run(&tasks, &settings, starts, continuation, |i, _, plan| {
             if let Some(p) = &plan {
                 record(&metrics, p);
             }

@@ -226,3 +226,49 @@ async fn a_burst_of_ten_thousand_rejections_writes_at_most_a_hundred_log_lines()
     );
     long.abort();
 }
+
+/// A request head that never ends, a kept-alive connection left idle, and a body that trickles
+/// in: the first two are closed after the header-read timeout, the third is answered 408 after
+/// the body-read timeout.
+#[tokio::test]
+async fn half_sent_heads_idle_connections_and_slow_bodies_are_timed_out() {
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let app = spawn_app(Config {
+        header_read_timeout_ms: 300,
+        body_read_timeout_ms: 300,
+        ..Config::default()
+    })
+    .await;
+    let connect = || tokio::net::TcpStream::connect(app.addr);
+    let read_all = |mut s: tokio::net::TcpStream| async move {
+        let mut out = Vec::new();
+        let t0 = Instant::now();
+        let r = tokio::time::timeout(Duration::from_secs(5), s.read_to_end(&mut out)).await;
+        assert!(r.is_ok(), "the connection stayed open");
+        (t0.elapsed(), String::from_utf8_lossy(&out).into_owned())
+    };
+    let mut half = connect().await.unwrap();
+    half.write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\n")
+        .await
+        .unwrap();
+    let (after, _) = read_all(half).await;
+    assert!(after >= Duration::from_millis(250), "{after:?}");
+
+    let mut idle = connect().await.unwrap();
+    idle.write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n")
+        .await
+        .unwrap();
+    let (after, text) = read_all(idle).await;
+    assert!(text.starts_with("HTTP/1.1 200"), "{text}");
+    assert!(after >= Duration::from_millis(250), "{after:?}");
+
+    let mut slow = connect().await.unwrap();
+    slow.write_all(
+        b"POST /solve HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: 100\r\n\r\n{",
+    )
+    .await
+    .unwrap();
+    let (_, text) = read_all(slow).await;
+    assert!(text.starts_with("HTTP/1.1 408"), "{text}");
+    assert!(text.contains("body-timeout"), "{text}");
+}

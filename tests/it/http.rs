@@ -76,35 +76,60 @@ async fn sweep_5x5_as_json_and_ndjson() {
     assert_eq!(body["summary"]["statuses"]["optimal"], 24);
     assert_eq!(body["summary"]["statuses"]["feasible"], 1);
 
-    let resp = app
-        .client
-        .post(app.url("/sweep"))
-        .header("accept", "application/x-ndjson")
-        .json(&req)
-        .send()
-        .await
-        .unwrap();
-    assert_eq!(resp.status(), StatusCode::OK);
-    assert_eq!(resp.headers()["content-type"], "application/x-ndjson");
-    let text = resp.text().await.unwrap();
-    let lines: Vec<Value> = text
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
-    assert_eq!(lines.len(), 26);
-    assert_eq!(lines[25]["summary"]["points"], 25);
-    // Same points as the JSON answer, whatever order they finished in.
-    for p in &lines[..25] {
-        let i = (grid
-            .iter()
-            .position(|&g| g == p["energy_weight"].as_f64().unwrap())
-            .unwrap())
-            * 5
-            + grid
-                .iter()
-                .position(|&g| g == p["time_weight"].as_f64().unwrap())
+    let ndjson = |req: Value| {
+        let app = &app;
+        async move {
+            let resp = app
+                .client
+                .post(app.url("/sweep"))
+                .header("accept", "application/x-ndjson")
+                .json(&req)
+                .send()
+                .await
                 .unwrap();
-        assert_eq!(p["objective"], points[i]["objective"]);
+            assert_eq!(resp.status(), StatusCode::OK);
+            assert_eq!(resp.headers()["content-type"], "application/x-ndjson");
+            let text = resp.text().await.unwrap();
+            let lines: Vec<Value> = text
+                .lines()
+                .map(|l| serde_json::from_str(l).unwrap())
+                .collect();
+            assert_eq!(lines.len(), 26);
+            assert_eq!(lines[25]["summary"]["points"], 25);
+            lines
+        }
+    };
+    let index = |p: &Value, key: &str| {
+        grid.iter()
+            .position(|&g| g == p[key].as_f64().unwrap())
+            .unwrap()
+    };
+    // With the continuation of the JSON answer, the same points, in the same order.
+    let mut rounds = req.clone();
+    rounds["continuation"] = json!("rounds");
+    for (p, q) in ndjson(rounds).await[..25].iter().zip(points) {
+        assert_eq!(p["objective"], q["objective"]);
+    }
+    // By default each wave of equal α index + β index as soon as it is solved: the lines come in
+    // that order, every point once, each within 1% of the rounds' plan.
+    let lines = ndjson(req.clone()).await;
+    let waves: Vec<usize> = lines[..25]
+        .iter()
+        .map(|p| index(p, "energy_weight") + index(p, "time_weight"))
+        .collect();
+    assert!(waves.windows(2).all(|w| w[0] <= w[1]), "{waves:?}");
+    let mut seen = [false; 25];
+    for p in &lines[..25] {
+        let i = index(p, "energy_weight") * 5 + index(p, "time_weight");
+        assert!(!std::mem::replace(&mut seen[i], true), "point {i} twice");
+        let (got, best) = (
+            p["objective"].as_f64().unwrap(),
+            points[i]["objective"].as_f64().unwrap(),
+        );
+        assert!(
+            got <= best * (1.0 + 1e-2) + 1e-9,
+            "point {i}: {got} against {best}"
+        );
     }
 }
 

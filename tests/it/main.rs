@@ -11,7 +11,6 @@ mod hardening;
 mod http;
 mod layout;
 mod limits;
-mod load;
 mod multistart;
 mod paper_cases;
 mod plot;

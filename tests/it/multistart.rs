@@ -10,6 +10,7 @@ use wheelopt::problem::Problem;
 use wheelopt::search::{self, Strategy, warm_from};
 use wheelopt::solver::ipm::WARM_MU_INIT;
 use wheelopt::solver::{Settings, Status};
+use wheelopt::sweep::Continuation;
 
 /// Best objective of the CasADi starts for the paper case `name`, from the reference file beside
 /// the bench script that made it.
@@ -164,9 +165,15 @@ fn same_request_gives_the_same_plan_whatever_the_thread_count() {
 }
 
 /// The continuation rounds run as a dependency graph whose order of execution depends on the
-/// threads: the sweep's plans must not.
+/// threads, and a forward wave's points in parallel: the sweep's plans must not.
 #[test]
 fn same_sweep_gives_the_same_plans_whatever_the_thread_count() {
+    for continuation in [Continuation::Rounds, Continuation::Forward] {
+        same_plans_whatever_the_thread_count(continuation);
+    }
+}
+
+fn same_plans_whatever_the_thread_count(continuation: Continuation) {
     let mut req: SweepRequest =
         serde_json::from_str(include_str!("../../examples/example3-sweep.json")).unwrap();
     req.energy_weights = vec![0.0, 10.0, 20.0];
@@ -177,7 +184,7 @@ fn same_sweep_gives_the_same_plans_whatever_the_thread_count() {
             .num_threads(threads)
             .build()
             .unwrap()
-            .install(|| wheelopt::sweep::collect(&tasks, &settings, starts))
+            .install(|| wheelopt::sweep::collect(&tasks, &settings, starts, continuation))
             .into_iter()
             .map(Option::unwrap)
             .collect()
@@ -224,10 +231,11 @@ fn example3_sweep_trends_hold_and_continuation_beats_each_neighbour() {
     let req: SweepRequest =
         serde_json::from_str(include_str!("../../examples/example3-sweep.json")).unwrap();
     let (tasks, settings, starts) = validate_sweep(&req, &Config::default()).unwrap();
-    let plans: Vec<Plan> = wheelopt::sweep::collect(&tasks, &settings, starts)
-        .into_iter()
-        .map(Option::unwrap)
-        .collect();
+    let plans: Vec<Plan> =
+        wheelopt::sweep::collect(&tasks, &settings, starts, Continuation::Rounds)
+            .into_iter()
+            .map(Option::unwrap)
+            .collect();
     let (na, nb) = (req.energy_weights.len(), req.time_weights.len());
     let at = |a: usize, b: usize| &plans[a * nb + b];
     for a in 0..na {
@@ -289,6 +297,53 @@ fn example3_sweep_trends_hold_and_continuation_beats_each_neighbour() {
     }
 }
 
+/// Forward continuation: every point is at least as good as the plan of each neighbour one
+/// index lower re-optimised at that point.
+#[test]
+fn example3_forward_sweep_beats_its_lower_neighbours() {
+    let req: SweepRequest =
+        serde_json::from_str(include_str!("../../examples/example3-sweep.json")).unwrap();
+    let (tasks, settings, starts) = validate_sweep(&req, &Config::default()).unwrap();
+    let plans: Vec<Plan> =
+        wheelopt::sweep::collect(&tasks, &settings, starts, Continuation::Forward)
+            .into_iter()
+            .map(Option::unwrap)
+            .collect();
+    for (i, task) in tasks.iter().enumerate() {
+        if task.energy_weight == 0.0 && task.time_weight == 0.0 {
+            continue;
+        }
+        for (j, other) in tasks.iter().enumerate() {
+            let lower = (other.energy_index + 1 == task.energy_index
+                && other.time_index == task.time_index)
+                || (other.energy_index == task.energy_index
+                    && other.time_index + 1 == task.time_index);
+            // A neighbour without an objective is offered as a cold start, not a warm one.
+            if !lower || (other.energy_weight == 0.0 && other.time_weight == 0.0) {
+                continue;
+            }
+            let again = wheelopt::search::solve_one(
+                &task.problem,
+                settings.clone(),
+                Some(&warm_from(
+                    &task.problem,
+                    &plans[j],
+                    wheelopt::sweep::CONTINUATION_MU_INIT,
+                )),
+            )
+            .unwrap();
+            if again.status == Status::Optimal {
+                assert!(
+                    plans[i].objective <= again.objective * (1.0 + 1e-9),
+                    "point {i} at {} but its lower neighbour {j} re-optimised gives {}",
+                    plans[i].objective,
+                    again.objective
+                );
+            }
+        }
+    }
+}
+
 /// A random scenario (`bench/casadi_unseen.py`'s generator, seed 13, the 7th draw, N = 40) where
 /// 2 starts per point left the sweep's pure-time row 5.7% above a standalone solve.
 const SCENARIO_SEED13: &str = r#"{"start": {"x": 8.012358430856079, "y": -6.653433878847372, "heading": -0.44519412304921246}, "goal": {"x": 1.90224581303492, "y": 6.140177628892005, "heading": 1.226211007479355}, "robot": {"wheel_radius": 0.2882210756705808, "half_width": 1.177457859878576, "mass_offset": 0.36683884578327763, "body_mass": 31.126294805854858, "wheel_mass": 0.5958284767438706, "body_inertia": 12.016606197132814, "wheel_inertia": 0.004401564255232296, "motor_inertia": 0.004393590782686117}, "steps": 40}"#;
@@ -304,7 +359,7 @@ fn sweep_pure_time_and_pure_energy_points_are_no_worse_than_a_standalone_solve()
     }))
     .unwrap();
     let (tasks, settings, starts) = validate_sweep(&req, &Config::default()).unwrap();
-    let plans = wheelopt::sweep::collect(&tasks, &settings, starts);
+    let plans = wheelopt::sweep::collect(&tasks, &settings, starts, Continuation::Rounds);
     let mut checked = 0;
     for (task, plan) in tasks.iter().zip(&plans) {
         // Pure-time and pure-energy points only.

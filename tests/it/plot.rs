@@ -9,6 +9,7 @@ use wheelopt::api::sweep::validate_sweep;
 use wheelopt::config::Config;
 use wheelopt::plot;
 use wheelopt::search::{self, Strategy};
+use wheelopt::sweep::Continuation;
 
 /// Renders `svg` at its size; returns (pixels that are not white, total pixels). With
 /// WHEELOPT_PLOT_DIR set, also writes `<dir>/<name>.png` to look at.
@@ -139,7 +140,7 @@ fn plan_figure_renders_and_its_path_runs_from_start_to_goal() {
 fn sweep_figure_renders_the_trade_off_curves_and_surfaces() {
     let req: SweepRequest = serde_json::from_value(example("example3-sweep.json")).unwrap();
     let (tasks, settings, starts) = validate_sweep(&req, &Config::default()).unwrap();
-    let plans = wheelopt::sweep::collect(&tasks, &settings, starts);
+    let plans = wheelopt::sweep::collect(&tasks, &settings, starts, Continuation::Rounds);
     let fig = wheelopt::api::plot::sweep_svg(&tasks, &plans).unwrap();
     let (inked, total) = render(&fig.svg, "example3-sweep");
     assert!(inked > total / 50, "only {inked} of {total} pixels drawn");

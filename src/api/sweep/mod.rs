@@ -14,12 +14,13 @@ use super::status::Reason;
 use crate::config::Config;
 use crate::plan::Plan;
 use crate::solver::Settings;
-use crate::sweep::SweepTask;
+use crate::sweep::{Continuation, SweepTask};
 use axum::body::Body;
 use axum::body::Bytes;
 use axum::extract::State;
 use axum::http::{HeaderMap, HeaderValue, header};
 use axum::response::Response;
+use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
@@ -194,38 +195,71 @@ pub fn point_of(task: &SweepTask, plan: Option<&Plan>, include_solution: bool) -
     }
 }
 
-/// Runs a sweep and hands `emit` every point in (scenario, energy weight, time weight) order as
-/// each scenario's plans are known; `emit` returns `false` to stop (the client went away).
-/// Points a cancellation left unanswered are answered as not reached. Returns the summary.
+/// How [`answer`] runs a sweep and hands out its points.
+#[derive(Debug, Clone, Copy)]
+pub struct Answering {
+    /// The continuation between grid neighbours.
+    pub continuation: Continuation,
+    /// Points in (scenario, energy weight, time weight) order.
+    pub ordered: bool,
+    /// Each point with its full solution.
+    pub include_solutions: bool,
+}
+
+/// Runs a sweep and hands `emit` every point as its plan is known: in (scenario, energy weight,
+/// time weight) order when `ordered` (the points of a forward wave wait for those before them),
+/// otherwise in the order [`crate::sweep::run`] gives them. `emit` returns `false` to stop (the
+/// client went away). Points a cancellation left unanswered are answered as not reached.
+/// Returns the summary.
 pub fn answer(
     tasks: &[SweepTask],
     settings: &Settings,
     starts: usize,
-    include_solutions: bool,
+    how: Answering,
     metrics: Option<&Metrics>,
     mut emit: impl FnMut(&SweepPoint) -> bool,
 ) -> Option<SweepSummary> {
+    let Answering {
+        continuation,
+        ordered,
+        include_solutions,
+    } = how;
     let started = Instant::now();
     let mut statuses = StatusCounts::default();
-    let mut answered = 0;
+    let given = std::cell::RefCell::new(vec![false; tasks.len()]);
+    let mut pending = BTreeMap::new();
+    let mut next = 0;
+    let mut give = |i: usize, point: SweepPoint| -> bool {
+        statuses.add(point.status);
+        given.borrow_mut()[i] = true;
+        if !ordered {
+            return emit(&point);
+        }
+        pending.insert(i, point);
+        while let Some(p) = pending.remove(&next) {
+            if !emit(&p) {
+                return false;
+            }
+            next += 1;
+        }
+        true
+    };
     let mut gone = false;
-    crate::sweep::run(tasks, settings, starts, |i, task, plan| {
+    crate::sweep::run(tasks, settings, starts, continuation, |i, task, plan| {
         if let (Some(m), Some(p)) = (metrics, &plan) {
             record(m, p);
         }
-        let point = point_of(task, plan.as_ref(), include_solutions);
-        statuses.add(point.status);
-        answered = i + 1;
-        gone = !emit(&point);
+        gone = !give(i, point_of(task, plan.as_ref(), include_solutions));
         !gone
     });
     if gone {
         return None;
     }
-    for task in &tasks[answered..] {
-        let point = point_of(task, None, include_solutions);
-        statuses.add(point.status);
-        if !emit(&point) {
+    for (i, task) in tasks.iter().enumerate() {
+        if given.borrow()[i] {
+            continue;
+        }
+        if !give(i, point_of(task, None, include_solutions)) {
             return None;
         }
     }
@@ -317,7 +351,7 @@ impl SweepWriter {
     post, path = "/sweep", tag = "planning",
     request_body(content = SweepRequest, content_type = "application/json"),
     responses(
-        (status = 200, description = "All points in (scenario, energy weight, time weight) order, then a summary, written as the points are known; with `Accept: application/x-ndjson`, one SweepPoint per line in the same order, each sent as soon as its scenario's plans are known, then a SweepSummaryLine",
+        (status = 200, description = "All points in (scenario, energy weight, time weight) order, then a summary, written as the points are known; with `Accept: application/x-ndjson`, one SweepPoint per line, each sent as soon as it is known, then a SweepSummaryLine. Lines come scenario by scenario: with `continuation: forward` (the NDJSON default) in waves of equal energy-weight index + time-weight index, each wave in grid order; with `rounds`, in grid order once the scenario is solved",
             content((SweepResponse = "application/json"), (SweepPoint = "application/x-ndjson"))),
         WorkErrors,
     )
@@ -334,6 +368,14 @@ pub async fn sweep(
     let include = req.include_solutions;
     let metrics = state.metrics.clone();
     let ndjson = wants_ndjson(&headers);
+    let continuation = req.continuation.map_or(
+        if ndjson {
+            Continuation::Forward
+        } else {
+            Continuation::Rounds
+        },
+        Continuation::from,
+    );
     let (tx, rx) = mpsc::channel::<Vec<u8>>(QUEUED_CHUNKS);
     let guard = CancelOnDrop {
         flag,
@@ -348,7 +390,12 @@ pub async fn sweep(
             buf: Vec::new(),
             points: 0,
         };
-        let summary = answer(&tasks, &settings, starts, include, Some(&metrics), |p| {
+        let how = Answering {
+            continuation,
+            ordered: !ndjson,
+            include_solutions: include,
+        };
+        let summary = answer(&tasks, &settings, starts, how, Some(&metrics), |p| {
             out.point(p)
         });
         if let Some(summary) = summary {

@@ -38,6 +38,33 @@ pub struct SweepRequest {
     /// Include each point's full SolveResponse. Default false.
     #[serde(default)]
     pub include_solutions: bool,
+    /// How each point is continued from its grid neighbours' plans. `rounds` (the default of a
+    /// JSON answer): from all four neighbours, in rounds until nothing improves; a scenario's
+    /// points are known together. `forward` (the default with NDJSON): once, from the
+    /// neighbours one α or β index lower, in waves of equal α index + β index; each wave's lines
+    /// are sent as soon as it is solved. `rounds` can be better where the grid has several
+    /// local optima.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub continuation: Option<ContinuationMode>,
+}
+
+/// How a sweep continues its points from their grid neighbours' plans.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum ContinuationMode {
+    /// From all four neighbours, in rounds until nothing improves.
+    Rounds,
+    /// Once, from the neighbours one index lower, wave by wave.
+    Forward,
+}
+
+impl From<ContinuationMode> for crate::sweep::Continuation {
+    fn from(m: ContinuationMode) -> Self {
+        match m {
+            ContinuationMode::Rounds => Self::Rounds,
+            ContinuationMode::Forward => Self::Forward,
+        }
+    }
 }
 
 /// One point of a sweep.

@@ -1,5 +1,10 @@
 //! Load and deadlines against the real binary on 127.0.0.1: 4× more clients than solve slots for
-//! a bounded time, health latency, memory, time limits and sweep cancellation.
+//! a bounded time, health latency, memory, time limits and sweep cancellation. A test binary of
+//! its own, so that no other test loads the machine while these measure time; among themselves
+//! they run one at a time.
+#![allow(dead_code)]
+#[path = "../it/common.rs"]
+mod common;
 
 use crate::common::example;
 use reqwest::StatusCode;
@@ -554,4 +559,46 @@ async fn the_largest_sweeps_and_clients_that_never_read_stay_within_256_mib() {
         after <= before + 50 * 1024,
         "RSS {before} KiB -> {after} KiB"
     );
+}
+
+/// A streamed sweep of one scenario's 5 × 5 grid at N = 400 delivers its first point early:
+/// each wave of the forward continuation is sent as soon as it is solved.
+#[tokio::test]
+async fn an_ndjson_sweep_delivers_its_first_point_before_30_percent_of_its_time() {
+    use futures_util::StreamExt;
+    let _serial = SERIAL.lock().await;
+    let server = Server::start(&[]).await;
+    let client = reqwest::Client::new();
+    for weights in [json!([0, 5, 10, 15, 20]), json!([1, 2, 3, 4, 5])] {
+        let mut req = example("example3-sweep.json");
+        req["problem"]["steps"] = json!(400);
+        req["energy_weights"] = weights.clone();
+        req["time_weights"] = weights.clone();
+        let t0 = Instant::now();
+        let resp = client
+            .post(format!("{}/sweep", server.base))
+            .header("accept", "application/x-ndjson")
+            .json(&req)
+            .send()
+            .await
+            .unwrap();
+        let mut stream = resp.bytes_stream();
+        let (mut first, mut lines) = (None, 0);
+        while let Some(chunk) = stream.next().await {
+            let chunk = chunk.unwrap();
+            lines += chunk.iter().filter(|&&b| b == b'\n').count();
+            if lines > 0 && first.is_none() {
+                first = Some(t0.elapsed());
+            }
+        }
+        let (first, total) = (first.unwrap(), t0.elapsed());
+        println!(
+            "NDJSON 5 x 5 at N = 400, weights {weights}: first line after {first:?} of {total:?}"
+        );
+        assert_eq!(lines, 26);
+        assert!(
+            first.as_secs_f64() < 0.3 * total.as_secs_f64(),
+            "{first:?} of {total:?}"
+        );
+    }
 }
