@@ -99,7 +99,7 @@ pub enum WorkErrors {
     )]
     Internal(ProblemDetails),
     /// Every solve slot busy.
-    #[response(status = 503, description = "All solve slots busy; see Retry-After", content_type = "application/problem+json",
+    #[response(status = 503, description = "All solve slots busy, or a solve cut short by shutdown (type `shutting-down`); see Retry-After", content_type = "application/problem+json",
         headers(("Retry-After" = u32, description = "Seconds to wait")))]
     Overloaded(ProblemDetails),
 }
@@ -133,6 +133,11 @@ pub enum ApiError {
     /// All solve slots busy.
     #[error("all solver slots are busy; retry shortly")]
     Overloaded,
+    /// The server is shutting down and cancelled the work; another replica can take it.
+    #[error(
+        "the server is shutting down and cancelled this solve; retry (another replica will answer)"
+    )]
+    ShuttingDown,
     /// No such route.
     #[error("no such route")]
     NotFound,
@@ -155,7 +160,7 @@ impl ApiError {
                 StatusCode::UNPROCESSABLE_ENTITY
             }
             ApiError::BodyTimeout(_) => StatusCode::REQUEST_TIMEOUT,
-            ApiError::Overloaded => StatusCode::SERVICE_UNAVAILABLE,
+            ApiError::Overloaded | ApiError::ShuttingDown => StatusCode::SERVICE_UNAVAILABLE,
             ApiError::Unauthorized => StatusCode::UNAUTHORIZED,
             ApiError::NotFound => StatusCode::NOT_FOUND,
             ApiError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
@@ -206,6 +211,7 @@ impl ApiError {
             ApiError::Invalid(_) => ("invalid-request", "Invalid request"),
             ApiError::BodyTimeout(_) => ("body-timeout", "Request body timed out"),
             ApiError::Overloaded => ("overloaded", "Service overloaded"),
+            ApiError::ShuttingDown => ("shutting-down", "Service shutting down"),
             ApiError::Unauthorized => ("unauthorized", "Unauthorized"),
             ApiError::NotFound => ("not-found", "Not found"),
             ApiError::Internal(_) => ("internal", "Internal server error"),
@@ -295,7 +301,7 @@ impl IntoResponse for ApiError {
             header::CONTENT_TYPE,
             HeaderValue::from_static("application/problem+json"),
         );
-        if matches!(self, ApiError::Overloaded) {
+        if matches!(self, ApiError::Overloaded | ApiError::ShuttingDown) {
             resp.headers_mut()
                 .insert(header::RETRY_AFTER, HeaderValue::from_static("1"));
         }

@@ -239,6 +239,7 @@ pub async fn solve_plot(
 ) -> Result<Response, ApiError> {
     let job = solve_plot_job(&req, state.config.time_limit_ceiling())?;
     let metrics = state.metrics.clone();
+    let shutdown = state.clone();
     let figure = on_blocking_pool(&state, move |cancel| match job {
         PlotJob::Draw(problem, plan) => {
             plan_svg(&problem, &plan).map_err(|e| ApiError::Internal(e.to_string()))
@@ -256,6 +257,7 @@ pub async fn solve_plot(
             let plan = crate::search::solve(&job.problem, &settings, &job.strategy)
                 .map_err(|e| ApiError::Internal(e.to_string()))?;
             record(&metrics, &plan);
+            super::solve::cut_by_shutdown(&shutdown, &plan)?;
             plan_svg(&job.problem, &plan).map_err(|e| ApiError::Internal(e.to_string()))
         }
     })

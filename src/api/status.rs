@@ -22,6 +22,9 @@ pub enum Status {
     TimeLimit,
     /// Numerical breakdown.
     NumericalError,
+    /// A sweep's point not solved because the server began shutting down: nothing was tried,
+    /// so there is no plan (a single solve cut short so answers 503 instead).
+    Cancelled,
 }
 
 impl Status {
@@ -34,6 +37,7 @@ impl Status {
             Status::IterationLimit => "iteration_limit",
             Status::TimeLimit => "time_limit",
             Status::NumericalError => "numerical_error",
+            Status::Cancelled => "cancelled",
         }
     }
 }

@@ -602,3 +602,156 @@ async fn an_ndjson_sweep_delivers_its_first_point_before_30_percent_of_its_time(
         );
     }
 }
+
+/// SIGTERM with a one-second grace while a JSON sweep, an NDJSON sweep and a long solve run: the
+/// solve answers 503 with Retry-After; each sweep ends with the points it did, every other one
+/// `cancelled`, and a summary that says it is not complete and counts only what happened; the
+/// server then exits cleanly.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn sigterm_mid_work_answers_503_for_a_solve_and_cancelled_points_for_sweeps() {
+    let _serial = SERIAL.lock().await;
+    let mut server = Server::start(&["--max-in-flight", "3", "--shutdown-grace-s", "1"]).await;
+    let client = reqwest::Client::new();
+    let mut sweep = example("example3-sweep.json");
+    sweep["problem"]["steps"] = json!(200);
+    sweep["energy_weights"] = json!((1..=10).collect::<Vec<_>>());
+    sweep["time_weights"] = json!((1..=10).collect::<Vec<_>>());
+    sweep["scenarios"] = json!(
+        (0..5)
+            .map(|i| json!({ "start": { "x": 0, "y": 8, "heading": 0 }, "goal": { "x": i, "y": -8, "heading": 0 } }))
+            .collect::<Vec<_>>()
+    );
+    let url = format!("{}/sweep", server.base);
+    let post = |accept: &'static str| {
+        let (client, url, body) = (client.clone(), url.clone(), sweep.clone());
+        tokio::spawn(async move {
+            let resp = client
+                .post(url)
+                .header("accept", accept)
+                .json(&body)
+                .send()
+                .await
+                .unwrap();
+            assert_eq!(resp.status(), StatusCode::OK);
+            resp.text().await.unwrap()
+        })
+    };
+    // The streamed sweep first, until its first line: some of its points are done before the
+    // signal, whatever the other work does to its share of the cores.
+    let (first_tx, first_rx) = tokio::sync::oneshot::channel();
+    let ndjson_sweep = {
+        let (client, url, body) = (client.clone(), url.clone(), sweep.clone());
+        tokio::spawn(async move {
+            use futures_util::StreamExt;
+            let resp = client
+                .post(url)
+                .header("accept", "application/x-ndjson")
+                .json(&body)
+                .send()
+                .await
+                .unwrap();
+            assert_eq!(resp.status(), StatusCode::OK);
+            let (mut text, mut first) = (Vec::new(), Some(first_tx));
+            let mut stream = resp.bytes_stream();
+            while let Some(chunk) = stream.next().await {
+                text.extend_from_slice(&chunk.unwrap());
+                if text.contains(&b'\n')
+                    && let Some(tx) = first.take()
+                {
+                    let _ = tx.send(());
+                }
+            }
+            String::from_utf8(text).unwrap()
+        })
+    };
+    first_rx.await.unwrap();
+    let json_sweep = post("application/json");
+    let solve = {
+        let (client, url) = (client.clone(), format!("{}/solve", server.base));
+        tokio::spawn(async move {
+            client
+                .post(url)
+                .json(&crate::common::long_request(60_000))
+                .send()
+                .await
+                .unwrap()
+        })
+    };
+    let t0 = Instant::now();
+    loop {
+        let text = client
+            .get(format!("{}/metrics", server.base))
+            .send()
+            .await
+            .unwrap()
+            .text()
+            .await
+            .unwrap();
+        if crate::common::metric_value(&text, "wheelopt_solves_in_flight") == Some(3.0) {
+            break;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(10),
+            "the work never started"
+        );
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    // SAFETY: kill only sends a signal to the server child this test started.
+    assert_eq!(
+        unsafe { libc::kill(server.child.id() as i32, libc::SIGTERM) },
+        0
+    );
+
+    let resp = solve.await.unwrap();
+    assert_eq!(resp.status(), StatusCode::SERVICE_UNAVAILABLE);
+    assert!(resp.headers().contains_key("retry-after"));
+    let problem: Value = resp.json().await.unwrap();
+    assert!(
+        problem["type"].as_str().unwrap().ends_with("shutting-down"),
+        "{problem}"
+    );
+
+    let check = |points: &[Value], summary: &Value| {
+        assert_eq!(points.len(), 500);
+        assert_eq!(summary["complete"], false, "{summary}");
+        let cancelled = points.iter().filter(|p| p["status"] == "cancelled").count();
+        assert!(cancelled > 0);
+        assert_eq!(summary["statuses"]["cancelled"], json!(cancelled));
+        let counted: u64 = summary["statuses"]
+            .as_object()
+            .unwrap()
+            .values()
+            .map(|v| v.as_u64().unwrap())
+            .sum();
+        assert_eq!(counted, 500);
+        for p in points.iter().filter(|p| p["status"] == "cancelled") {
+            assert!(p["t_f"].is_null() && p.get("reason").is_none(), "{p}");
+        }
+        500 - cancelled
+    };
+    let body: Value = serde_json::from_str(&json_sweep.await.unwrap()).unwrap();
+    let json_done = check(body["points"].as_array().unwrap(), &body["summary"]);
+    let mut lines: Vec<Value> = ndjson_sweep
+        .await
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let summary = lines.pop().unwrap()["summary"].clone();
+    let ndjson_done = check(&lines, &summary);
+    println!("SIGTERM: JSON sweep {json_done} points done, NDJSON sweep {ndjson_done}");
+    assert!(ndjson_done > 0, "the streamed sweep had solved some points");
+    let t1 = Instant::now();
+    let exit = loop {
+        if let Some(status) = server.child.try_wait().unwrap() {
+            break status;
+        }
+        assert!(
+            t1.elapsed() < Duration::from_secs(10),
+            "the server did not exit"
+        );
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    };
+    assert!(exit.success(), "{exit:?}");
+}

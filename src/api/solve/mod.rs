@@ -41,5 +41,18 @@ pub async fn solve(
     })
     .await?
     .map_err(|e| ApiError::Internal(e.to_string()))?;
+    cut_by_shutdown(&state, &plan)?;
     Ok(Json(SolveResponse::from(&plan)))
+}
+
+/// 503 for a solve that shutdown cut short: its `time_limit` would be untrue, and another replica
+/// can answer it in full. A solve that ended before the cut keeps its plan.
+pub(crate) fn cut_by_shutdown(state: &AppState, plan: &crate::plan::Plan) -> Result<(), ApiError> {
+    let cut = state.abort.load(std::sync::atomic::Ordering::Relaxed)
+        && plan.status == crate::solver::Status::TimeLimit;
+    if cut {
+        Err(ApiError::ShuttingDown)
+    } else {
+        Ok(())
+    }
 }

@@ -167,18 +167,7 @@ fn check_size(
 /// reach (`None`), `time_limit` without a plan.
 pub fn point_of(task: &SweepTask, plan: Option<&Plan>, include_solution: bool) -> SweepPoint {
     let Some(plan) = plan else {
-        return SweepPoint {
-            scenario: task.scenario as u64,
-            energy_weight: task.energy_weight,
-            time_weight: task.time_weight,
-            status: Status::TimeLimit,
-            reason: Some(Reason::TimeLimit),
-            t_f: None,
-            e_optimal: None,
-            objective: None,
-            solve_time_ms: 0.0,
-            solution: None,
-        };
+        return unsolved(task, Status::TimeLimit);
     };
     let solution = SolveResponse::from(plan);
     SweepPoint {
@@ -192,6 +181,23 @@ pub fn point_of(task: &SweepTask, plan: Option<&Plan>, include_solution: bool) -
         objective: Some(solution.objective),
         solve_time_ms: solution.solver.solve_time_ms,
         solution: include_solution.then_some(solution),
+    }
+}
+
+/// The point of a task without a plan: `time_limit` (the budget did not reach it) or `cancelled`
+/// (shutdown came first).
+fn unsolved(task: &SweepTask, status: Status) -> SweepPoint {
+    SweepPoint {
+        scenario: task.scenario as u64,
+        energy_weight: task.energy_weight,
+        time_weight: task.time_weight,
+        status,
+        reason: (status == Status::TimeLimit).then_some(Reason::TimeLimit),
+        t_f: None,
+        e_optimal: None,
+        objective: None,
+        solve_time_ms: 0.0,
+        solution: None,
     }
 }
 
@@ -209,8 +215,8 @@ pub struct Answering {
 /// Runs a sweep and hands `emit` every point as its plan is known: in (scenario, energy weight,
 /// time weight) order when `ordered` (the points of a forward wave wait for those before them),
 /// otherwise in the order [`crate::sweep::run`] gives them. `emit` returns `false` to stop (the
-/// client went away). Points a cancellation left unanswered are answered as not reached.
-/// Returns the summary.
+/// client went away). Points shutdown left unsolved are answered `cancelled`, and the summary
+/// says the sweep is not complete. Returns the summary.
 pub fn answer(
     tasks: &[SweepTask],
     settings: &Settings,
@@ -255,16 +261,25 @@ pub fn answer(
     if gone {
         return None;
     }
+    // Still answering but cancelled: the server is shutting down (a client that went away has
+    // nobody to answer). The points not done are `cancelled`.
+    let cut = settings.cancelled();
+    let left = if cut {
+        Status::Cancelled
+    } else {
+        Status::TimeLimit
+    };
     for (i, task) in tasks.iter().enumerate() {
         if given.borrow()[i] {
             continue;
         }
-        if !give(i, point_of(task, None, include_solutions)) {
+        if !give(i, unsolved(task, left)) {
             return None;
         }
     }
     Some(SweepSummary {
         points: tasks.len() as u64,
+        complete: !cut,
         statuses,
         wall_time_ms: started.elapsed().as_secs_f64() * 1e3,
     })

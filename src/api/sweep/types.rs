@@ -110,6 +110,8 @@ pub struct StatusCounts {
     pub time_limit: u64,
     /// numerical_error.
     pub numerical_error: u64,
+    /// cancelled: not solved because the server began shutting down.
+    pub cancelled: u64,
 }
 
 impl StatusCounts {
@@ -122,6 +124,7 @@ impl StatusCounts {
             Status::IterationLimit => self.iteration_limit += 1,
             Status::TimeLimit => self.time_limit += 1,
             Status::NumericalError => self.numerical_error += 1,
+            Status::Cancelled => self.cancelled += 1,
         }
     }
 }
@@ -133,6 +136,9 @@ pub struct SweepSummary {
     pub points: u64,
     /// Counts by status.
     pub statuses: StatusCounts,
+    /// Whether every point was worked on: `false` when shutdown cut the sweep short, its points
+    /// not solved then answered `cancelled`.
+    pub complete: bool,
     /// Wall time of the sweep (ms).
     pub wall_time_ms: f64,
 }
