@@ -35,8 +35,12 @@ pub struct Metrics {
     pub solves: Family<ReasonLabels, Counter>,
     /// Solves stopped because their client went away.
     pub solves_cancelled: Counter,
-    /// Requests rejected before solving, by reason (overload, unauthorized).
+    /// Requests rejected before solving, by reason (overload, unauthorized, connections).
     pub rejected: Family<ReasonLabels, Counter>,
+    /// Client connections open now.
+    pub connections_open: Gauge,
+    /// Connections the server closed on a timeout, by reason (header_timeout, write_stall).
+    pub connections_timed_out: Family<ReasonLabels, Counter>,
 }
 
 impl Default for Metrics {
@@ -58,6 +62,8 @@ impl Metrics {
         let solves = Family::<ReasonLabels, Counter>::default();
         let solves_cancelled = Counter::default();
         let rejected = Family::<ReasonLabels, Counter>::default();
+        let connections_open = Gauge::default();
+        let connections_timed_out = Family::<ReasonLabels, Counter>::default();
         registry.register(
             "http_requests",
             "HTTP requests by route and status",
@@ -84,6 +90,16 @@ impl Metrics {
             "Requests rejected before solving, by reason",
             rejected.clone(),
         );
+        registry.register(
+            "connections_open",
+            "Client connections open now",
+            connections_open.clone(),
+        );
+        registry.register(
+            "connections_timed_out",
+            "Connections closed on the header-read or write-stall timeout",
+            connections_timed_out.clone(),
+        );
         Self {
             registry,
             requests,
@@ -92,6 +108,8 @@ impl Metrics {
             solves,
             solves_cancelled,
             rejected,
+            connections_open,
+            connections_timed_out,
         }
     }
 

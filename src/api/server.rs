@@ -1,7 +1,7 @@
 //! The HTTP/1.1 server under the router: connections accepted up to a cap, each with a
 //! header-read timeout (which also closes idle kept-alive connections), a bounded read buffer
 //! and a write-stall timeout, and a graceful shutdown that lets in-flight requests finish.
-use super::metrics::Metrics;
+use super::metrics::{Metrics, ReasonLabels};
 use crate::config::Config;
 use axum::Router;
 use hyper_util::rt::{TokioIo, TokioTimer};
@@ -11,6 +11,7 @@ use std::future::Future;
 use std::io;
 use std::pin::Pin;
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::task::{Context, Poll};
 use std::time::Duration;
 use tokio::io::{AsyncRead, AsyncWrite, ReadBuf};
@@ -79,11 +80,31 @@ pub async fn serve(
             continue;
         };
         let _ = stream.set_nodelay(true);
-        let io = TokioIo::new(StallGuard::new(stream, limits.write_stall_timeout));
+        let stalled = Arc::new(AtomicBool::new(false));
+        let guard = StallGuard::new(stream, limits.write_stall_timeout, stalled.clone());
         let service = TowerToHyperService::new(router.clone());
-        let conn = graceful.watch(http.serve_connection(io, service));
+        let conn = graceful.watch(http.serve_connection(TokioIo::new(guard), service));
+        let metrics = metrics.clone();
+        metrics.connections_open.inc();
         tokio::spawn(async move {
-            let _ = conn.await;
+            let ended = conn.await;
+            let reason = if stalled.load(Ordering::Relaxed) {
+                Some("write_stall")
+            } else {
+                ended
+                    .err()
+                    .filter(hyper::Error::is_timeout)
+                    .map(|_| "header_timeout")
+            };
+            if let Some(reason) = reason {
+                metrics
+                    .connections_timed_out
+                    .get_or_create(&ReasonLabels {
+                        reason: reason.into(),
+                    })
+                    .inc();
+            }
+            metrics.connections_open.dec();
             drop(permit);
         });
     }
@@ -128,14 +149,17 @@ struct StallGuard {
     inner: TcpStream,
     limit: Duration,
     stalled: Option<Pin<Box<Sleep>>>,
+    /// Set once the timeout has closed the connection.
+    tripped: Arc<AtomicBool>,
 }
 
 impl StallGuard {
-    fn new(inner: TcpStream, limit: Duration) -> Self {
+    fn new(inner: TcpStream, limit: Duration, tripped: Arc<AtomicBool>) -> Self {
         Self {
             inner,
             limit,
             stalled: None,
+            tripped,
         }
     }
 
@@ -146,10 +170,13 @@ impl StallGuard {
             .stalled
             .get_or_insert_with(|| Box::pin(tokio::time::sleep(limit)));
         match sleep.as_mut().poll(cx) {
-            Poll::Ready(()) => Poll::Ready(Err(io::Error::new(
-                io::ErrorKind::TimedOut,
-                "the client read nothing within the write-stall timeout",
-            ))),
+            Poll::Ready(()) => {
+                self.tripped.store(true, Ordering::Relaxed);
+                Poll::Ready(Err(io::Error::new(
+                    io::ErrorKind::TimedOut,
+                    "the client read nothing within the write-stall timeout",
+                )))
+            }
             Poll::Pending => Poll::Pending,
         }
     }

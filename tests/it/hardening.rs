@@ -271,4 +271,16 @@ async fn half_sent_heads_idle_connections_and_slow_bodies_are_timed_out() {
     let (_, text) = read_all(slow).await;
     assert!(text.starts_with("HTTP/1.1 408"), "{text}");
     assert!(text.contains("body-timeout"), "{text}");
+    // /metrics counts the two connections the header-read timeout closed (their tasks end just
+    // after the sockets close).
+    let key = "wheelopt_connections_timed_out_total{reason=\"header_timeout\"}";
+    let t0 = Instant::now();
+    while metric_value(&app.metrics().await, key) != Some(2.0) {
+        assert!(
+            t0.elapsed() < Duration::from_secs(2),
+            "{}",
+            app.metrics().await
+        );
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
 }

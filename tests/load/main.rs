@@ -415,6 +415,26 @@ async fn slow_headers_and_stalled_ndjson_readers_leave_health_fast_and_slots_fre
     );
     assert!(solved <= Duration::from_secs(5), "{solved:?}");
     assert!(p99 <= Duration::from_millis(100), "/healthz p99 {p99:?}");
+    // Both stalled readers were dropped by the write-stall timeout (the second may trail the
+    // first), and the half-sent heads are still open.
+    let key = "wheelopt_connections_timed_out_total{reason=\"write_stall\"}";
+    let t1 = Instant::now();
+    let text = loop {
+        let text = client
+            .get(format!("{}/metrics", server.base))
+            .send()
+            .await
+            .unwrap()
+            .text()
+            .await
+            .unwrap();
+        if crate::common::metric_value(&text, key) == Some(2.0) {
+            break text;
+        }
+        assert!(t1.elapsed() < Duration::from_secs(5), "{text}");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    };
+    assert!(crate::common::metric_value(&text, "wheelopt_connections_open").unwrap() >= 3000.0);
     drop((slow, stalled));
 }
 
