@@ -87,23 +87,39 @@ pub const MARGIN_STEP: f64 = 5e-4;
 /// Most margin samples in one part of a period.
 const MAX_MARGIN_SAMPLES: usize = 10_000;
 
+/// Most margin samples in one plan's check (about 30 ms of work): past them, parts are sampled at
+/// their ends only, so that an absurd plan cannot make the check cost seconds.
+const MAX_PLAN_MARGIN_SAMPLES: usize = 200_000;
+
 /// The smallest obstacle margin over a part of length `t` from `from` to `to`: at its end, and
-/// where the part comes within its own length of an obstacle, every [`MARGIN_STEP`] along it.
-fn part_margin(problem: &Problem, from: &State, u: [f64; 2], t: f64, to: &State) -> f64 {
+/// where the part comes within its own length of an obstacle's edge, every [`MARGIN_STEP`] along
+/// it, as far as `budget` (samples left for the plan) allows. A part that stays deep inside an
+/// inflated obstacle is not sampled between its ends: its margin is negative throughout.
+fn part_margin(
+    problem: &Problem,
+    from: &State,
+    u: [f64; 2],
+    t: f64,
+    to: &State,
+    budget: &mut usize,
+) -> f64 {
     let robot = problem.robot();
     let at_end = problem.obstacle_margin(to[0], to[1]);
     let speed = |s: &State| robot.body_velocity(s[5], s[6])[0].abs();
     let length = t * speed(from).max(speed(to));
-    let near = problem.obstacle_margin(from[0], from[1]).min(at_end) <= length;
+    let at_start = problem.obstacle_margin(from[0], from[1]);
+    let near = at_start.min(at_end) <= length && at_start.max(at_end) >= -length;
     let samples = (length / MARGIN_STEP).ceil();
-    if !near || samples.is_nan() || samples <= 1.0 {
+    if !near || samples.is_nan() || samples <= 1.0 || *budget == 0 {
         return at_end;
     }
     let n = if samples < MAX_MARGIN_SAMPLES as f64 {
         samples as usize
     } else {
         MAX_MARGIN_SAMPLES
-    };
+    }
+    .min(*budget);
+    *budget -= n;
     let mut worst = at_end;
     let mut x = *from;
     for i in 1..n {
@@ -144,6 +160,7 @@ pub fn fidelity(
     let panels = fidelity_panels(problem);
     let mut x = *x0;
     let mut margin = (!spec.obstacles.is_empty()).then_some(f64::INFINITY);
+    let mut budget = MAX_PLAN_MARGIN_SAMPLES;
     for (uk, &tk) in u.iter().zip(ts) {
         let parts = fidelity_parts(problem, &x, *uk, tk);
         // Panels enough that none turns by more than FIDELITY_PART_TURN, whatever the parts.
@@ -168,7 +185,7 @@ pub fn fidelity(
             x = robot.evolve(&start, *uk, t1);
             (x[0], x[1]) = (end[0], end[1]);
             if let Some(m) = margin.as_mut() {
-                *m = m.min(part_margin(problem, &from, *uk, t1 - t0, &x));
+                *m = m.min(part_margin(problem, &from, *uk, t1 - t0, &x, &mut budget));
             }
         }
     }

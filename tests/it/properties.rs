@@ -165,6 +165,22 @@ fn extreme_but_valid_requests_neither_crash_nor_hang() {
     for (name, req) in &cases {
         solves_within_limit(req).unwrap_or_else(|e| panic!("{name}: {e}"));
     }
+    // A start deep inside a huge obstacle, 517 km from the goal, with a turn of 5e8 rad over
+    // N = 1508: answered `infeasible` at once, its margin checked within the plan's sample budget
+    // (the check alone used to take 20 s).
+    let mut req = request(
+        (-516982.0, 0.0, 0.0),
+        (0.0, 0.0, 539494571.0),
+        (20.0, 20.0),
+        1508,
+        3000,
+    );
+    req.obstacles = vec![wheelopt::api::solve::Obstacle {
+        x: 0.0,
+        y: 0.0,
+        radius: 795717.0,
+    }];
+    solves_within_limit(&req).unwrap();
     // The tightest tolerance, with the default multi-start.
     let mut req = request(
         (7.0, 1.0, std::f64::consts::FRAC_PI_2),

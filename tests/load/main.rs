@@ -53,24 +53,34 @@ impl Server {
 
     /// Resident memory of the server process (KiB).
     fn rss_kib(&self) -> u64 {
+        self.status_kib("VmRSS:")
+    }
+
+    /// Peak resident memory of the server process so far (KiB).
+    fn peak_rss_kib(&self) -> u64 {
+        self.status_kib("VmHWM:")
+    }
+
+    /// A field of /proc/PID/status in KiB.
+    fn status_kib(&self, field: &str) -> u64 {
         let status = std::fs::read_to_string(format!("/proc/{}/status", self.child.id())).unwrap();
         status
             .lines()
-            .find_map(|l| l.strip_prefix("VmRSS:"))
+            .find_map(|l| l.strip_prefix(field))
             .and_then(|v| v.split_whitespace().next())
             .and_then(|v| v.parse().ok())
             .unwrap()
     }
 
-    /// Peak resident memory of the server process so far (KiB).
-    fn peak_rss_kib(&self) -> u64 {
-        let status = std::fs::read_to_string(format!("/proc/{}/status", self.child.id())).unwrap();
-        status
-            .lines()
-            .find_map(|l| l.strip_prefix("VmHWM:"))
-            .and_then(|v| v.split_whitespace().next())
-            .and_then(|v| v.parse().ok())
-            .unwrap()
+    /// The /metrics text.
+    async fn metrics(&self, client: &reqwest::Client) -> String {
+        let url = format!("{}/metrics", self.base);
+        client.get(url).send().await.unwrap().text().await.unwrap()
+    }
+
+    /// One sample of /metrics.
+    async fn metric(&self, client: &reqwest::Client, name: &str) -> Option<f64> {
+        crate::common::metric_value(&self.metrics(client).await, name)
     }
 
     /// CPU time used by the server process so far (clock ticks).
@@ -355,15 +365,10 @@ async fn slow_headers_and_stalled_ndjson_readers_leave_health_fast_and_slots_fre
     ];
     let client = reqwest::Client::new();
     let in_flight = || async {
-        let text = client
-            .get(format!("{}/metrics", server.base))
-            .send()
+        server
+            .metric(&client, "wheelopt_solves_in_flight")
             .await
-            .unwrap()
-            .text()
-            .await
-            .unwrap();
-        crate::common::metric_value(&text, "wheelopt_solves_in_flight").unwrap_or(0.0)
+            .unwrap_or(0.0)
     };
     let t0 = Instant::now();
     while in_flight().await < 2.0 {
@@ -420,14 +425,7 @@ async fn slow_headers_and_stalled_ndjson_readers_leave_health_fast_and_slots_fre
     let key = "wheelopt_connections_timed_out_total{reason=\"write_stall\"}";
     let t1 = Instant::now();
     let text = loop {
-        let text = client
-            .get(format!("{}/metrics", server.base))
-            .send()
-            .await
-            .unwrap()
-            .text()
-            .await
-            .unwrap();
+        let text = server.metrics(&client).await;
         if crate::common::metric_value(&text, key) == Some(2.0) {
             break text;
         }
@@ -549,15 +547,10 @@ async fn the_largest_sweeps_and_clients_that_never_read_stay_within_256_mib() {
     // drops them.
     let t1 = Instant::now();
     let in_flight = || async {
-        let text = client
-            .get(format!("{}/metrics", server.base))
-            .send()
+        server
+            .metric(&client, "wheelopt_solves_in_flight")
             .await
-            .unwrap()
-            .text()
-            .await
-            .unwrap();
-        crate::common::metric_value(&text, "wheelopt_solves_in_flight").unwrap_or(0.0)
+            .unwrap_or(0.0)
     };
     tokio::time::sleep(Duration::from_secs(1)).await;
     while in_flight().await > 0.0 {
@@ -699,15 +692,7 @@ async fn sigterm_mid_work_answers_503_for_a_solve_and_cancelled_points_for_sweep
     };
     let t0 = Instant::now();
     loop {
-        let text = client
-            .get(format!("{}/metrics", server.base))
-            .send()
-            .await
-            .unwrap()
-            .text()
-            .await
-            .unwrap();
-        if crate::common::metric_value(&text, "wheelopt_solves_in_flight") == Some(3.0) {
+        if server.metric(&client, "wheelopt_solves_in_flight").await == Some(3.0) {
             break;
         }
         assert!(
