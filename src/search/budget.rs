@@ -29,7 +29,7 @@ pub fn post_solve_reserve(limit: Duration, problem: &Problem) -> Duration {
 }
 
 /// Reserve per step for the work after the last iteration on any model: the re-simulation, the
-/// fidelity check (ten parts a period near obstacles) and the response take about 2 µs together.
+/// fidelity check and the response.
 pub const RESERVE_PER_STEP: Duration = Duration::from_micros(4);
 
 /// Further reserve per step and obstacle: the fidelity check samples the motion every half
