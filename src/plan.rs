@@ -1,7 +1,7 @@
 //! The plan a request gets: its re-simulated figures ([`crate::simulate`]), its status and the
 //! report of the solve behind it, with where its start came from.
 use crate::guess::default_guess;
-use crate::problem::Problem;
+use crate::problem::{Problem, Reach};
 use crate::simulate::{Evaluation, Fidelity, Sample, TerminalError, evaluate, fidelity};
 use crate::solver::Status;
 use std::fmt;
@@ -106,6 +106,11 @@ pub enum Reason {
     StartBlocked,
     /// Every goal position the tolerance allows lies inside an inflated obstacle.
     GoalBlocked,
+    /// The goal is farther than any plan can cover in N · T_max ([`Reach::bound`]).
+    Unreachable,
+    /// The solver converged to a closest approach that misses the goal by more than the
+    /// tolerances allow ([`crate::problem::Closest`]): no plan near it reaches the goal.
+    OutOfReach,
 }
 
 /// A motion plan with its evaluation.
@@ -142,6 +147,9 @@ pub struct Plan {
     pub solver: SolverReport,
     /// Why the plan is not optimal (`None` when it is).
     pub reason: Option<Reason>,
+    /// How far the goal is against what the robot can cover, for a plan that does not reach it
+    /// (`None` otherwise).
+    pub reach: Option<Reach>,
 }
 
 /// `plan` with its [`Fidelity`] computed (an RK4 integration of the whole plan).
@@ -203,6 +211,7 @@ pub fn re_evaluated(problem: &Problem, plan: &Plan) -> Plan {
         |_| plan.solver.clone(),
     );
     p.reason = plan.reason;
+    p.reach = plan.reach;
     p
 }
 
@@ -233,6 +242,7 @@ fn assemble(
         goal_heading: problem.spec().goal.heading,
         solver,
         reason: None,
+        reach: None,
     }
 }
 

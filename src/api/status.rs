@@ -1,5 +1,6 @@
 //! A solve's status as the contract names it: the core's [`solver::Status`], turned into its
 //! string here at the edge.
+use crate::problem::Reach;
 use crate::solver;
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
@@ -12,9 +13,12 @@ pub enum Status {
     Optimal,
     /// Constraints hold; optimality not proven (limit hit, or nothing to optimise).
     Feasible,
-    /// No plan can exist: the start, or every goal position the tolerance allows, lies inside an
-    /// obstacle inflated by the clearance. Given only with that evidence; a solve that fails to
-    /// meet the constraints otherwise answers `numerical_error`, `iteration_limit` or `time_limit`.
+    /// The goal cannot be reached, with the evidence `reason` names: the start or every goal
+    /// position the tolerance allows inside an obstacle inflated by the clearance
+    /// (`start_blocked`, `goal_blocked`); the goal farther than the proven reach bound
+    /// (`unreachable`); or a converged closest approach that misses it (`out_of_reach`), a local
+    /// certificate. A solve that fails otherwise answers `numerical_error`, `iteration_limit` or
+    /// `time_limit`.
     Infeasible,
     /// Iteration limit reached before a feasible point.
     IterationLimit,
@@ -71,10 +75,57 @@ pub enum Reason {
     StartBlocked,
     /// Every goal position the tolerance allows lies inside an inflated obstacle.
     GoalBlocked,
+    /// The goal is farther than any plan can cover in `steps` × `sampling_period.max` under the
+    /// bounds: proven before solving, from the bound on how fast the wheels' speeds can change.
+    /// Not given with `discretization.method` `taylor2`, whose step admits no such bound.
+    Unreachable,
+    /// Every start failed, and the solver then converged to a closest approach (the motion that
+    /// ends as near the goal's pose at rest as it can, locally) that misses the goal by more than
+    /// the tolerances allow: no plan near those found reaches it. The plan returned is that
+    /// closest approach.
+    OutOfReach,
 }
 
 impl Reason {
-    /// One sentence on what happened and what to change.
+    /// One sentence on what happened and what to change, with the figures of `reach` (how far
+    /// the goal is and what the robot can cover) and `miss` (how far the plan ends from the goal's
+    /// pose, m and rad, and from rest, m/s and rad/s) where the reason has them.
+    pub fn explain(self, reach: Option<&Reach>, miss: [f64; 4]) -> String {
+        let Some(r) = reach else {
+            return self.message().to_string();
+        };
+        let horizon = format!(
+            "in {} × {} s with torques in [{}, {}] N m",
+            r.steps, r.period_max, r.torque.0, r.torque.1
+        );
+        let change = "raise steps or sampling_period.max, or widen the torque bounds";
+        let [distance, heading, speed, turn] = miss.map(figure);
+        match self {
+            Reason::Unreachable => format!(
+                "The goal is {} m away, but no plan covers more than {} m {horizon}: {change}.",
+                figure(r.distance),
+                figure(r.bound.unwrap_or(f64::NAN)),
+            ),
+            Reason::OutOfReach => format!(
+                "No plan near those found reaches the goal: the closest ends {distance} m and \
+                 {heading} rad from its pose, at {speed} m/s and {turn} rad/s, {horizon}, where \
+                 driving straight at full torque and braking covers about {} m of the {} m: \
+                 raise steps or sampling_period.max, widen the torque bounds, or move the goal.",
+                figure(r.straight),
+                figure(r.distance),
+            ),
+            Reason::NumericalError if r.distance > r.straight => format!(
+                "The solver made no progress from any start, and the goal may be out of reach: \
+                 it is {} m away, while driving straight at full torque and braking covers \
+                 about {} m {horizon}: {change}.",
+                figure(r.distance),
+                figure(r.straight),
+            ),
+            _ => self.message().to_string(),
+        }
+    }
+
+    /// One sentence on what happened and what to change, without the case's figures.
     pub fn message(self) -> &'static str {
         match self {
             Reason::IterationLimit => {
@@ -102,6 +153,14 @@ impl Reason {
                 "Every goal position the tolerance allows lies inside an obstacle inflated by \
                  the clearance: move the goal, or lower the clearance or that obstacle's radius."
             }
+            Reason::Unreachable => {
+                "The goal is farther than any plan can cover in steps × sampling_period.max: \
+                 raise steps or sampling_period.max, or widen the torque bounds."
+            }
+            Reason::OutOfReach => {
+                "No plan near those found reaches the goal: raise steps or \
+                 sampling_period.max, widen the torque bounds, or move the goal."
+            }
         }
     }
 }
@@ -116,6 +175,22 @@ impl From<crate::plan::Reason> for Reason {
             R::NothingToOptimise => Self::NothingToOptimise,
             R::StartBlocked => Self::StartBlocked,
             R::GoalBlocked => Self::GoalBlocked,
+            R::Unreachable => Self::Unreachable,
+            R::OutOfReach => Self::OutOfReach,
         }
+    }
+}
+
+/// A figure as a message shows it: four significant digits.
+fn figure(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let magnitude = v.abs().log10().floor();
+    if (-2.0..6.0).contains(&magnitude) {
+        let decimals = (3.0 - magnitude).max(0.0) as usize;
+        format!("{v:.decimals$}")
+    } else {
+        format!("{v:.3e}")
     }
 }

@@ -18,9 +18,11 @@
 //! recovered when the plan is re-simulated with the full f_D (see [`crate::plan`]).
 #![allow(non_snake_case)]
 
+mod closest;
 mod exact;
 mod field;
 mod ocp;
+mod reach;
 mod spec;
 mod stage;
 mod steps;
@@ -28,7 +30,9 @@ mod steps;
 mod tests;
 mod validate;
 
+pub use closest::Closest;
 pub use field::{End, Field, FieldError, IntervalField, ObstacleField, PoseField, Wheel};
+pub use reach::Reach;
 pub use spec::*;
 pub use validate::ProblemError;
 

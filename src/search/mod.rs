@@ -32,6 +32,7 @@ mod family;
 mod polish;
 #[cfg(test)]
 mod tests;
+mod verdict;
 
 pub use budget::{post_solve_reserve, prewarm};
 pub use clearance::{CLEARANCE_ROUNDS, MARGIN_TOLERANCE};
@@ -193,6 +194,10 @@ pub fn solve(
         p.solver.solve_time = started.elapsed();
         return Ok(p);
     }
+    if let Some(mut p) = verdict::unreachable(problem) {
+        p.solver.solve_time = started.elapsed();
+        return Ok(p);
+    }
     if !problem.spec().goal_heading_wrap {
         return solve_fixed(problem, settings, strategy);
     }
@@ -278,7 +283,8 @@ fn solve_fixed(
     } else {
         plan::with_fidelity(problem, plan)
     };
-    let mut plan = clearance::keep_clear(problem, settings, &pace, started, plan);
+    let plan = clearance::keep_clear(problem, settings, &pace, started, plan);
+    let mut plan = verdict::after_failure(problem, settings, &pace, started, plan);
     plan.solver.solve_time = started.elapsed();
     Ok(plan)
 }

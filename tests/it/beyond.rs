@@ -286,6 +286,59 @@ fn fixed_sampling_periods_solve_like_free_ones() {
 }
 
 #[test]
+fn fixed_periods_too_short_for_the_goal_are_answered_out_of_reach() {
+    // 40 × 0.3 s is less than the least time this motion takes.
+    let mut req = example1();
+    req["sampling_period"] = serde_json::json!({"min": 0.3, "max": 0.3});
+    let resp = crate::golden::wheelopt(&["solve", "-"], &req.to_string());
+    assert_eq!(resp["status"], "infeasible", "{resp}");
+    assert_eq!(resp["reason"], "out_of_reach");
+    // The evidence: a motion within the torque bounds that misses the goal's pose.
+    let miss = resp["terminal_error"]["x"]
+        .as_f64()
+        .unwrap()
+        .hypot(resp["terminal_error"]["y"].as_f64().unwrap());
+    assert!(miss > 1e-3, "{miss}");
+    assert!(resp["torque"].as_array().unwrap().iter().all(|t| {
+        t.as_array()
+            .unwrap()
+            .iter()
+            .all(|v| v.as_f64().unwrap().abs() <= 1.0 + 1e-8)
+    }));
+    let message = resp["message"].as_str().unwrap();
+    assert!(message.contains("40 × 0.3 s"), "{message}");
+}
+
+#[test]
+fn a_goal_beyond_reach_says_how_far_and_what_to_change() {
+    let far = |x: f64| {
+        serde_json::json!({"start": {"x": 0, "y": 0, "heading": 0},
+                           "goal": {"x": x, "y": 0, "heading": 0}})
+    };
+    // 10 km: beyond the proven bound, answered before any solve.
+    let resp = crate::golden::wheelopt(&["solve", "-"], &far(1e4).to_string());
+    assert_eq!(resp["status"], "infeasible");
+    assert_eq!(resp["reason"], "unreachable");
+    assert_eq!(resp["solver"]["starts"]["ran"], 0);
+    let message = resp["message"].as_str().unwrap();
+    assert!(
+        message.contains("10000 m away") && message.contains("40 × 2 s"),
+        "{message}"
+    );
+    // 1 km: within the bound, so solved; every start fails and the closest approach shows the
+    // goal out of reach, with the straight-line estimate of what can be covered.
+    let resp = crate::golden::wheelopt(&["solve", "-"], &far(1e3).to_string());
+    assert_eq!(resp["status"], "infeasible", "{resp}");
+    assert_eq!(resp["reason"], "out_of_reach");
+    assert!(resp["solver"]["starts"].get("winner_name").is_none());
+    let message = resp["message"].as_str().unwrap();
+    assert!(
+        message.contains("of the 1000 m") && message.contains("sampling_period.max"),
+        "{message}"
+    );
+}
+
+#[test]
 fn a_warm_start_at_rest_converges_as_a_cold_start_does() {
     let mut req = example1();
     let n = req["steps"].as_u64().unwrap_or(40) as usize;

@@ -8,6 +8,7 @@ mod deploy;
 mod exact;
 mod golden;
 mod hardening;
+mod honesty;
 mod http;
 mod layout;
 mod limits;

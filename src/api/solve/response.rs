@@ -142,7 +142,11 @@ impl From<&Plan> for SolveResponse {
         Self {
             status: p.status.into(),
             reason,
-            message: reason.map(|r| r.message().to_string()),
+            message: reason.map(|r| {
+                let e = &p.terminal_error;
+                let miss = [e.x.hypot(e.y), e.heading.abs(), e.v.abs(), e.omega.abs()];
+                r.explain(p.reach.as_ref(), miss)
+            }),
             t_f: finite(p.t_f),
             e_optimal: finite(p.e_optimal),
             objective: finite(p.objective),
