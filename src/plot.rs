@@ -11,6 +11,7 @@ use crate::problem::Problem;
 use plotters::coord::Shift;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 /// Width of every figure (px).
 pub const WIDTH: u32 = 800;
@@ -623,33 +624,14 @@ fn heatmap(
         .y_label_area_size(50)
         .build_cartesian_2d(0.0..nb as f64, 0.0..na as f64)
         .map_err(err)?;
-    let bl = betas.to_vec();
-    let al = alphas.to_vec();
     chart
         .configure_mesh()
         .axis_desc_style(("sans-serif", 15))
-        .label_style(("sans-serif", 13))
         .disable_mesh()
         .x_desc("time weight β")
         .y_desc("energy weight α")
-        .x_labels(nb + 1)
-        .y_labels(na + 1)
-        .x_label_formatter(&move |v: &f64| {
-            let i = (v - 0.5).round();
-            if (v - 0.5 - i).abs() < 0.26 && i >= 0.0 && (i as usize) < bl.len() {
-                format!("{}", bl[i as usize])
-            } else {
-                String::new()
-            }
-        })
-        .y_label_formatter(&move |v: &f64| {
-            let i = (v - 0.5).round();
-            if (v - 0.5 - i).abs() < 0.26 && i >= 0.0 && (i as usize) < al.len() {
-                format!("{}", al[i as usize])
-            } else {
-                String::new()
-            }
-        })
+        .x_labels(0)
+        .y_labels(0)
         .draw()
         .map_err(err)?;
     for (i, &a) in alphas.iter().enumerate() {
@@ -681,5 +663,21 @@ fn heatmap(
                 .map_err(err)?;
         }
     }
+    // The weights at the cells' centres, beside the axes.
+    let tick = ("sans-serif", 13).into_font().color(&BLACK);
+    let below = tick.pos(Pos::new(HPos::Center, VPos::Top));
+    let left = tick.pos(Pos::new(HPos::Right, VPos::Center));
+    chart
+        .draw_series(betas.iter().enumerate().map(|(j, b)| {
+            EmptyElement::at((j as f64 + 0.5, 0.0))
+                + Text::new(format!("{b}"), (0, 6), below.clone())
+        }))
+        .map_err(err)?;
+    chart
+        .draw_series(alphas.iter().enumerate().map(|(i, a)| {
+            EmptyElement::at((0.0, i as f64 + 0.5))
+                + Text::new(format!("{a}"), (-6, 0), left.clone())
+        }))
+        .map_err(err)?;
     Ok(())
 }

@@ -159,6 +159,18 @@ fn sweep_figure_renders_the_trade_off_curves_and_surfaces() {
     assert!(normalised.len() >= 50, "{} heatmap cells", normalised.len());
     assert!(normalised.iter().all(|v| (0.0..=1.0).contains(v)));
     assert!(normalised.iter().filter(|&&v| v == 1.0).count() >= 2);
+    // Each surface labels its rows and columns with the weights: 17.5 is no tick of a curve's
+    // axis, so the grid's own value 15 (and 20) must appear on both axes of both surfaces.
+    let mut sparse = req.clone();
+    sparse.energy_weights = vec![0.0, 17.5];
+    sparse.time_weights = vec![2.5, 20.0];
+    let (few, settings, starts) = validate_sweep(&sparse, &Config::default()).unwrap();
+    let solved = wheelopt::sweep::collect(&few, &settings, starts, Continuation::Rounds);
+    let t = texts(&wheelopt::api::plot::sweep_svg(&few, &solved).unwrap().svg);
+    for w in ["17.5", "2.5"] {
+        let n = t.iter().filter(|s| s.as_str() == w).count();
+        assert!(n >= 2, "{w} labels {n} heatmap ticks in {t:?}");
+    }
     // Fig. 8: the α = 0 line is the fastest at every β > 0 (pure time).
     for a in [5.0, 10.0, 15.0, 20.0] {
         for b in [5.0, 10.0, 15.0, 20.0] {
