@@ -4,7 +4,7 @@ use std::net::SocketAddr;
 use std::time::Duration;
 
 /// The defaults of the flags below, written once for clap and for [`Config::default`].
-const DEFAULT_ADDR: &str = "127.0.0.1:8080";
+pub const DEFAULT_ADDR: &str = "127.0.0.1:8080";
 const DEFAULT_MAX_TIME_LIMIT_MS: u64 = 60_000;
 const DEFAULT_MAX_SWEEP_TIME_MS: u64 = 300_000;
 const DEFAULT_MAX_BODY_BYTES: usize = 1 << 20;
@@ -33,19 +33,17 @@ pub struct Config {
     /// Address to listen on.
     #[arg(
         long,
-        global = true,
         env = "WHEELOPT_ADDR",
         default_value = DEFAULT_ADDR
     )]
     pub addr: SocketAddr,
     /// Solves (and sweeps) running at once; further requests get 503 at once. Default: the number of
     /// cores available to the process (container CPU limits included).
-    #[arg(long, global = true, env = "WHEELOPT_MAX_IN_FLIGHT")]
+    #[arg(long, env = "WHEELOPT_MAX_IN_FLIGHT")]
     pub max_in_flight: Option<usize>,
     /// Ceiling on `solver.time_limit_ms` (ms).
     #[arg(
         long,
-        global = true,
         env = "WHEELOPT_MAX_TIME_LIMIT_MS",
         default_value_t = DEFAULT_MAX_TIME_LIMIT_MS
     )]
@@ -54,18 +52,16 @@ pub struct Config {
     /// `time_limit` at once, without a plan, so a sweep's answer is due within this budget.
     #[arg(
         long,
-        global = true,
         env = "WHEELOPT_MAX_SWEEP_TIME_MS",
         default_value_t = DEFAULT_MAX_SWEEP_TIME_MS
     )]
     pub max_sweep_time_ms: u64,
     /// Largest request body accepted (bytes).
-    #[arg(long, global = true, env = "WHEELOPT_MAX_BODY_BYTES", default_value_t = DEFAULT_MAX_BODY_BYTES)]
+    #[arg(long, env = "WHEELOPT_MAX_BODY_BYTES", default_value_t = DEFAULT_MAX_BODY_BYTES)]
     pub max_body_bytes: usize,
     /// Most points (scenarios × energy weights × time weights) in one sweep.
     #[arg(
         long,
-        global = true,
         env = "WHEELOPT_MAX_SWEEP_POINTS",
         default_value_t = DEFAULT_MAX_SWEEP_POINTS
     )]
@@ -74,7 +70,6 @@ pub struct Config {
     /// by at most about 0.6 kB a step (every point's plan and its continuation rounds').
     #[arg(
         long,
-        global = true,
         env = "WHEELOPT_MAX_SWEEP_STEPS",
         default_value_t = DEFAULT_MAX_SWEEP_STEPS
     )]
@@ -82,7 +77,6 @@ pub struct Config {
     /// Most scenarios in one sweep.
     #[arg(
         long,
-        global = true,
         env = "WHEELOPT_MAX_SCENARIOS",
         default_value_t = DEFAULT_MAX_SCENARIOS
     )]
@@ -90,20 +84,18 @@ pub struct Config {
     /// Seconds to let in-flight work finish after SIGTERM/Ctrl-C before it is cancelled.
     #[arg(
         long,
-        global = true,
         env = "WHEELOPT_SHUTDOWN_GRACE_S",
         default_value_t = DEFAULT_SHUTDOWN_GRACE_S
     )]
     pub shutdown_grace_s: u64,
     /// Most open client connections; a connection past it is closed at once (counted in
     /// /metrics as `connections`).
-    #[arg(long, global = true, env = "WHEELOPT_MAX_CONNECTIONS", default_value_t = DEFAULT_MAX_CONNECTIONS)]
+    #[arg(long, env = "WHEELOPT_MAX_CONNECTIONS", default_value_t = DEFAULT_MAX_CONNECTIONS)]
     pub max_connections: usize,
     /// Time a client has to send a request's headers (ms), from its connection or from the end
     /// of its previous response: an idle kept-alive connection is closed after it too.
     #[arg(
         long,
-        global = true,
         env = "WHEELOPT_HEADER_READ_TIMEOUT_MS",
         default_value_t = DEFAULT_HEADER_READ_TIMEOUT_MS
     )]
@@ -111,7 +103,6 @@ pub struct Config {
     /// Time a client has to send a whole request body (ms), answered 408 past it.
     #[arg(
         long,
-        global = true,
         env = "WHEELOPT_BODY_READ_TIMEOUT_MS",
         default_value_t = DEFAULT_BODY_READ_TIMEOUT_MS
     )]
@@ -120,7 +111,6 @@ pub struct Config {
     /// is then closed, and the work of its request cancelled.
     #[arg(
         long,
-        global = true,
         env = "WHEELOPT_WRITE_STALL_TIMEOUT_MS",
         default_value_t = DEFAULT_WRITE_STALL_TIMEOUT_MS
     )]
@@ -131,21 +121,15 @@ pub struct Config {
     /// faulting in a fresh workspace of the largest N with obstacles takes about 13 ms.
     #[arg(
         long,
-        global = true,
         env = "WHEELOPT_PREWARM_STEPS",
         default_value_t = crate::problem::MAX_STEPS
     )]
     pub prewarm_steps: usize,
     /// Log format.
-    #[arg(long, global = true, env = "WHEELOPT_LOG_FORMAT", value_enum, default_value_t = LogFormat::Text)]
+    #[arg(long, env = "WHEELOPT_LOG_FORMAT", value_enum, default_value_t = LogFormat::Text)]
     pub log_format: LogFormat,
     /// Bearer token required by /solve, /sweep and /metrics when set (health endpoints stay open).
-    #[arg(
-        long,
-        global = true,
-        env = "WHEELOPT_API_TOKEN",
-        hide_env_values = true
-    )]
+    #[arg(long, env = "WHEELOPT_API_TOKEN", hide_env_values = true)]
     pub api_token: Option<String>,
 }
 

@@ -2,9 +2,26 @@ use clap::Parser;
 use std::process::ExitCode;
 use wheelopt::api::cli::{self, Cli, Command};
 
+/// The async runtime that `serve` and `healthcheck` run on.
+fn runtime() -> Option<tokio::runtime::Runtime> {
+    match tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+    {
+        Ok(rt) => Some(rt),
+        Err(e) => {
+            eprintln!("wheelopt: cannot start the runtime: {e}");
+            None
+        }
+    }
+}
+
 fn main() -> ExitCode {
     let args = Cli::parse();
-    let result = match args.command.unwrap_or(Command::Serve) {
+    let command = args.command.unwrap_or(Command::Serve {
+        config: args.config,
+    });
+    let result = match command {
         Command::Openapi => {
             print!("{}", wheelopt::api::openapi::document());
             Ok(())
@@ -28,30 +45,21 @@ fn main() -> ExitCode {
             starts,
             discretization,
         } => cli::bench(repeat, json, starts, discretization).map(|out| print!("{out}")),
-        command @ (Command::Serve | Command::Healthcheck) => {
-            let runtime = match tokio::runtime::Builder::new_multi_thread()
-                .enable_all()
-                .build()
-            {
-                Ok(rt) => rt,
-                Err(e) => {
-                    eprintln!("wheelopt: cannot start the runtime: {e}");
-                    return ExitCode::FAILURE;
-                }
-            };
-            if matches!(command, Command::Healthcheck) {
-                let mut addr = args.config.addr;
-                if addr.ip().is_unspecified() {
-                    addr.set_ip(std::net::Ipv4Addr::LOCALHOST.into());
-                }
-                return if runtime.block_on(cli::probe(addr)) {
-                    ExitCode::SUCCESS
-                } else {
-                    ExitCode::FAILURE
-                };
+        Command::Healthcheck { mut addr } => {
+            if addr.ip().is_unspecified() {
+                addr.set_ip(std::net::Ipv4Addr::LOCALHOST.into());
             }
-            runtime.block_on(cli::serve(args.config))
+            let healthy = runtime().is_some_and(|rt| rt.block_on(cli::probe(addr)));
+            return if healthy {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::FAILURE
+            };
         }
+        Command::Serve { config } => match runtime() {
+            Some(rt) => rt.block_on(cli::serve(config)),
+            None => return ExitCode::FAILURE,
+        },
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -16,7 +16,7 @@ pub struct Cli {
     /// What to do (default: serve).
     #[command(subcommand)]
     pub command: Option<Command>,
-    /// Server configuration (for `serve` and the default).
+    /// Server configuration, when no subcommand is given (`serve` is then the default).
     #[command(flatten)]
     pub config: Config,
 }
@@ -25,7 +25,11 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Serve the HTTP API (the default).
-    Serve,
+    Serve {
+        /// Server configuration.
+        #[command(flatten)]
+        config: Config,
+    },
     /// Solve a SolveRequest (a file, or - for stdin) and print the SolveResponse. The options
     /// override the request's fields of the same names.
     Solve {
@@ -67,7 +71,11 @@ pub enum Command {
     /// Print the OpenAPI document.
     Openapi,
     /// Exit 0 when the server at --addr answers GET /healthz (for container health checks).
-    Healthcheck,
+    Healthcheck {
+        /// The server's address (an unspecified IP means this host).
+        #[arg(long, env = "WHEELOPT_ADDR", default_value = crate::config::DEFAULT_ADDR)]
+        addr: std::net::SocketAddr,
+    },
 }
 
 /// `wheelopt solve` options that override fields of the request.
@@ -182,19 +190,44 @@ fn read_input(file: &str) -> Result<String, CliError> {
     Ok(text)
 }
 
-/// Parses JSON, naming the path of a field of the wrong shape.
-fn parse<T: serde::de::DeserializeOwned>(file: &str, text: &str) -> Result<T, CliError> {
+/// The subcommand that reads a request of the kind `text` holds, if it is not `this` one: a
+/// SweepRequest has `problem`, a SolveRequest `start` and `goal`.
+fn other_kind(text: &str, this: &str) -> Option<&'static str> {
+    let v: serde_json::Value = serde_json::from_str(text).ok()?;
+    let o = v.as_object()?;
+    let kind = if o.contains_key("problem") {
+        "sweep"
+    } else if o.contains_key("start") && o.contains_key("goal") {
+        "solve"
+    } else {
+        return None;
+    };
+    (kind != this).then_some(kind)
+}
+
+/// Parses JSON for the subcommand `this`, naming the path of a field of the wrong shape, and the
+/// subcommand to use for a request of another kind.
+fn parse<T: serde::de::DeserializeOwned>(
+    file: &str,
+    text: &str,
+    this: &str,
+) -> Result<T, CliError> {
     let de = &mut serde_json::Deserializer::from_str(text);
     serde_path_to_error::deserialize(de)
         .map(|o: super::object::Obj<T>| o.0)
         .map_err(|e| {
             let path = e.path().to_string();
             let inner = e.into_inner();
-            let message = if path == "." || path.is_empty() {
+            let mut message = if path == "." || path.is_empty() {
                 inner.to_string()
             } else {
                 format!("{path}: {inner}")
             };
+            if let Some(kind) = other_kind(text, this) {
+                message.push_str(&format!(
+                    " (this looks like a {kind} request: run `wheelopt {kind} {file}`)"
+                ));
+            }
             CliError::Parse {
                 file: file.into(),
                 message,
@@ -213,7 +246,7 @@ fn input_name(file: &str) -> String {
 /// `wheelopt solve`.
 pub fn solve_file(file: &str, overrides: &SolveOverrides) -> Result<String, CliError> {
     let text = read_input(file)?;
-    let req: SolveRequest = overrides.apply(parse(&input_name(file), &text)?);
+    let req: SolveRequest = overrides.apply(parse(&input_name(file), &text, "solve")?);
     let job = req
         .to_job(Config::default().time_limit_ceiling())
         .map_err(|e| CliError::Invalid(input_name(file), e))?;
@@ -225,7 +258,7 @@ pub fn solve_file(file: &str, overrides: &SolveOverrides) -> Result<String, CliE
 /// `wheelopt sweep`.
 pub fn sweep_file(file: &str) -> Result<String, CliError> {
     let text = read_input(file)?;
-    let req: SweepRequest = parse(&input_name(file), &text)?;
+    let req: SweepRequest = parse(&input_name(file), &text, "sweep")?;
     let (tasks, settings, starts) = validate_sweep(&req, &Config::default())
         .map_err(|e| CliError::Invalid(input_name(file), e))?;
     let bar = std::io::stderr().is_terminal().then(|| {

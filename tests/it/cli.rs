@@ -11,12 +11,8 @@ fn run(args: &[&str], stdin: &str) -> (i32, String, String) {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(stdin.as_bytes())
-        .unwrap();
+    // A command that exits before reading (a usage error) closes its stdin: ignore the pipe.
+    let _ = child.stdin.take().unwrap().write_all(stdin.as_bytes());
     let out = child.wait_with_output().unwrap();
     (
         out.status.code().unwrap_or(-1),
@@ -175,5 +171,62 @@ fn the_command_lines_defaults_are_the_configs_defaults() {
     assert_eq!(
         format!("{:?}", parsed.config),
         format!("{:?}", wheelopt::config::Config::default())
+    );
+}
+
+#[test]
+fn each_subcommand_shows_only_its_own_flags() {
+    let help = |args: &[&str]| run(args, "").1;
+    let serve = help(&["serve", "--help"]);
+    for flag in [
+        "--addr",
+        "--max-in-flight",
+        "--max-connections",
+        "--shutdown-grace-s",
+    ] {
+        assert!(serve.contains(flag), "serve --help lacks {flag}");
+    }
+    let solve = help(&["solve", "--help"]);
+    assert!(solve.contains("--discretization") && solve.contains("--obstacle"));
+    for command in [
+        &["solve", "--help"][..],
+        &["sweep", "--help"],
+        &["bench", "--help"],
+    ] {
+        let text = help(command);
+        for flag in ["--max-in-flight", "--max-connections", "--log-format"] {
+            assert!(
+                !text.contains(flag),
+                "{command:?} lists the server's {flag}"
+            );
+        }
+    }
+    // A server flag given to solve is refused, not ignored.
+    let (code, _, err) = run(&["solve", "-", "--max-in-flight", "2"], "{}");
+    assert_ne!(code, 0);
+    assert!(err.contains("--max-in-flight"), "{err}");
+    // Without a subcommand the server's flags still apply (serve is the default).
+    use clap::Parser;
+    let cli =
+        wheelopt::api::cli::Cli::try_parse_from(["wheelopt", "--max-in-flight", "3"]).unwrap();
+    assert_eq!(cli.config.max_in_flight, Some(3));
+}
+
+#[test]
+fn a_request_of_the_other_kind_gets_the_right_subcommand() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let sweep = format!("{root}/examples/example3-sweep.json");
+    let (code, _, err) = run(&["solve", &sweep], "");
+    assert_eq!(code, 2);
+    assert!(
+        err.contains(&format!("run `wheelopt sweep {sweep}`")),
+        "{err}"
+    );
+    let solve = format!("{root}/examples/example1-time.json");
+    let (code, _, err) = run(&["sweep", &solve], "");
+    assert_eq!(code, 2);
+    assert!(
+        err.contains(&format!("run `wheelopt solve {solve}`")),
+        "{err}"
     );
 }
