@@ -9,7 +9,7 @@ RUN mkdir -p src examples \
     && cargo build --release --locked \
     && rm -rf src target/release/deps/wheelopt* target/release/.fingerprint/wheelopt-*
 COPY src src
-# The benchmark embeds the example requests.
+# The OpenAPI document and the benchmark embed the example requests.
 COPY examples examples
 RUN cargo build --release --locked
 

@@ -5,41 +5,21 @@
 //! solve (guesses, solves, re-simulation) is reported. With `starts` = 1 that is one
 //! single-threaded solve from the default guess; otherwise the multi-start runs its starts in
 //! parallel on rayon's pool (0 = the default count).
+use super::examples::SOLVE;
 use super::solve::{DiscretizationMethod, SolveRequest};
 use crate::config::Config;
 use crate::search::Strategy;
 use std::time::Instant;
 
 /// The paper's cases as (name, request JSON).
-pub const PAPER_CASES: &[(&str, &str)] = &[
-    (
-        "ex1 a=b=20",
-        include_str!("../../examples/example1-time-energy.json"),
-    ),
-    (
-        "ex1 a=20 b=0",
-        include_str!("../../examples/example1-energy.json"),
-    ),
-    (
-        "ex1 a=0 b=20",
-        include_str!("../../examples/example1-time.json"),
-    ),
-    (
-        "ex2 case1",
-        include_str!("../../examples/example2-case1.json"),
-    ),
-    (
-        "ex2 case2",
-        include_str!("../../examples/example2-case2.json"),
-    ),
-    (
-        "ex2 case3",
-        include_str!("../../examples/example2-case3.json"),
-    ),
-    (
-        "ex3 a=b=10",
-        include_str!("../../examples/example3-base.json"),
-    ),
+pub const PAPER_CASES: [(&str, &str); 7] = [
+    ("ex1 a=b=20", SOLVE[0].json),
+    ("ex1 a=20 b=0", SOLVE[1].json),
+    ("ex1 a=0 b=20", SOLVE[2].json),
+    ("ex2 case1", SOLVE[3].json),
+    ("ex2 case2", SOLVE[4].json),
+    ("ex2 case3", SOLVE[5].json),
+    ("ex3 a=b=10", SOLVE[6].json),
 ];
 
 /// One benchmarked case.

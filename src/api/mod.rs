@@ -8,6 +8,7 @@
 pub mod bench;
 pub mod cli;
 pub mod error;
+pub mod examples;
 pub mod extract;
 pub mod health;
 pub mod metrics;

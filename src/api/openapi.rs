@@ -2,8 +2,10 @@
 //! handler whose `utoipa::path` describes it; [`super::router`] serves the same lists.
 use super::state::AppState;
 use super::sweep::SweepSummaryLine;
-use super::{health, plot, solve, sweep};
+use super::{examples, health, plot, solve, sweep};
 use utoipa::OpenApi;
+use utoipa::openapi::RefOr;
+use utoipa::openapi::example::ExampleBuilder;
 use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 
@@ -12,7 +14,9 @@ use utoipa_axum::routes;
 #[openapi(
     info(
         title = "wheelopt",
-        description = "Time-energy optimal motions of a differential-drive robot (direct method: wheel accelerations and sampling periods as decision variables).",
+        description = "Time-energy optimal motions of a differential-drive robot: the direct method, with the wheel accelerations u(k) and the sampling periods T_s(k) of N steps as the decision variables of one nonlinear program minimising α · energy + β · t_f under torque bounds and terminal constraints.
+
+Conventions: SI units, angles in radians. Poses are in one fixed world frame, y 90° counter-clockwise from x; a heading of 0 faces +x and grows counter-clockwise. Wheel speeds and accelerations are positive driving forward; the right wheel is on the robot's right (−y in its own frame). The robot starts at rest unless `start.v_r` / `start.v_l` say otherwise and must end at rest at the goal within the tolerances. Each operation's request examples are the files of the project's `examples/` folder and answer as shipped.",
         license(name = "MIT")
     ),
     // The last line of an NDJSON sweep, which no operation's body names.
@@ -51,8 +55,43 @@ pub(super) fn routes() -> (OpenApiRouter<AppState>, OpenApiRouter<AppState>) {
 /// The OpenAPI document of every route (what /openapi.json serves).
 pub fn openapi() -> utoipa::openapi::OpenApi {
     let (protected, public) = routes();
-    OpenApiRouter::with_openapi(ApiDoc::openapi())
+    let mut doc = OpenApiRouter::with_openapi(ApiDoc::openapi())
         .merge(protected)
         .merge(public)
-        .into_openapi()
+        .into_openapi();
+    add_examples(&mut doc);
+    doc
+}
+
+/// Gives each operation's request body the example files of its kind.
+pub(super) fn add_examples(doc: &mut utoipa::openapi::OpenApi) {
+    for (path, files) in [
+        ("/solve", examples::SOLVE),
+        ("/solve/plot", examples::SOLVE),
+        ("/sweep", examples::SWEEP),
+        ("/sweep/plot", examples::SWEEP),
+    ] {
+        let content = doc
+            .paths
+            .paths
+            .get_mut(path)
+            .and_then(|item| item.post.as_mut())
+            .and_then(|op| op.request_body.as_mut())
+            .and_then(|body| body.content.get_mut("application/json"));
+        let Some(content) = content else { continue };
+        // Keyed in the files' order (the first is what "Try it out" shows).
+        for (i, e) in files.iter().enumerate() {
+            let Ok(value) = serde_json::from_str::<serde_json::Value>(e.json) else {
+                continue;
+            };
+            let example = ExampleBuilder::new()
+                .summary(e.summary)
+                .description(format!("examples/{}", e.file))
+                .value(Some(value))
+                .build();
+            content
+                .examples
+                .insert(format!("{:02}-{}", i + 1, e.name()), RefOr::T(example));
+        }
+    }
 }

@@ -70,6 +70,7 @@ pub fn app(state: AppState) -> Router {
     let mut doc = ApiDoc::openapi();
     doc.merge(protected_doc);
     doc.merge(public_doc);
+    super::openapi::add_examples(&mut doc);
     let protected =
         protected.route_layer(middleware::from_fn_with_state(state.clone(), authenticate));
     Router::new()

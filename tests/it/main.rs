@@ -13,6 +13,7 @@ mod http;
 mod layout;
 mod limits;
 mod multistart;
+mod openapi;
 mod paper_cases;
 mod plot;
 mod properties;

@@ -30,16 +30,16 @@ pub struct Goal {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Start {
-    /// x (m).
+    /// x (m), in the world frame.
     #[schema(minimum = -1e6, maximum = 1e6)]
     pub x: f64,
-    /// y (m).
+    /// y (m), in the world frame (90° counter-clockwise from x).
     #[schema(minimum = -1e6, maximum = 1e6)]
     pub y: f64,
-    /// Heading φ (rad).
+    /// Heading φ (rad): 0 faces +x, positive turns counter-clockwise (towards +y).
     #[schema(minimum = -1e9, maximum = 1e9)]
     pub heading: f64,
-    /// Right wheel speed v_R (rad/s). Default 0.
+    /// Right wheel speed v_R (rad/s), positive driving forward. Default 0.
     #[serde(default)]
     #[schema(minimum = -1e6, maximum = 1e6)]
     pub v_r: f64,
@@ -72,15 +72,15 @@ impl Default for Weights {
 }
 
 macro_rules! interval_dto {
-    ($name:ident, $doc:literal, $field:ident, $min:literal, $max:literal, $unit:literal, $($range:tt)*) => {
+    ($name:ident, $doc:literal, $field:ident, $min_doc:literal, $max_doc:literal, $($range:tt)*) => {
         #[doc = $doc]
         #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
         #[serde(deny_unknown_fields, default)]
         pub struct $name {
-            #[doc = concat!("Lower bound (", $unit, "). Default ", $min, ".")]
+            #[doc = $min_doc]
             #[schema($($range)*)]
             pub min: f64,
-            #[doc = concat!("Upper bound (", $unit, "). Default ", $max, ".")]
+            #[doc = $max_doc]
             #[schema($($range)*)]
             pub max: f64,
         }
@@ -107,9 +107,8 @@ interval_dto!(
     SamplingPeriod,
     "Bounds T_min ≤ T_s(k) ≤ T_max (g1, g2).",
     sampling_period,
-    "0.01",
-    "2",
-    "s",
+    "Shortest sampling period T_min (s). Default 0.01. Equal to `max` fixes every period.",
+    "Longest sampling period T_max (s). Default 2. N · T_max bounds the motion's duration.",
     exclusive_minimum = 0,
     maximum = 1e4
 );
@@ -118,9 +117,8 @@ interval_dto!(
     Torque,
     "Bounds τ_min ≤ τ(k) ≤ τ_max on both wheels (g3, g4).",
     torque,
-    "-1",
-    "1",
-    "N m",
+    "Least torque τ_min of each wheel (N m), negative to brake or reverse. Default -1.",
+    "Greatest torque τ_max of each wheel (N m). Default 1.",
     minimum = -1e6,
     maximum = 1e6
 );
@@ -206,7 +204,8 @@ pub struct Robot {
     /// Half axle width b (m). Default 0.75.
     #[schema(exclusive_minimum = 0, maximum = 1e6)]
     pub half_width: f64,
-    /// Centre-of-mass offset d from the axle (m). Default 0.3.
+    /// Centre-of-mass offset d from the axle (m), positive ahead of it along the heading.
+    /// Default 0.3.
     #[schema(minimum = -1e6, maximum = 1e6)]
     pub mass_offset: f64,
     /// Body mass m_c (kg). Default 30.
