@@ -17,3 +17,4 @@ mod openapi;
 mod paper_cases;
 mod plot;
 mod properties;
+mod readme;

@@ -307,14 +307,14 @@ async fn plot_endpoints_answer_svg_and_validate_like_the_json_ones() {
     assert_eq!(resp.status(), StatusCode::UNPROCESSABLE_ENTITY);
 }
 
-/// The figures under docs/figures are what README's command produces from examples/.
+/// The figures under docs/figures are what docs/figures.md's command produces from examples/.
 #[test]
 fn readme_figures_are_up_to_date() {
     let root = env!("CARGO_MANIFEST_DIR");
-    let readme = std::fs::read_to_string(format!("{root}/README.md")).unwrap();
+    let readme = std::fs::read_to_string(format!("{root}/docs/figures.md")).unwrap();
     assert!(
         readme.contains("wheelopt plot \"$f\" -o \"docs/figures/$(basename \"$f\" .json).svg\""),
-        "README lost the figure command"
+        "docs/figures.md lost the figure command"
     );
     let names = [
         "example1-time-energy",
@@ -330,8 +330,8 @@ fn readme_figures_are_up_to_date() {
         let committed = std::fs::read_to_string(format!("{root}/docs/figures/{name}.svg"))
             .unwrap_or_else(|_| panic!("docs/figures/{name}.svg is missing"));
         assert!(
-            readme.contains(&format!("docs/figures/{name}.svg")),
-            "README does not show {name}"
+            readme.contains(&format!("figures/{name}.svg")),
+            "docs/figures.md does not show {name}"
         );
         let out = std::process::Command::new(env!("CARGO_BIN_EXE_wheelopt"))
             .args(["plot", &format!("{root}/examples/{name}.json")])
@@ -340,7 +340,7 @@ fn readme_figures_are_up_to_date() {
         assert!(out.status.success());
         assert!(
             String::from_utf8_lossy(&out.stdout) == committed,
-            "docs/figures/{name}.svg is stale: regenerate it with the README's command"
+            "docs/figures/{name}.svg is stale: regenerate it with the command of docs/figures.md"
         );
     }
 }
