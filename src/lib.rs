@@ -21,6 +21,7 @@ pub mod model;
 pub mod plan;
 pub mod plot;
 pub mod problem;
+pub mod reference;
 pub mod search;
 pub mod simulate;
 pub mod solver;

@@ -99,6 +99,10 @@ pub struct SolveOverrides {
     /// `start.v_r` and `start.v_l`: start wheel speeds V_R,V_L (rad/s).
     #[arg(long, value_name = "V_R,V_L", value_parser = parse_pair)]
     pub start_speeds: Option<[f64; 2]>,
+    /// `output.sample_period`: add the plan's fixed-rate `reference`, a sample every this many
+    /// seconds (s).
+    #[arg(long)]
+    pub sample_period: Option<f64>,
 }
 
 fn numbers(text: &str, count: usize) -> Result<Vec<f64>, String> {
@@ -148,6 +152,9 @@ impl SolveOverrides {
         if let Some([vr, vl]) = self.start_speeds {
             req.start.v_r = vr;
             req.start.v_l = vl;
+        }
+        if let Some(p) = self.sample_period {
+            req.output.sample_period = Some(p);
         }
         req
     }
@@ -252,7 +259,7 @@ pub fn solve_file(file: &str, overrides: &SolveOverrides) -> Result<String, CliE
         .map_err(|e| CliError::Invalid(input_name(file), e))?;
     let plan = crate::search::solve(&job.problem, &job.settings, &job.strategy)
         .map_err(|e| CliError::Serve(e.to_string()))?;
-    Ok(serde_json::to_string_pretty(&SolveResponse::from(&plan)).unwrap_or_default())
+    Ok(serde_json::to_string_pretty(&SolveResponse::of_job(&job, &plan)).unwrap_or_default())
 }
 
 /// `wheelopt sweep`.
@@ -316,11 +323,11 @@ pub fn plot_file(file: &str) -> Result<String, CliError> {
         }
         PlotInput::Solve(req) => {
             match solve_plot_job(&req, ceiling).map_err(|e| CliError::Invalid(name.clone(), e))? {
-                PlotJob::Draw(problem, plan) => plan_svg(&problem, &plan),
+                PlotJob::Draw(problem, plan, period) => plan_svg(&problem, &plan, period),
                 PlotJob::Solve(job) => {
                     let plan = crate::search::solve(&job.problem, &job.settings, &job.strategy)
                         .map_err(|e| CliError::Serve(e.to_string()))?;
-                    plan_svg(&job.problem, &plan)
+                    plan_svg(&job.problem, &plan, job.reference_period)
                 }
             }
         }

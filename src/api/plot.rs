@@ -99,8 +99,9 @@ impl<'de> Deserialize<'de> for PlotInput {
 /// What a solve-plot request asks for: a plan to draw as given, or a solve first.
 #[derive(Debug, Clone)]
 pub enum PlotJob {
-    /// Draw this plan (re-simulated from the given controls) of this problem.
-    Draw(Box<Problem>, Box<Plan>),
+    /// Draw this plan (re-simulated from the given controls) of this problem, with its
+    /// reference at this period when the request asks for one.
+    Draw(Box<Problem>, Box<Plan>, Option<f64>),
     /// Solve, then draw.
     Solve(Box<SolveJob>),
 }
@@ -129,7 +130,11 @@ pub fn solve_plot_job(
                     if p.solver.constraint_violation > j.settings.tolerance.max(1e-6) {
                         p.status = Status::Infeasible;
                     }
-                    Ok(PlotJob::Draw(Box::new(j.problem), Box::new(p)))
+                    Ok(PlotJob::Draw(
+                        Box::new(j.problem),
+                        Box::new(p),
+                        j.reference_period,
+                    ))
                 }
                 Ok(_) => Err(ValidationError(errors)),
                 Err(e) => {
@@ -142,9 +147,16 @@ pub fn solve_plot_job(
     }
 }
 
-/// The figure of a plan.
-pub fn plan_svg(problem: &Problem, plan: &Plan) -> Result<Figure, PlotError> {
-    plot::plan_figure(problem, plan)
+/// The figure of a plan, with its reference at `reference_period` marked when given.
+pub fn plan_svg(
+    problem: &Problem,
+    plan: &Plan,
+    reference_period: Option<f64>,
+) -> Result<Figure, PlotError> {
+    let reference = reference_period
+        .map(|p| crate::reference::reference(problem, plan, p))
+        .unwrap_or_default();
+    plot::plan_figure(problem, plan, &reference)
 }
 
 /// The trade-off figure of the first scenario of a sweep that has been run.
@@ -241,8 +253,8 @@ pub async fn solve_plot(
     let metrics = state.metrics.clone();
     let shutdown = state.clone();
     let figure = on_blocking_pool(&state, move |cancel| match job {
-        PlotJob::Draw(problem, plan) => {
-            plan_svg(&problem, &plan).map_err(|e| ApiError::Internal(e.to_string()))
+        PlotJob::Draw(problem, plan, period) => {
+            plan_svg(&problem, &plan, period).map_err(|e| ApiError::Internal(e.to_string()))
         }
         PlotJob::Solve(job) => {
             let mut settings = job.settings;
@@ -258,7 +270,8 @@ pub async fn solve_plot(
                 .map_err(|e| ApiError::Internal(e.to_string()))?;
             record(&metrics, &plan);
             super::solve::cut_by_shutdown(&shutdown, &plan)?;
-            plan_svg(&job.problem, &plan).map_err(|e| ApiError::Internal(e.to_string()))
+            plan_svg(&job.problem, &plan, job.reference_period)
+                .map_err(|e| ApiError::Internal(e.to_string()))
         }
     })
     .await??;

@@ -99,7 +99,7 @@ fn random_request(rng: &mut Rng) -> Value {
 }
 
 /// The robot as this test derives it from the request: r, b, M and the Coriolis gain c.
-struct Robot {
+pub(crate) struct Robot {
     r: f64,
     b: f64,
     m: [[f64; 2]; 2],
@@ -107,7 +107,7 @@ struct Robot {
 }
 
 impl Robot {
-    fn of(req: &Value) -> Self {
+    pub(crate) fn of(req: &Value) -> Self {
         let p = |k: &str| req["robot"][k].as_f64().unwrap();
         let (r, b, d) = (p("wheel_radius"), p("half_width"), p("mass_offset"));
         let (mc, mw) = (p("body_mass"), p("wheel_mass"));
@@ -125,7 +125,7 @@ impl Robot {
     }
 
     /// τ = M u + V(ν) ν.
-    fn torque(&self, vr: f64, vl: f64, u: [f64; 2]) -> [f64; 2] {
+    pub(crate) fn torque(&self, vr: f64, vl: f64, u: [f64; 2]) -> [f64; 2] {
         let turn = self.r * (vr - vl) / (2.0 * self.b);
         [
             self.m[0][0] * u[0] + self.m[0][1] * u[1] + self.c * turn * vl,
@@ -140,7 +140,7 @@ impl Robot {
         [v * z[2].cos(), v * z[2].sin(), w, u[0], u[1]]
     }
 
-    fn rk4(&self, z: &[f64; 5], u: [f64; 2], h: f64, n: usize) -> [f64; 5] {
+    pub(crate) fn rk4(&self, z: &[f64; 5], u: [f64; 2], h: f64, n: usize) -> [f64; 5] {
         let mut z = *z;
         let h = h / n as f64;
         let at = |z: &[f64; 5], k: &[f64; 5], a: f64| -> [f64; 5] {

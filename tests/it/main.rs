@@ -18,3 +18,4 @@ mod paper_cases;
 mod plot;
 mod properties;
 mod readme;
+mod reference;

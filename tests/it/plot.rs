@@ -78,7 +78,7 @@ fn plan_figure_renders_and_its_path_runs_from_start_to_goal() {
         let req: SolveRequest = serde_json::from_value(example(file)).unwrap();
         let job = req.to_job(std::time::Duration::from_secs(60)).unwrap();
         let plan = search::solve(&job.problem, &job.settings, &Strategy::starts(1)).unwrap();
-        let fig = plot::plan_figure(&job.problem, &plan).unwrap();
+        let fig = plot::plan_figure(&job.problem, &plan, &[]).unwrap();
         let (inked, total) = render(&fig.svg, file);
         assert!(
             inked > total / 100,

@@ -7,6 +7,7 @@ use crate::model::{self, MAX_SUBSTEPS, RobotField, RobotParams};
 use crate::problem::{
     self, End, Field, IntervalField, ObstacleField, PoseField, ProblemSpec, Wheel,
 };
+use crate::reference;
 use crate::search::{MAX_STARTS, Strategy};
 use crate::solver::Settings;
 use crate::solver::SettingsField;
@@ -21,7 +22,12 @@ pub struct SolveJob {
     pub settings: Settings,
     /// Starts and warm start.
     pub strategy: Strategy,
+    /// The period of the reference the answer holds, if it asks for one (s).
+    pub reference_period: Option<f64>,
 }
+
+/// The time one reference sample may take, kept from a solve's limit when a reference is asked.
+pub const REFERENCE_TIME_PER_SAMPLE: Duration = Duration::from_micros(2);
 
 impl SolveRequest {
     /// The problem and solver settings this request describes, validated. `time_limit_ceiling`
@@ -52,11 +58,29 @@ impl SolveRequest {
             }
         }
         match problem {
-            Some(problem) if errors.is_empty() => Ok(SolveJob {
-                strategy: self.strategy(&problem),
-                problem,
-                settings,
-            }),
+            Some(problem) if errors.is_empty() => {
+                let reference_period = self.output.sample_period;
+                let mut settings = settings;
+                if let Some(period) = reference_period {
+                    // The reference is sampled within the same time limit: its share is kept.
+                    let bound = reference::sample_bound(
+                        problem.spec().steps,
+                        problem.spec().sampling_period.max,
+                        period,
+                    );
+                    let share = REFERENCE_TIME_PER_SAMPLE.mul_f64(bound);
+                    settings.time_limit = settings
+                        .time_limit
+                        .saturating_sub(share)
+                        .max(Duration::from_micros(1));
+                }
+                Ok(SolveJob {
+                    strategy: self.strategy(&problem),
+                    problem,
+                    settings,
+                    reference_period,
+                })
+            }
             _ => Err(ValidationError(errors)),
         }
     }
@@ -128,6 +152,29 @@ impl SolveRequest {
         if let Some(g) = &self.solver.initial_guess {
             let steps = usize::try_from(self.steps).unwrap_or(usize::MAX);
             check_initial_guess(g, steps, "solver.initial_guess", errors);
+        }
+        if let Some(period) = self.output.sample_period {
+            let bound = reference::sample_bound(
+                usize::try_from(self.steps).unwrap_or(usize::MAX),
+                self.sampling_period.max,
+                period,
+            );
+            if !(period.is_finite() && period > 0.0 && period <= 1e4) {
+                errors.push(FieldProblem {
+                    field: "output.sample_period".into(),
+                    message: format!("must be greater than 0 and at most 10000 s, got {period}"),
+                });
+            } else if bound > reference::MAX_REFERENCE_SAMPLES as f64 {
+                errors.push(FieldProblem {
+                    field: "output.sample_period".into(),
+                    message: format!(
+                        "gives up to {bound} reference samples (steps × sampling_period.max / \
+                         sample_period + 2), more than {}: raise output.sample_period, or lower \
+                         steps or sampling_period.max",
+                        reference::MAX_REFERENCE_SAMPLES
+                    ),
+                });
+            }
         }
         // The core checks substeps for rk4; the contract's range holds for either method.
         let substeps = self.discretization.substeps;

@@ -30,19 +30,18 @@ pub async fn solve(
 ) -> Result<Json<SolveResponse>, ApiError> {
     let job = req.to_job(state.config.time_limit_ceiling())?;
     let metrics = state.metrics.clone();
-    let plan = on_blocking_pool(&state, move |cancel| {
-        let mut settings = job.settings;
+    let (plan, resp) = on_blocking_pool(&state, move |cancel| {
+        let mut settings = job.settings.clone();
         settings.cancel = cancel;
-        let plan = crate::search::solve(&job.problem, &settings, &job.strategy);
-        if let Ok(p) = &plan {
-            record(&metrics, p);
-        }
-        plan
+        let plan = crate::search::solve(&job.problem, &settings, &job.strategy)?;
+        record(&metrics, &plan);
+        let resp = SolveResponse::of_job(&job, &plan);
+        Ok::<_, crate::solver::ipm::SettingsError>((plan, resp))
     })
     .await?
     .map_err(|e| ApiError::Internal(e.to_string()))?;
     cut_by_shutdown(&state, &plan)?;
-    Ok(Json(SolveResponse::from(&plan)))
+    Ok(Json(resp))
 }
 
 /// 503 for a solve that shutdown cut short: its `time_limit` would be untrue, and another replica

@@ -431,6 +431,29 @@ pub struct SolveRequest {
     #[serde(default)]
     #[serde(deserialize_with = "crate::api::object::object")]
     pub solver: SolverOptions,
+    /// What the answer holds beyond the plan.
+    #[serde(default, skip_serializing_if = "Output::is_default")]
+    #[serde(deserialize_with = "crate::api::object::object")]
+    pub output: Output,
+}
+
+/// What the answer holds beyond the plan.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields, default)]
+pub struct Output {
+    /// When set, the answer's `reference` samples the plan every this many seconds from 0 to
+    /// t_f, and at t_f: the continuous motion under the plan's constant wheel accelerations, as a
+    /// controller follows it without interpolating. At most 50 000 samples (steps ×
+    /// sampling_period.max / sample_period + 2). Default: no reference.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    #[schema(exclusive_minimum = 0, maximum = 1e4)]
+    pub sample_period: Option<f64>,
+}
+
+impl Output {
+    fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
 }
 
 fn default_steps() -> u64 {

@@ -26,6 +26,56 @@ pub struct TrajectorySample {
     pub v_l: f64,
 }
 
+/// One sample of a fixed-rate reference: the continuous motion's state at `t`, the wheel
+/// accelerations in force and the torques they take there.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct ReferenceSample {
+    /// Time (s): a multiple of `output.sample_period`, or t_f.
+    pub t: f64,
+    /// x (m).
+    pub x: f64,
+    /// y (m).
+    pub y: f64,
+    /// Heading φ (rad).
+    pub heading: f64,
+    /// Right wheel angle θ_R (rad).
+    pub theta_r: f64,
+    /// Left wheel angle θ_L (rad).
+    pub theta_l: f64,
+    /// Right wheel speed v_R (rad/s).
+    pub v_r: f64,
+    /// Left wheel speed v_L (rad/s).
+    pub v_l: f64,
+    /// Right wheel acceleration u_R in force (rad/s²); at t_f, the last step's.
+    pub u_r: f64,
+    /// Left wheel acceleration u_L in force (rad/s²).
+    pub u_l: f64,
+    /// Right wheel torque τ_R = (M u + V ν)_R at `t` (N m).
+    pub tau_r: f64,
+    /// Left wheel torque τ_L at `t` (N m).
+    pub tau_l: f64,
+}
+
+impl From<&crate::reference::ReferenceSample> for ReferenceSample {
+    fn from(s: &crate::reference::ReferenceSample) -> Self {
+        let x = s.state.map(finite);
+        Self {
+            t: finite(s.t),
+            x: x[0],
+            y: x[1],
+            heading: x[2],
+            theta_r: x[3],
+            theta_l: x[4],
+            v_r: x[5],
+            v_l: x[6],
+            u_r: finite(s.u[0]),
+            u_l: finite(s.u[1]),
+            tau_r: finite(s.torque[0]),
+            tau_l: finite(s.torque[1]),
+        }
+    }
+}
+
 /// Final errors: pose minus goal, and final body velocities.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct TerminalError {
@@ -121,6 +171,9 @@ pub struct SolveResponse {
     /// obstacle.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub obstacle_margin: Option<f64>,
+    /// The plan at a fixed rate, when `output.sample_period` asks for it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference: Option<Vec<ReferenceSample>>,
     /// Solver report.
     pub solver: SolverReport,
 }
@@ -187,6 +240,7 @@ impl From<&Plan> for SolveResponse {
                 heading_error: finite(p.fidelity.heading_error),
             },
             obstacle_margin: p.obstacle_margin.map(finite),
+            reference: None,
             solver: SolverReport {
                 iterations: p.solver.iterations as u64,
                 solve_time_ms: p.solver.solve_time.as_secs_f64() * 1e3,
@@ -202,5 +256,17 @@ impl From<&Plan> for SolveResponse {
                 },
             },
         }
+    }
+}
+
+impl SolveResponse {
+    /// The answer for `plan` of `job`, with the reference the job asks for.
+    pub fn of_job(job: &super::SolveJob, plan: &Plan) -> Self {
+        let mut resp = Self::from(plan);
+        if let Some(period) = job.reference_period {
+            let samples = crate::reference::reference(&job.problem, plan, period);
+            resp.reference = Some(samples.iter().map(ReferenceSample::from).collect());
+        }
+        resp
     }
 }

@@ -51,6 +51,12 @@ pub fn validate_sweep(
             }
         }
     }
+    if req.problem.output.sample_period.is_some() {
+        fail(
+            "problem.output.sample_period".into(),
+            "a sweep answers no references: ask /solve for the points that need one".into(),
+        );
+    }
     let scenarios: Vec<_> = match &req.scenarios {
         Some(s) => s.iter().map(|s| (s.start, s.goal)).collect(),
         None => vec![(req.problem.start, req.problem.goal)],

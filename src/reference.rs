@@ -1,0 +1,107 @@
+//! A plan as a fixed-rate reference for a controller: the continuous motion under the plan's
+//! piecewise-constant wheel accelerations, sampled at every multiple of a period from 0 to t_f
+//! and at t_f. The heading, wheel angles and speeds are in closed form; the position is
+//! integrated from the start of each step by Gauss–Legendre panels that turn the robot by at
+//! most [`FIDELITY_PART_TURN`] each, as the fidelity check does.
+use crate::model::State;
+use crate::plan::Plan;
+use crate::problem::Problem;
+use crate::simulate::FIDELITY_PART_TURN;
+
+/// Most samples one reference may have.
+pub const MAX_REFERENCE_SAMPLES: usize = 50_000;
+
+/// Most panels one sample's integration takes (a period turning the robot 20 rad at most is
+/// then still within a panel's accuracy; past that the plan is absurd anyway).
+const MAX_PANELS: usize = 10_000;
+
+/// One sample of a reference.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReferenceSample {
+    /// Time since the start (s).
+    pub t: f64,
+    /// (x, y, φ, θ_R, θ_L, v_R, v_L) of the continuous motion at `t`.
+    pub state: State,
+    /// The wheel accelerations (u_R, u_L) in force at `t` (rad/s²): the step's that `t` begins
+    /// or lies in; at t_f, the last step's.
+    pub u: [f64; 2],
+    /// The torques (τ_R, τ_L) = M u + V(ν) ν at `t` (N m).
+    pub torque: [f64; 2],
+}
+
+/// The most samples a reference at `period` of a plan of `steps` steps of at most `period_max`
+/// each can have: one per multiple of the period up to N · T_max, and t_f.
+pub fn sample_bound(steps: usize, period_max: f64, period: f64) -> f64 {
+    (steps as f64 * period_max / period).floor() + 2.0
+}
+
+/// The reference of `plan` at `period` (see the module header); empty for a plan without steps.
+pub fn reference(problem: &Problem, plan: &Plan, period: f64) -> Vec<ReferenceSample> {
+    let robot = problem.robot();
+    let Some(first) = plan.trajectory.first() else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    let mut x = first.state;
+    let mut t0 = 0.0;
+    let mut i = 0usize;
+    for (&u, &h) in plan.u.iter().zip(&plan.ts) {
+        let t1 = t0 + h;
+        // From sample to sample within the step: closed form from the step's start for all but
+        // the position, which is integrated over each gap between them.
+        let start = x;
+        let mut from = (0.0, x);
+        let upto = |dt: f64, from: &mut (f64, State)| {
+            let mut s = robot.evolve(&start, u, dt);
+            let part = at(problem, &from.1, u, dt - from.0);
+            (s[0], s[1]) = (part[0], part[1]);
+            *from = (dt, s);
+            s
+        };
+        while out.len() < MAX_REFERENCE_SAMPLES {
+            let t = i as f64 * period;
+            if t >= t1 {
+                break;
+            }
+            let s = upto((t - t0).clamp(0.0, h), &mut from);
+            out.push(ReferenceSample {
+                t,
+                state: s,
+                u,
+                torque: robot.torque(s[5], s[6], u[0], u[1]),
+            });
+            i += 1;
+        }
+        x = upto(h, &mut from);
+        t0 = t1;
+    }
+    // t_f itself, unless a multiple of the period fell on it to rounding.
+    let last_u = plan.u.last().copied().unwrap_or([0.0; 2]);
+    let on_it = out
+        .last()
+        .is_some_and(|s| (t0 - s.t).abs() <= 1e-12 * t0.max(1.0));
+    if !on_it && out.len() < MAX_REFERENCE_SAMPLES {
+        out.push(ReferenceSample {
+            t: t0,
+            state: x,
+            u: last_u,
+            torque: robot.torque(x[5], x[6], last_u[0], last_u[1]),
+        });
+    }
+    out
+}
+
+/// The state `dt` after `x` under constant `u` on the continuous motion, by panels that turn
+/// the robot by at most [`FIDELITY_PART_TURN`].
+fn at(problem: &Problem, x: &State, u: [f64; 2], dt: f64) -> State {
+    let robot = problem.robot();
+    let rate = |t: f64| robot.heading_rate(x[5] + u[0] * t, x[6] + u[1] * t).abs();
+    let turn = rate(0.0).max(rate(dt)) * dt;
+    let panels = (turn / FIDELITY_PART_TURN).ceil();
+    let panels = if panels.is_finite() && panels >= 1.0 {
+        (panels as usize).min(MAX_PANELS)
+    } else {
+        1
+    };
+    robot.integrate_exact(x, u, dt, panels)
+}
