@@ -153,11 +153,12 @@ async fn every_console_example_of_the_readme_prints_what_it_shows() {
     let addr = app.addr.to_string();
     let scratch = tempfile_dir();
     for ex in examples {
+        // The scratch directory first: the binary's own path may lie under /tmp.
         let command = ex
             .command
+            .replace("/tmp/", &format!("{scratch}/"))
             .replace("localhost:8080", &addr)
-            .replace("./target/release/wheelopt", env!("CARGO_BIN_EXE_wheelopt"))
-            .replace("/tmp/", &format!("{scratch}/"));
+            .replace("./target/release/wheelopt", env!("CARGO_BIN_EXE_wheelopt"));
         let out = tokio::task::spawn_blocking(move || {
             std::process::Command::new("bash")
                 .args(["-c", &command])
