@@ -23,6 +23,9 @@ pub enum Origin {
     Homotopy(f64),
     /// A sweep's continuation from the plan of the grid point with these weights (α, β).
     Continuation(f64, f64),
+    /// The plan of the problem on a coarse horizon of this many steps, each split into equal
+    /// steps ([`crate::search`]'s refinement of long horizons).
+    Refined(usize),
 }
 
 /// Which start a plan came from, and the polishing factors that improved it since.
@@ -53,6 +56,7 @@ impl fmt::Display for Provenance {
             Origin::Recipe(name) => write!(f, "{name}")?,
             Origin::Homotopy(factor) => write!(f, "homotopy-energy-x{factor}")?,
             Origin::Continuation(a, b) => write!(f, "continuation-from-energy-{a}-time-{b}")?,
+            Origin::Refined(n) => write!(f, "refined-from-{n}-steps")?,
         }
         for factor in &self.polished {
             write!(f, "+polish-x{factor}")?;
@@ -176,6 +180,15 @@ pub fn from_controls(problem: &Problem, u: &[[f64; 2]], ts: &[f64], status: Stat
         }
     });
     with_fidelity(problem, plan)
+}
+
+/// The plan of given controls and periods, re-simulated, with `status` and no solver report;
+/// its fidelity is left for [`with_fidelity`].
+pub fn simulated(problem: &Problem, u: Vec<[f64; 2]>, ts: Vec<f64>, status: Status) -> Plan {
+    assemble(problem, u, ts, status, |ev| SolverReport {
+        constraint_violation: ev.constraint_violation,
+        ..SolverReport::default()
+    })
 }
 
 /// The plan of the default initial guess's controls, re-simulated, with `status`: the answer for

@@ -17,6 +17,10 @@
 //! local optimum through a neighbouring problem this way is what continuation does across a
 //! sweep's grid, within one solve.
 //!
+//! A horizon of more than [`REFINE_ABOVE`] steps is solved coarse first ([`refine`]): the whole
+//! multi-start on a horizon of at most that many steps, then the real problem from that plan with
+//! each coarse step split into equal fine ones.
+//!
 //! With obstacles, a winner whose motion cuts into an inflated obstacle between the samples the
 //! NLP constrains is re-solved with the clearance raised by the shortfall ([`clearance`]).
 //!
@@ -30,6 +34,7 @@ mod budget;
 mod clearance;
 mod family;
 mod polish;
+mod refine;
 #[cfg(test)]
 mod tests;
 mod verdict;
@@ -38,6 +43,7 @@ pub use budget::{post_solve_reserve, prewarm};
 pub use clearance::{CLEARANCE_ROUNDS, MARGIN_TOLERANCE};
 pub use family::{DEFAULT_STARTS, FAMILY, HOMOTOPY_SIDE_TOLERANCE, MAX_STARTS, Start, Strategy};
 pub use polish::{POLISH_FACTORS, POLISH_ROUNDS, PURE_TIME_POLISH_FACTORS};
+pub use refine::REFINE_ABOVE;
 
 use crate::guess::{DETOURS, Recipe, default_guess, detours_apply};
 use crate::plan::{self, Origin, Plan, Reason, StartsReport};
@@ -240,6 +246,28 @@ fn solve_fixed(
 ) -> Result<Plan, SettingsError> {
     let started = Instant::now();
     let pace = Pace::new();
+    if let Some(refined) = refine::solve(problem, settings, strategy, started) {
+        let mut plan = refined?;
+        if strategy.family_count() > 1 {
+            // A multi-start polishes the refined plan as it would its winner.
+            let mut report = plan.solver.starts.clone();
+            plan = polish_winner(
+                problem,
+                settings,
+                strategy,
+                &pace,
+                started,
+                plan,
+                &mut report,
+            );
+            plan.solver.starts = report;
+        }
+        let plan = plan::with_fidelity(problem, plan);
+        let plan = clearance::keep_clear(problem, settings, &pace, started, plan);
+        let mut plan = verdict::after_failure(problem, settings, &pace, started, plan);
+        plan.solver.solve_time = started.elapsed();
+        return Ok(plan);
+    }
     let (origins, results) = run_starts(problem, settings, strategy, &pace, started)?;
     let mut report = StartsReport::default();
     let mut best: Option<(usize, &Plan)> = None;

@@ -9,6 +9,7 @@ mod exact;
 mod golden;
 mod hardening;
 mod honesty;
+mod horizons;
 mod http;
 mod layout;
 mod limits;
