@@ -248,9 +248,9 @@ fn solve_fixed(
     let pace = Pace::new();
     if let Some(refined) = refine::solve(problem, settings, strategy, started) {
         let mut plan = refined?;
+        let mut report = plan.solver.starts.clone();
         if strategy.family_count() > 1 {
             // A multi-start polishes the refined plan as it would its winner.
-            let mut report = plan.solver.starts.clone();
             plan = polish_winner(
                 problem,
                 settings,
@@ -260,13 +260,10 @@ fn solve_fixed(
                 plan,
                 &mut report,
             );
-            plan.solver.starts = report;
         }
-        let plan = plan::with_fidelity(problem, plan);
-        let plan = clearance::keep_clear(problem, settings, &pace, started, plan);
-        let mut plan = verdict::after_failure(problem, settings, &pace, started, plan);
-        plan.solver.solve_time = started.elapsed();
-        return Ok(plan);
+        return Ok(conclude(
+            problem, settings, &pace, started, plan, report, false,
+        ));
     }
     let (origins, results) = run_starts(problem, settings, strategy, &pace, started)?;
     let mut report = StartsReport::default();
@@ -295,7 +292,7 @@ fn solve_fixed(
     };
     report.winner = winner;
     report.provenance = origin.into();
-    let mut plan = polish_winner(
+    let plan = polish_winner(
         problem,
         settings,
         strategy,
@@ -304,17 +301,32 @@ fn solve_fixed(
         plan,
         &mut report,
     );
+    Ok(conclude(
+        problem, settings, &pace, started, plan, report, checked,
+    ))
+}
+
+/// The winner `plan` with its starts' `report`, its fidelity (unless `checked` already), cleared
+/// of obstacles between samples, and with what a failed solve answers instead
+/// ([`verdict::after_failure`]).
+fn conclude(
+    problem: &Problem,
+    settings: &Settings,
+    pace: &Pace,
+    started: Instant,
+    mut plan: Plan,
+    report: StartsReport,
+    checked: bool,
+) -> Plan {
     plan.solver.starts = report;
     // Fidelity for the winner only (each start's plan skips it; the default guess's has it).
-    let plan = if checked {
-        plan
-    } else {
-        plan::with_fidelity(problem, plan)
-    };
-    let plan = clearance::keep_clear(problem, settings, &pace, started, plan);
-    let mut plan = verdict::after_failure(problem, settings, &pace, started, plan);
+    if !checked {
+        plan = plan::with_fidelity(problem, plan);
+    }
+    let plan = clearance::keep_clear(problem, settings, pace, started, plan);
+    let mut plan = verdict::after_failure(problem, settings, pace, started, plan);
     plan.solver.solve_time = started.elapsed();
-    Ok(plan)
+    plan
 }
 
 /// The starts of `strategy` (the warm start first), each with its origin: in parallel, or one
