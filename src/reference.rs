@@ -11,9 +11,10 @@ use crate::simulate::FIDELITY_PART_TURN;
 /// Most samples one reference may have.
 pub const MAX_REFERENCE_SAMPLES: usize = 50_000;
 
-/// Most panels one sample's integration takes (a period turning the robot 20 rad at most is
-/// then still within a panel's accuracy; past that the plan is absurd anyway).
-const MAX_PANELS: usize = 10_000;
+/// Most Gauss–Legendre panels one reference integrates (about 20 ms of work): past them each gap
+/// between samples takes one panel, so that an absurd plan spinning the robot thousands of times
+/// cannot make a reference cost seconds. A plausible plan needs a few thousand.
+pub const MAX_REFERENCE_PANELS: usize = 1_000_000;
 
 /// One sample of a reference.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -42,6 +43,7 @@ pub fn reference(problem: &Problem, plan: &Plan, period: f64) -> Vec<ReferenceSa
         return Vec::new();
     };
     let mut out = Vec::new();
+    let mut budget = MAX_REFERENCE_PANELS;
     let mut x = first.state;
     let mut t0 = 0.0;
     let mut i = 0usize;
@@ -51,14 +53,15 @@ pub fn reference(problem: &Problem, plan: &Plan, period: f64) -> Vec<ReferenceSa
         // the position, which is integrated over each gap between them.
         let start = x;
         let mut from = (0.0, x);
-        let upto = |dt: f64, from: &mut (f64, State)| {
+        let mut upto = |dt: f64, from: &mut (f64, State)| {
             let mut s = robot.evolve(&start, u, dt);
-            let part = at(problem, &from.1, u, dt - from.0);
+            let part = at(problem, &from.1, u, dt - from.0, &mut budget);
             (s[0], s[1]) = (part[0], part[1]);
             *from = (dt, s);
             s
         };
-        while out.len() < MAX_REFERENCE_SAMPLES {
+        // One place is kept for t_f.
+        while out.len() + 1 < MAX_REFERENCE_SAMPLES {
             let t = i as f64 * period;
             if t >= t1 {
                 break;
@@ -80,7 +83,7 @@ pub fn reference(problem: &Problem, plan: &Plan, period: f64) -> Vec<ReferenceSa
     let on_it = out
         .last()
         .is_some_and(|s| (t0 - s.t).abs() <= 1e-12 * t0.max(1.0));
-    if !on_it && out.len() < MAX_REFERENCE_SAMPLES {
+    if !on_it {
         out.push(ReferenceSample {
             t: t0,
             state: x,
@@ -92,16 +95,55 @@ pub fn reference(problem: &Problem, plan: &Plan, period: f64) -> Vec<ReferenceSa
 }
 
 /// The state `dt` after `x` under constant `u` on the continuous motion, by panels that turn
-/// the robot by at most [`FIDELITY_PART_TURN`].
-fn at(problem: &Problem, x: &State, u: [f64; 2], dt: f64) -> State {
+/// the robot by at most [`FIDELITY_PART_TURN`], as far as `budget` (panels left) allows.
+fn at(problem: &Problem, x: &State, u: [f64; 2], dt: f64, budget: &mut usize) -> State {
     let robot = problem.robot();
     let rate = |t: f64| robot.heading_rate(x[5] + u[0] * t, x[6] + u[1] * t).abs();
     let turn = rate(0.0).max(rate(dt)) * dt;
     let panels = (turn / FIDELITY_PART_TURN).ceil();
-    let panels = if panels.is_finite() && panels >= 1.0 {
-        (panels as usize).min(MAX_PANELS)
+    let panels = if panels.is_finite() && panels >= 1.0 && panels <= *budget as f64 {
+        panels as usize
     } else {
         1
     };
+    *budget = budget.saturating_sub(panels);
     robot.integrate_exact(x, u, dt, panels)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::problem::{Interval, ProblemSpec, example1};
+    use crate::solver::Status;
+
+    #[test]
+    fn an_absurd_spin_is_sampled_in_full_on_a_bounded_number_of_panels() {
+        let spec = ProblemSpec {
+            steps: 2000,
+            sampling_period: Interval {
+                min: 0.01,
+                max: 0.05,
+            },
+            ..example1()
+        };
+        let problem = Problem::new(spec).unwrap();
+        // Opposite wheel accelerations of 1e4 rad/s²: the robot spins ever faster in place.
+        let plan = crate::plan::simulated(
+            &problem,
+            vec![[1e4, -1e4]; 2000],
+            vec![0.05; 2000],
+            Status::TimeLimit,
+        );
+        let samples = reference(&problem, &plan, 0.0021);
+        assert_eq!(samples.len(), (100.0f64 / 0.0021).ceil() as usize + 1);
+        assert!(
+            samples
+                .iter()
+                .all(|s| s.state.iter().all(|v| v.is_finite()))
+        );
+        // In place: the position stays at the start however the heading turns.
+        let last = samples.last().unwrap();
+        assert!((last.state[0] - 7.0).hypot(last.state[1] - 1.0) < 1e-6);
+        assert!((last.state[2] - plan.trajectory.last().unwrap().state[2]).abs() < 1e-3);
+    }
 }
