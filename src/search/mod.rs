@@ -18,7 +18,7 @@
 //! sweep's grid, within one solve.
 //!
 //! A horizon of more than [`REFINE_ABOVE`] steps is solved coarse first ([`refine`]): the whole
-//! multi-start on a horizon of at most that many steps, then the real problem from that plan with
+//! multi-start on a horizon of at most [`COARSE_STEPS`], then the real problem from that plan with
 //! each coarse step split into equal fine ones.
 //!
 //! With obstacles, a winner whose motion cuts into an inflated obstacle between the samples the
@@ -43,7 +43,7 @@ pub use budget::{post_solve_reserve, prewarm};
 pub use clearance::{CLEARANCE_ROUNDS, MARGIN_TOLERANCE};
 pub use family::{DEFAULT_STARTS, FAMILY, HOMOTOPY_SIDE_TOLERANCE, MAX_STARTS, Start, Strategy};
 pub use polish::{POLISH_FACTORS, POLISH_ROUNDS, PURE_TIME_POLISH_FACTORS};
-pub use refine::REFINE_ABOVE;
+pub use refine::{COARSE_STEPS, REFINE_ABOVE};
 
 use crate::guess::{DETOURS, Recipe, default_guess, detours_apply};
 use crate::plan::{self, Origin, Plan, Reason, StartsReport};

@@ -1,5 +1,5 @@
 //! Long horizons, coarse first: a problem of more than [`REFINE_ABOVE`] steps is first solved
-//! (by the whole multi-start) on a coarse horizon of at most that many steps whose periods may be
+//! (by the whole multi-start) on a coarse horizon of at most [`COARSE_STEPS`] whose periods may be
 //! as long as the groups of fine steps they stand for; each coarse step is then split into its
 //! group of equal fine steps with the same wheel accelerations, which is the same motion, and the
 //! real problem is solved from there. So a finer grid starts where a coarser one ended, and a
@@ -12,8 +12,12 @@ use crate::solver::ipm::{NEIGHBOUR_MU_INIT, SettingsError};
 use crate::solver::{Settings, Status};
 use std::time::Instant;
 
-/// Horizons above this many steps are solved coarse first.
-pub const REFINE_ABOVE: usize = 250;
+/// Horizons above this many steps are solved coarse first (below, solving them directly ends
+/// lower: Example 1 at N = 500, 788.477 against 788.800 refined).
+pub const REFINE_ABOVE: usize = 500;
+
+/// Most steps of the coarse horizon.
+pub const COARSE_STEPS: usize = 250;
 
 /// The share of the time budget the coarse solve may take; the fine solve has the rest.
 const COARSE_SHARE: f64 = 0.5;
@@ -26,7 +30,7 @@ pub(super) fn coarse_of(problem: &Problem) -> Option<(Problem, Vec<usize>)> {
     if n <= REFINE_ABOVE {
         return None;
     }
-    let coarse = n.div_ceil(n.div_ceil(REFINE_ABOVE));
+    let coarse = n.div_ceil(n.div_ceil(COARSE_STEPS));
     let (base, extra) = (n / coarse, n % coarse);
     let groups: Vec<usize> = (0..coarse).map(|k| base + usize::from(k < extra)).collect();
     let most = base + usize::from(extra > 0);
@@ -114,7 +118,7 @@ mod tests {
         let fine = Problem::new(spec).unwrap();
         let (coarse, groups) = coarse_of(&fine).unwrap();
         assert_eq!(groups.iter().sum::<usize>(), 1999);
-        assert!(coarse.spec().steps <= REFINE_ABOVE);
+        assert!(coarse.spec().steps <= COARSE_STEPS);
         assert_eq!(
             groups.iter().max().unwrap() - groups.iter().min().unwrap(),
             1

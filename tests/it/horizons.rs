@@ -1,6 +1,6 @@
 //! Long horizons are solved coarse first and refined: a finer grid starts where a coarser one
 //! ended, so it ends no worse while its periods' lower bound leaves room, and one start's
-//! iterations stay those of a short horizon.
+//! iterations stay those of a short horizon. Up to a few hundred steps a direct solve does.
 use crate::common::example;
 use wheelopt::api::solve::SolveRequest;
 use wheelopt::search;
@@ -20,23 +20,27 @@ fn solve(steps: u64, starts: Option<u64>) -> wheelopt::plan::Plan {
 fn finer_horizons_start_where_coarser_ones_end() {
     let base = solve(200, None);
     assert_eq!(base.status, wheelopt::solver::Status::Optimal);
+    let mut coarser = base.objective;
     for n in [500, 1000] {
         let p = solve(n, None);
         assert_eq!(p.status, wheelopt::solver::Status::Optimal, "N = {n}");
         let name = p.solver.starts.provenance.to_string();
-        assert!(
-            name.starts_with("refined-from-250-steps"),
+        let refined = name.starts_with("refined-from-250-steps");
+        assert_eq!(
+            refined,
+            n as usize > search::REFINE_ABOVE,
             "N = {n}: {name}"
         );
         println!(
-            "N = {n}: z = {:.4} against {:.4} at N = 200",
-            p.objective, base.objective
+            "N = {n}: z = {:.4} against {coarser:.4} coarser",
+            p.objective
         );
         assert!(
-            p.objective <= base.objective * (1.0 + 1e-4),
+            p.objective <= coarser * (1.0 + 1e-4),
             "N = {n}: {}",
             p.objective
         );
+        coarser = p.objective;
     }
 }
 
