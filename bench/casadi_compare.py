@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Solve the paper's cases with CasADi + IPOPT and CasADi + FATROP, and compare with wheelopt.
 
-Same NLP as wheelopt (eq. 25 with SPEC.md's robot and defaults): multiple shooting over the reduced
+Same NLP as wheelopt (eq. 25 with the README's robot preset and defaults): multiple shooting over the reduced
 state (x, y, phi, v_R, v_L), controls (u_R, u_L, T_s), the 2nd-order Taylor model f_D, torque limits
 as path constraints, terminal pose as bounds and terminal body velocities within tolerance, exact
 Hessian, tolerance 1e-9, objective scaled by 1/max(alpha, beta) as wheelopt does.
@@ -46,7 +46,7 @@ CASES = [
     ("ex3 a=b=10", "example3-base.json"),
 ]
 
-# SPEC.md's robot preset.
+# The README's robot preset.
 PRESET = {
     "wheel_radius": 0.15, "half_width": 0.75, "mass_offset": 0.3, "body_mass": 30.0,
     "wheel_mass": 1.0, "body_inertia": 15.625, "wheel_inertia": 0.005, "motor_inertia": 0.0025,
@@ -54,7 +54,7 @@ PRESET = {
 
 
 def derived(robot):
-    """r, b, M11, M12 and the Coriolis coefficient c of a robot (SPEC.md's formulas)."""
+    """r, b, M11, M12 and the Coriolis coefficient c of a robot (the formulas of src/model/mod.rs)."""
     p = {**PRESET, **(robot or {})}
     r, b, d = p["wheel_radius"], p["half_width"], p["mass_offset"]
     mc, mw = p["body_mass"], p["wheel_mass"]

@@ -197,8 +197,8 @@ fn extreme_but_valid_requests_neither_crash_nor_hang() {
 /// A request schemathesis generated (N = 1562, extreme poses and periods, heading wrap, default
 /// weights and starts): its solves hit the iteration limit before the deadline, so the goal
 /// headings' polishing ran, and each polishing step's second solve used to get the whole
-/// remaining budget again: 4.91 s for a 4 s limit (re-measured 2026-12-14 with the shared
-/// deadline removed). Every solve of a request now shares one deadline.
+/// remaining budget again (4.91 s for a 4 s limit without the shared deadline). Every solve of a
+/// request now shares one deadline.
 #[test]
 fn polishing_and_heading_wrap_share_the_time_limit() {
     let req: SolveRequest = serde_json::from_value(serde_json::json!({
