@@ -30,6 +30,18 @@ pub struct ReferenceSample {
     pub torque: [f64; 2],
 }
 
+impl ReferenceSample {
+    /// The sample of `state` at `t` under `u`, with the torques these take there.
+    fn at(problem: &Problem, t: f64, state: State, u: [f64; 2]) -> Self {
+        Self {
+            t,
+            state,
+            u,
+            torque: problem.robot().torque(state[5], state[6], u[0], u[1]),
+        }
+    }
+}
+
 /// The most samples a reference at `period` of a plan of `steps` steps of at most `period_max`
 /// each can have: one per multiple of the period up to N · T_max, and t_f.
 pub fn sample_bound(steps: usize, period_max: f64, period: f64) -> f64 {
@@ -67,12 +79,7 @@ pub fn reference(problem: &Problem, plan: &Plan, period: f64) -> Vec<ReferenceSa
                 break;
             }
             let s = upto((t - t0).clamp(0.0, h), &mut from);
-            out.push(ReferenceSample {
-                t,
-                state: s,
-                u,
-                torque: robot.torque(s[5], s[6], u[0], u[1]),
-            });
+            out.push(ReferenceSample::at(problem, t, s, u));
             i += 1;
         }
         x = upto(h, &mut from);
@@ -84,12 +91,7 @@ pub fn reference(problem: &Problem, plan: &Plan, period: f64) -> Vec<ReferenceSa
         .last()
         .is_some_and(|s| (t0 - s.t).abs() <= 1e-12 * t0.max(1.0));
     if !on_it {
-        out.push(ReferenceSample {
-            t: t0,
-            state: x,
-            u: last_u,
-            torque: robot.torque(x[5], x[6], last_u[0], last_u[1]),
-        });
+        out.push(ReferenceSample::at(problem, t0, x, last_u));
     }
     out
 }
@@ -117,7 +119,7 @@ mod tests {
     use crate::solver::Status;
 
     #[test]
-    fn an_absurd_spin_is_sampled_in_full_on_a_bounded_number_of_panels() {
+    fn an_absurd_spin_is_sampled_in_full() {
         let spec = ProblemSpec {
             steps: 2000,
             sampling_period: Interval {
@@ -127,7 +129,8 @@ mod tests {
             ..example1()
         };
         let problem = Problem::new(spec).unwrap();
-        // Opposite wheel accelerations of 1e4 rad/s²: the robot spins ever faster in place.
+        // Opposite wheel accelerations of 1e4 rad/s²: the robot spins ever faster in place (the
+        // panel budget is what keeps this quick).
         let plan = crate::plan::simulated(
             &problem,
             vec![[1e4, -1e4]; 2000],

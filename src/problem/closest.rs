@@ -49,9 +49,9 @@ impl<'a> Closest<'a> {
     pub fn tolerated(&self) -> f64 {
         let s = self.problem.spec();
         let b = self.problem.robot().b();
-        let rho = self.weights[0];
-        let speed = self.weights[3] / rho * 2.0 / self.problem.robot().r().powi(2);
-        0.5 * rho
+        // |v|, |ω| ≤ ε_v bound T_max² (v² + b² ω²) by T_max² ε_v² (1 + b²).
+        let speed = s.sampling_period.max.powi(2);
+        0.5 * self.weights[0]
             * (2.0 * s.tol_position.powi(2)
                 + b * b * s.tol_heading.powi(2)
                 + speed * s.tol_velocity.powi(2) * (1.0 + b * b))
@@ -70,10 +70,17 @@ impl<'a> Closest<'a> {
         }
         if self.last(k) {
             out.cost += self.penalty(&out.f);
-            if gradient {
-                let qe = (out.f - self.target).component_mul(&self.weights);
-                out.grad += out.jf.transpose() * qe;
-            }
+        }
+        if gradient {
+            self.add_penalty_gradient(k, out);
+        }
+    }
+
+    /// At the last stage, adds the penalty's gradient J_fᵀ Q (f − target) to `out.grad`.
+    fn add_penalty_gradient(&self, k: usize, out: &mut StageEval) {
+        if self.last(k) {
+            let qe = (out.f - self.target).component_mul(&self.weights);
+            out.grad += out.jf.transpose() * qe;
         }
     }
 }
@@ -139,10 +146,7 @@ impl Ocp for Closest<'_> {
         self.problem.eval_stage_derivatives(k, x, u, out);
         out.cost = cost;
         out.grad *= OWN_COST;
-        if self.last(k) {
-            let qe = (out.f - self.target).component_mul(&self.weights);
-            out.grad += out.jf.transpose() * qe;
-        }
+        self.add_penalty_gradient(k, out);
     }
 
     fn eval_terminal(&self, x: &VecX, out: &mut TerminalEval) {

@@ -36,6 +36,15 @@ pub struct Reach {
     pub torque: (f64, f64),
 }
 
+impl Reach {
+    /// Whether the proven bound puts every goal position within `tol_position` of the goal (in
+    /// x and in y) out of reach.
+    pub fn rules_out(&self, tol_position: f64) -> bool {
+        self.bound
+            .is_some_and(|b| b < self.distance - tol_position * 2f64.sqrt())
+    }
+}
+
 impl Problem {
     /// The reach of this problem's robot in its horizon.
     pub fn reach(&self) -> Reach {
@@ -49,13 +58,6 @@ impl Problem {
             period_max: s.sampling_period.max,
             torque: (s.torque.min, s.torque.max),
         }
-    }
-
-    /// Whether the proven bound puts every goal position the tolerance allows out of reach.
-    pub fn is_out_of_reach(&self) -> bool {
-        let r = self.reach();
-        r.bound
-            .is_some_and(|b| b < r.distance - self.spec.tol_position * 2f64.sqrt())
     }
 
     /// m_s = M₁₁ + M₁₂: the inertia the sum of the wheel speeds sees.

@@ -246,26 +246,42 @@ fn solve_fixed(
 ) -> Result<Plan, SettingsError> {
     let started = Instant::now();
     let pace = Pace::new();
-    if let Some(refined) = refine::solve(problem, settings, strategy, started) {
-        let mut plan = refined?;
-        let mut report = plan.solver.starts.clone();
-        if strategy.family_count() > 1 {
-            // A multi-start polishes the refined plan as it would its winner.
-            plan = polish_winner(
-                problem,
-                settings,
-                strategy,
-                &pace,
-                started,
-                plan,
-                &mut report,
-            );
+    let (plan, report, checked) = match refine::solve(problem, settings, strategy, started) {
+        Some(refined) => {
+            let mut plan = refined?;
+            let mut report = plan.solver.starts.clone();
+            if strategy.family_count() > 1 {
+                // A multi-start polishes the refined plan as it would its winner.
+                plan = polish_winner(
+                    problem,
+                    settings,
+                    strategy,
+                    &pace,
+                    started,
+                    plan,
+                    &mut report,
+                );
+            }
+            (plan, report, false)
         }
-        return Ok(conclude(
-            problem, settings, &pace, started, plan, report, false,
-        ));
-    }
-    let (origins, results) = run_starts(problem, settings, strategy, &pace, started)?;
+        None => winner(problem, settings, strategy, &pace, started)?,
+    };
+    Ok(conclude(
+        problem, settings, &pace, started, plan, report, checked,
+    ))
+}
+
+/// The best plan of the starts, polished, with their report, and whether its fidelity is known
+/// already (the default guess's, when the deadline skipped every start): the multi-start without
+/// what [`conclude`] adds.
+fn winner(
+    problem: &Problem,
+    settings: &Settings,
+    strategy: &Strategy,
+    pace: &Pace,
+    started: Instant,
+) -> Result<(Plan, StartsReport, bool), SettingsError> {
+    let (origins, results) = run_starts(problem, settings, strategy, pace, started)?;
     let mut report = StartsReport::default();
     let mut best: Option<(usize, &Plan)> = None;
     for (i, p) in results.iter().enumerate() {
@@ -292,18 +308,17 @@ fn solve_fixed(
     };
     report.winner = winner;
     report.provenance = origin.into();
-    let plan = polish_winner(
+    let mut plan = polish_winner(
         problem,
         settings,
         strategy,
-        &pace,
+        pace,
         started,
         plan,
         &mut report,
     );
-    Ok(conclude(
-        problem, settings, &pace, started, plan, report, checked,
-    ))
+    plan.solver.starts = report.clone();
+    Ok((plan, report, checked))
 }
 
 /// The winner `plan` with its starts' `report`, its fidelity (unless `checked` already), cleared

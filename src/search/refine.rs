@@ -4,8 +4,9 @@
 //! group of equal fine steps with the same wheel accelerations, which is the same motion, and the
 //! real problem is solved from there. So a finer grid starts where a coarser one ended, and a
 //! long horizon costs the coarse solve plus a few iterations on the fine one.
+use super::budget::Pace;
 use super::budget::remaining;
-use super::{solve_fixed, solve_one, warm_from};
+use super::{solve_one, warm_from, winner};
 use crate::plan::{self, Origin, Plan};
 use crate::problem::{Interval, Problem};
 use crate::solver::ipm::{NEIGHBOUR_MU_INIT, SettingsError};
@@ -78,8 +79,9 @@ pub(super) fn solve(
         deadline: Some(Instant::now() + share),
         ..left
     };
-    let coarse_plan = match solve_fixed(&coarse, &first, strategy) {
-        Ok(p) => p,
+    // The coarse winner alone: its fidelity, clearance and verdict are the fine plan's business.
+    let coarse_plan = match winner(&coarse, &first, strategy, &Pace::new(), Instant::now()) {
+        Ok((p, _, _)) => p,
         Err(e) => return Some(Err(e)),
     };
     let (u, ts) = split(&coarse_plan, &groups);

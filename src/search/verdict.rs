@@ -16,12 +16,13 @@ const CERTAIN: f64 = 4.0;
 
 /// The answer for a goal the reach bound puts out of reach, if it does.
 pub(super) fn unreachable(problem: &Problem) -> Option<Plan> {
-    if !problem.is_out_of_reach() {
+    let reach = problem.reach();
+    if !reach.rules_out(problem.spec().tol_position) {
         return None;
     }
     let mut p = plan::of_default_guess(problem, Status::Infeasible);
     p.reason = Some(Reason::Unreachable);
-    p.reach = Some(problem.reach());
+    p.reach = Some(reach);
     Some(p)
 }
 

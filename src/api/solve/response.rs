@@ -56,11 +56,12 @@ pub struct ReferenceSample {
     pub tau_l: f64,
 }
 
-impl From<&crate::reference::ReferenceSample> for ReferenceSample {
-    fn from(s: &crate::reference::ReferenceSample) -> Self {
-        let x = s.state.map(finite);
+impl TrajectorySample {
+    /// The sample of `state` at `t`, non-finite values replaced as [`finite`] does.
+    fn of(t: f64, state: &crate::model::State) -> Self {
+        let x = state.map(finite);
         Self {
-            t: finite(s.t),
+            t: finite(t),
             x: x[0],
             y: x[1],
             heading: x[2],
@@ -68,6 +69,31 @@ impl From<&crate::reference::ReferenceSample> for ReferenceSample {
             theta_l: x[4],
             v_r: x[5],
             v_l: x[6],
+        }
+    }
+}
+
+impl From<&crate::reference::ReferenceSample> for ReferenceSample {
+    fn from(s: &crate::reference::ReferenceSample) -> Self {
+        let TrajectorySample {
+            t,
+            x,
+            y,
+            heading,
+            theta_r,
+            theta_l,
+            v_r,
+            v_l,
+        } = TrajectorySample::of(s.t, &s.state);
+        Self {
+            t,
+            x,
+            y,
+            heading,
+            theta_r,
+            theta_l,
+            v_r,
+            v_l,
             u_r: finite(s.u[0]),
             u_l: finite(s.u[1]),
             tau_r: finite(s.torque[0]),
@@ -213,19 +239,7 @@ impl From<&Plan> for SolveResponse {
             trajectory: p
                 .trajectory
                 .iter()
-                .map(|s| {
-                    let x = s.state.map(finite);
-                    TrajectorySample {
-                        t: finite(s.t),
-                        x: x[0],
-                        y: x[1],
-                        heading: x[2],
-                        theta_r: x[3],
-                        theta_l: x[4],
-                        v_r: x[5],
-                        v_l: x[6],
-                    }
-                })
+                .map(|s| TrajectorySample::of(s.t, &s.state))
                 .collect(),
             terminal_error: TerminalError {
                 x: finite(p.terminal_error.x),
