@@ -6,6 +6,19 @@ use crate::model::{Discretization, RobotParams};
 /// Largest horizon N accepted.
 pub const MAX_STEPS: usize = 2000;
 
+/// The least duration a long horizon's shortest periods may force (s): past 1000 steps the
+/// default shortest period shrinks below 0.01 s to keep N · T_min at this.
+pub const LEAST_HORIZON_DURATION: f64 = 10.0;
+
+/// The default shortest sampling period of a horizon of `steps`: the paper's 0.01 s, or
+/// [`LEAST_HORIZON_DURATION`] / `steps` where that is shorter.
+pub fn default_least_period(steps: usize) -> f64 {
+    ProblemSpec::default()
+        .sampling_period
+        .min
+        .min(LEAST_HORIZON_DURATION / steps.max(1) as f64)
+}
+
 /// Largest magnitude accepted for coordinates (m) and wheel speeds, accelerations and torques.
 pub const MAX_MAGNITUDE: f64 = 1e6;
 

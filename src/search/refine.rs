@@ -9,7 +9,7 @@ use super::budget::remaining;
 use super::{solve_one, warm_from, winner};
 use crate::plan::{self, Origin, Plan};
 use crate::problem::{Interval, Problem};
-use crate::solver::ipm::{NEIGHBOUR_MU_INIT, SettingsError};
+use crate::solver::ipm::SettingsError;
 use crate::solver::{Settings, Status};
 use std::time::Instant;
 
@@ -19,6 +19,10 @@ pub const REFINE_ABOVE: usize = 500;
 
 /// Most steps of the coarse horizon.
 pub const COARSE_STEPS: usize = 250;
+
+/// Initial barrier parameter of the fine solve: a split coarse optimum is nearer the fine one
+/// than a neighbouring problem's plan is ([`crate::solver::ipm::NEIGHBOUR_MU_INIT`] took twice the iterations).
+pub const SPLIT_MU_INIT: f64 = 1e-5;
 
 /// The share of the time budget the coarse solve may take; the fine solve has the rest.
 const COARSE_SHARE: f64 = 0.5;
@@ -93,7 +97,7 @@ pub(super) fn solve(
         from.solver.starts = starts;
         return Some(Ok(from));
     };
-    let guess = warm_from(problem, &from, NEIGHBOUR_MU_INIT);
+    let guess = warm_from(problem, &from, SPLIT_MU_INIT);
     let mut fine = match solve_one(problem, rest, Some(&guess)) {
         Ok(p) => p,
         Err(e) => return Some(Err(e)),

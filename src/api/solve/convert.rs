@@ -103,7 +103,9 @@ impl SolveRequest {
             energy_weight: self.weights.energy,
             time_weight: self.weights.time,
             steps: usize::try_from(self.steps).unwrap_or(usize::MAX),
-            sampling_period: self.sampling_period.into(),
+            sampling_period: self
+                .sampling_period
+                .interval(usize::try_from(self.steps).unwrap_or(usize::MAX)),
             torque: self.torque.into(),
             tol_position: self.tolerances.position,
             tol_heading: self.tolerances.heading,

@@ -2,7 +2,7 @@
 //! solver options. Units are SI (m, rad, s, kg, N m); see the README for the frame.
 use super::response::TrajectorySample;
 use crate::model::RobotParams;
-use crate::problem::{Interval, ProblemSpec};
+use crate::problem::{self, Interval, ProblemSpec};
 use crate::solver::Settings;
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
@@ -103,15 +103,41 @@ macro_rules! interval_dto {
     };
 }
 
-interval_dto!(
-    SamplingPeriod,
-    "Bounds T_min ≤ T_s(k) ≤ T_max (g1, g2).",
-    sampling_period,
-    "Shortest sampling period T_min (s). Default 0.01. Equal to `max` fixes every period.",
-    "Longest sampling period T_max (s). Default 2. N · T_max bounds the motion's duration.",
-    exclusive_minimum = 0,
-    maximum = 1e4
-);
+/// Bounds T_min ≤ T_s(k) ≤ T_max (g1, g2).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields, default)]
+pub struct SamplingPeriod {
+    /// Shortest sampling period T_min (s). Default 0.01, or 10 s / `steps` past 1000 steps, so
+    /// that the least periods never force a long horizon to last over 10 s; never above `max`.
+    /// Equal to `max` fixes every period.
+    #[schema(exclusive_minimum = 0, maximum = 1e4)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub min: Option<f64>,
+    /// Longest sampling period T_max (s). Default 2. N · T_max bounds the motion's duration.
+    #[schema(exclusive_minimum = 0, maximum = 1e4)]
+    pub max: f64,
+}
+
+impl Default for SamplingPeriod {
+    fn default() -> Self {
+        Self {
+            min: None,
+            max: ProblemSpec::default().sampling_period.max,
+        }
+    }
+}
+
+impl SamplingPeriod {
+    /// The bounds of a horizon of `steps`, with the default shortest period where none is given.
+    pub fn interval(&self, steps: usize) -> Interval {
+        Interval {
+            min: self
+                .min
+                .unwrap_or_else(|| problem::default_least_period(steps).min(self.max)),
+            max: self.max,
+        }
+    }
+}
 
 interval_dto!(
     Torque,
