@@ -34,6 +34,7 @@ import subprocess
 import sys
 
 import casadi as ca
+import numpy
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 CASES = [
@@ -65,20 +66,28 @@ def derived(robot):
 
 
 def spec_of(req):
-    s = {
-        "steps": 40, "ts": (0.01, 2.0), "torque": (-1.0, 1.0),
-        "tol_p": 1e-3, "tol_h": 1e-7, "tol_v": 1e-9,
-    }
-    s["start"] = (req["start"]["x"], req["start"]["y"], req["start"]["heading"])
-    s["goal"] = (req["goal"]["x"], req["goal"]["y"], req["goal"]["heading"])
+    """The NLP's data from a SolveRequest, with the service's defaults for what it leaves out."""
+    bounds = lambda name, lo, hi: (req.get(name, {}).get("min", lo), req.get(name, {}).get("max", hi))
+    tol = req.get("tolerances", {})
     w = req.get("weights", {})
-    s["alpha"], s["beta"] = w.get("energy", 20.0), w.get("time", 20.0)
-    s["steps"] = req.get("steps", s["steps"])
-    s["robot"] = req.get("robot", {})
-    return s
+    return {
+        "steps": req.get("steps", 40),
+        "ts": bounds("sampling_period", 0.01, 2.0),
+        "torque": bounds("torque", -1.0, 1.0),
+        "tol_p": tol.get("position", 1e-3), "tol_h": tol.get("heading", 1e-7),
+        "tol_v": tol.get("velocity", 1e-9),
+        "start": (req["start"]["x"], req["start"]["y"], req["start"]["heading"]),
+        "goal": (req["goal"]["x"], req["goal"]["y"], req["goal"]["heading"]),
+        "alpha": w.get("energy", 20.0), "beta": w.get("time", 20.0),
+        "robot": req.get("robot", {}),
+        "disc": req.get("discretization", {}).get("method", "exact"),
+        "guess_periods": req.get("guess_periods", (0.3, 0.5, 0.8)),
+    }
 
 
-def model(robot=None):
+def model(robot=None, disc="taylor2"):
+    """One step of the robot: the paper's Taylor step, or (`exact`) the closed-form heading and
+    speeds with the position by Gauss-Legendre quadrature (2 panels of 8 nodes)."""
     R, B, M11, M12, C = derived(robot)
     x = ca.SX.sym("x", 5)
     u = ca.SX.sym("u", 3)
@@ -86,21 +95,30 @@ def model(robot=None):
     ur, ul, ts = u[0], u[1], u[2]
     v, w = R * (vr + vl) / 2, R * (vr - vl) / (2 * B)
     vd, wd = R * (ur + ul) / 2, R * (ur - ul) / (2 * B)
-    a1 = ts * v + ts * ts / 2 * vd
-    a2 = ts * ts / 2 * v * w
-    f = ca.vertcat(
-        x[0] + a1 * ca.cos(phi) - a2 * ca.sin(phi),
-        x[1] + a1 * ca.sin(phi) + a2 * ca.cos(phi),
-        phi + ts * w + ts * ts / 2 * wd,
-        vr + ts * ur,
-        vl + ts * ul,
-    )
+    if disc == "exact":
+        xi, wt = numpy.polynomial.legendre.leggauss(8)
+        panels = 2
+        dx = dy = 0
+        for p in range(panels):
+            for a, c in zip(xi, wt):
+                t = ts * (p + (a + 1) / 2) / panels
+                psi = phi + w * t + wd * t * t / 2
+                vt = v + vd * t
+                dx += ts / panels * c / 2 * vt * ca.cos(psi)
+                dy += ts / panels * c / 2 * vt * ca.sin(psi)
+        px, py = x[0] + dx, x[1] + dy
+    else:
+        a1 = ts * v + ts * ts / 2 * vd
+        a2 = ts * ts / 2 * v * w
+        px = x[0] + a1 * ca.cos(phi) - a2 * ca.sin(phi)
+        py = x[1] + a1 * ca.sin(phi) + a2 * ca.cos(phi)
+    f = ca.vertcat(px, py, phi + ts * w + ts * ts / 2 * wd, vr + ts * ur, vl + ts * ul)
     tau = ca.vertcat(M11 * ur + M12 * ul + C * w * vl, M12 * ur + M11 * ul - C * w * vr)
     return ca.Function("F", [x, u], [f, tau, v * v + w * w, ca.sumsqr(tau)])
 
 
 def build(spec, solver):
-    F = model(spec.get("robot"))
+    F = model(spec.get("robot"), spec.get("disc", "taylor2"))
     n = spec["steps"]
     alpha, beta = spec["alpha"], spec["beta"]
     scale = 1.0 / max(alpha, beta) if max(alpha, beta) > 0 else 1.0
@@ -130,10 +148,10 @@ def build(spec, solver):
     opti.minimize(cost)
     if solver == "ipopt":
         opti.solver("ipopt", {"expand": True, "print_time": False, "record_time": True},
-                    {"tol": 1e-9, "print_level": 0, "max_iter": 3000})
+                    {"tol": 1e-9, "print_level": 0, "max_iter": spec.get("max_iter", 3000)})
     else:
         opti.solver("fatrop", {"expand": True, "print_time": False, "record_time": True, "structure_detection": "auto",
-                               "fatrop": {"tol": 1e-9, "print_level": 0, "max_iter": 3000}})
+                               "fatrop": {"tol": 1e-9, "print_level": 0, "max_iter": spec.get("max_iter", 3000)}})
     return opti, xs, us, scale
 
 
@@ -141,7 +159,7 @@ def guesses(spec):
     """Straight-line states at rest with uniform periods of several lengths."""
     n = spec["steps"]
     out = []
-    for ts in (0.3, 0.5, 0.8):
+    for ts in spec["guess_periods"]:
         for wiggle in (0.0, 0.1):
             xs = []
             for k in range(n + 1):
