@@ -36,7 +36,9 @@ pub use reach::Reach;
 pub use spec::*;
 pub use validate::ProblemError;
 
-use crate::model::Robot;
+use crate::model::{Robot, RobotParams};
+use crate::solver::ocp::{VecU, VecX};
+use crate::solver::scaling::Scaling;
 
 /// A validated problem, ready for the solver. Built only through [`Problem::new`].
 #[derive(Debug, Clone)]
@@ -123,6 +125,35 @@ impl Problem {
             let r = self.inflated_radius(o);
             (s.start.x - o.x).hypot(s.start.y - o.y) < r
                 || (s.goal.x - o.x).hypot(s.goal.y - o.y) + s.tol_position * 2f64.sqrt() < r
+        })
+    }
+
+    /// How the solver sees this problem, relative to the preset robot under unit torque bounds:
+    /// positions in units of the half-width b, times in units of T, the time to cover b from rest
+    /// at full torque, wheel speeds and accelerations to match, torque rows in units of the torque
+    /// bound and the cost in units of T³ (see docs/tuning.md); `None` where every unit is 1.
+    pub fn scaling(&self) -> Option<Scaling> {
+        let preset = Robot::new(RobotParams::default());
+        let torque = self.spec.torque.max.abs().max(self.spec.torque.min.abs());
+        let crossing = |robot: &Robot, torque: f64| {
+            let m = robot.M;
+            let a = torque * robot.r() / (m[(0, 0)] + m[(0, 1)]);
+            (robot.b() / a).sqrt()
+        };
+        let length = self.robot.b() / preset.b();
+        let time = crossing(&self.robot, torque) / crossing(&preset, 1.0);
+        let speed = length / time * preset.r() / self.robot.r();
+        if !(length.is_finite() && time.is_finite() && speed.is_finite() && torque > 0.0)
+            || (length == 1.0 && time == 1.0 && speed == 1.0 && torque == 1.0)
+        {
+            return None;
+        }
+        Some(Scaling {
+            x: VecX::new(length, length, 1.0, speed, speed),
+            u: VecU::new(speed / time, speed / time, time),
+            lead_rows: 2,
+            lead_factor: 1.0 / torque,
+            cost: time.powi(-3),
         })
     }
 

@@ -49,6 +49,7 @@ use crate::guess::{DETOURS, Recipe, default_guess, detours_apply};
 use crate::plan::{self, Origin, Plan, Reason, StartsReport};
 use crate::problem::Problem;
 use crate::solver::ipm::SettingsError;
+use crate::solver::scaling::Scaled;
 use crate::solver::{Guess, Settings, Solver, Status};
 use budget::{Pace, remaining};
 use family::run_start;
@@ -105,7 +106,6 @@ pub fn solve_one(
     guess: Option<&Guess>,
 ) -> Result<Plan, SettingsError> {
     let (tolerance, max_iterations) = (settings.tolerance, settings.max_iterations);
-    let mut solver = Solver::new(problem, settings)?;
     let default;
     let (guess, origin) = match guess {
         Some(g) => (g, Origin::Given),
@@ -114,7 +114,13 @@ pub fn solve_one(
             (&default, Origin::Default)
         }
     };
-    let mut sol = solver.solve(guess);
+    let mut sol = match problem.scaling() {
+        Some(s) => {
+            let scaled = Scaled::new(problem, s);
+            s.unscale(Solver::new(&scaled, settings)?.solve(&s.guess(guess)))
+        }
+        None => Solver::new(problem, settings)?.solve(guess),
+    };
     let raw = sol.status;
     if sol.u.iter().any(|c| !c.iter().all(|v| v.is_finite())) {
         // A broken-down solve reports the (finite) starting controls rather than garbage.

@@ -15,6 +15,7 @@
 pub mod ipm;
 pub mod ocp;
 pub mod riccati;
+pub mod scaling;
 pub(crate) mod wide;
 
 use std::sync::Arc;

@@ -182,7 +182,7 @@ impl Robot {
 
 /// The largest violation of each constraint group by the plan of `resp`, re-simulated here:
 /// (path constraints: periods, torques, obstacles at the samples; terminal constraints).
-fn violations(req: &Value, resp: &Value) -> (f64, f64) {
+pub(crate) fn violations(req: &Value, resp: &Value) -> (f64, f64) {
     let robot = Robot::of(req);
     let f = |v: &Value| v.as_f64().unwrap();
     let (start, goal) = (&req["start"], &req["goal"]);

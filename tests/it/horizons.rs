@@ -77,5 +77,8 @@ fn the_default_shortest_period_shrinks_past_1000_steps_and_never_exceeds_the_lon
     assert_eq!(bounds(1250, none), (0.008, 2.0));
     // A given shortest period is kept; a longest one below the default fixes the periods.
     assert_eq!(bounds(2000, serde_json::json!({"min": 0.01})), (0.01, 2.0));
-    assert_eq!(bounds(40, serde_json::json!({"max": 0.004})), (0.004, 0.004));
+    assert_eq!(
+        bounds(40, serde_json::json!({"max": 0.004})),
+        (0.004, 0.004)
+    );
 }

@@ -20,3 +20,4 @@ mod plot;
 mod properties;
 mod readme;
 mod reference;
+mod robots;

@@ -1,0 +1,79 @@
+//! Robots of every size: random robots from 1 kg to 500 kg (`bench/robot_classes.py`, two seeds
+//! with CasADi's best start stored beside each scenario). Every default plan must be `optimal`
+//! and meet every constraint on an independent re-simulation, in a median number of iterations
+//! within 1.5 times the paper cases'.
+use crate::honesty::violations;
+use serde_json::{Value, json};
+use wheelopt::api::bench::PAPER_CASES;
+use wheelopt::api::solve::{SolveRequest, SolveResponse};
+use wheelopt::search;
+
+const FILES: [&str; 2] = ["robot-classes-seed2.json", "robot-classes-seed3.json"];
+
+fn cases() -> Vec<Value> {
+    FILES
+        .iter()
+        .flat_map(|f| {
+            let path = format!("{}/tests/it/data/{f}", env!("CARGO_MANIFEST_DIR"));
+            let v: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+            v["cases"].as_array().unwrap().clone()
+        })
+        .collect()
+}
+
+fn answer(req: &Value) -> Value {
+    let req: SolveRequest = serde_json::from_value(req.clone()).unwrap();
+    let job = req.to_job(std::time::Duration::from_secs(60)).unwrap();
+    let plan = search::solve(&job.problem, &job.settings, &job.strategy).unwrap();
+    serde_json::to_value(SolveResponse::from(&plan)).unwrap()
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    (v[(n - 1) / 2] + v[n / 2]) / 2.0
+}
+
+#[test]
+fn default_plans_of_robots_of_every_size_are_optimal_feasible_and_take_paper_like_iterations() {
+    let cases = cases();
+    assert_eq!(cases.len(), 300);
+    let (mut iterations, mut within, mut worst) = (Vec::new(), 0, 0.0f64);
+    for (i, case) in cases.iter().enumerate() {
+        let req = &case["request"];
+        let resp = answer(req);
+        assert_eq!(resp["status"], "optimal", "case {i}: {}", resp["message"]);
+        // The request with every default written out, as the re-simulation reads it.
+        let mut full = req.clone();
+        full["sampling_period"] = json!({"min": 0.01, "max": 2.0});
+        full["tolerances"] = json!({"position": 1e-3, "heading": 1e-7, "velocity": 1e-9});
+        full["clearance"] = json!(0.0);
+        full["obstacles"] = json!([]);
+        full["discretization"] = json!({"method": "exact"});
+        let (path, terminal) = violations(&full, &resp);
+        assert!(
+            path <= 1e-8 && terminal <= 1e-8,
+            "case {i}: {path:e}, {terminal:e}"
+        );
+        iterations.push(resp["solver"]["iterations"].as_f64().unwrap());
+        let ratio = resp["objective"].as_f64().unwrap() / case["casadi_best"].as_f64().unwrap();
+        within += usize::from(ratio <= 1.001);
+        worst = worst.max(ratio);
+    }
+    let paper = median(
+        PAPER_CASES
+            .iter()
+            .map(|(_, text)| {
+                answer(&serde_json::from_str(text).unwrap())["solver"]["iterations"]
+                    .as_f64()
+                    .unwrap()
+            })
+            .collect(),
+    );
+    let ours = median(iterations);
+    println!(
+        "{within} of 300 within 0.1% of CasADi's best, worst ratio {worst:.5}; median iterations \
+         {ours} against {paper} on the paper's cases"
+    );
+    assert!(ours <= 1.5 * paper, "{ours} against {paper}");
+}
