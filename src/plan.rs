@@ -89,7 +89,8 @@ pub struct SolverReport {
     pub solve_time: Duration,
     /// Largest violation of any constraint by the re-simulated plan (absolute).
     pub constraint_violation: f64,
-    /// KKT residual at the returned point (unscaled ∞-norm).
+    /// KKT residual at the returned point (∞-norm), in the solver's units (see
+    /// [`crate::problem::Problem::scaling`]).
     pub kkt_residual: f64,
     /// The starts behind this plan.
     pub starts: StartsReport,

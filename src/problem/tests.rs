@@ -143,48 +143,57 @@ fn values_then_derivatives_give_the_whole_evaluation_bit_for_bit() {
     assert!(split_seen);
 }
 
+/// ∂f, ∇ℓ and ∂g of `p` at stage K against central differences of step `h` at 50 random points.
+fn check_first_derivatives(p: &impl Ocp, h: f64, seed: &mut u64) {
+    for _ in 0..50 {
+        let (x, u) = random_point(seed);
+        let z = join(&x, &u);
+        let m = p.stage_constraint_count(K);
+        let mut e = StageEval::new(m);
+        p.eval_stage(K, &x, &u, &mut e);
+        for j in 0..8 {
+            let mut zp = z;
+            let mut zm = z;
+            zp[j] += h;
+            zm[j] -= h;
+            let (xp, up) = split(&zp);
+            let (xm, um) = split(&zm);
+            let mut ep = StageEval::new(m);
+            let mut em = StageEval::new(m);
+            p.eval_stage(K, &xp, &up, &mut ep);
+            p.eval_stage(K, &xm, &um, &mut em);
+            for i in 0..5 {
+                close(
+                    e.jf[(i, j)],
+                    (ep.f[i] - em.f[i]) / (2.0 * h),
+                    &format!("df{i}/dz{j}"),
+                );
+            }
+            close(
+                e.grad[j],
+                (ep.cost - em.cost) / (2.0 * h),
+                &format!("dl/dz{j}"),
+            );
+            for i in 0..m {
+                close(
+                    e.jg[i][j],
+                    (ep.g[i] - em.g[i]) / (2.0 * h),
+                    &format!("dg{i}/dz{j}"),
+                );
+            }
+        }
+    }
+}
+
 #[test]
 fn first_derivatives_match_central_differences() {
     let mut seed = 11;
     for p in problems() {
+        check_first_derivatives(&p, 1e-6, &mut seed);
         for _ in 0..50 {
             let (x, u) = random_point(&mut seed);
-            let z = join(&x, &u);
-            let m = p.stage_constraint_count(K);
-            let mut e = StageEval::new(m);
+            let mut e = StageEval::new(p.stage_constraint_count(K));
             p.eval_stage(K, &x, &u, &mut e);
-            let h = 1e-6;
-            for j in 0..8 {
-                let mut zp = z;
-                let mut zm = z;
-                zp[j] += h;
-                zm[j] -= h;
-                let (xp, up) = split(&zp);
-                let (xm, um) = split(&zm);
-                let mut ep = StageEval::new(m);
-                let mut em = StageEval::new(m);
-                p.eval_stage(K, &xp, &up, &mut ep);
-                p.eval_stage(K, &xm, &um, &mut em);
-                for i in 0..5 {
-                    close(
-                        e.jf[(i, j)],
-                        (ep.f[i] - em.f[i]) / (2.0 * h),
-                        &format!("df{i}/dz{j}"),
-                    );
-                }
-                close(
-                    e.grad[j],
-                    (ep.cost - em.cost) / (2.0 * h),
-                    &format!("dl/dz{j}"),
-                );
-                for i in 0..m {
-                    close(
-                        e.jg[i][j],
-                        (ep.g[i] - em.g[i]) / (2.0 * h),
-                        &format!("dg{i}/dz{j}"),
-                    );
-                }
-            }
             // The dynamics agree with the model's full step.
             let full = p.robot().advance(
                 &[x[0], x[1], x[2], 0.0, 0.0, x[3], x[4]],
@@ -199,42 +208,111 @@ fn first_derivatives_match_central_differences() {
     }
 }
 
+/// The stage Hessian of `p`'s Lagrangian against central differences of step `h` of its
+/// gradient.
+fn check_hessian(p: &impl Ocp, h: f64, seed: &mut u64) {
+    for _ in 0..50 {
+        let (x, u) = random_point(seed);
+        let lambda = VecX::from_fn(|_, _| 2.0 * lcg(seed) - 1.0);
+        let m = p.stage_constraint_count(K);
+        let y: Vec<f64> = (0..m).map(|_| 2.0 * lcg(seed) - 1.0).collect();
+        let sigma = 0.5 + lcg(seed);
+        let mut hess = HessZ::zeros();
+        let mut at = StageEval::new(m);
+        p.eval_stage(K, &x, &u, &mut at);
+        p.stage_hessian(K, &x, &u, &at, sigma, &lambda, &y, &mut hess);
+        let grad = |z: &VecZ| {
+            let (x, u) = split(z);
+            let mut e = StageEval::new(m);
+            p.eval_stage(K, &x, &u, &mut e);
+            let mut g = e.grad * sigma + e.jf.transpose() * lambda;
+            for (row, yi) in e.jg.iter().zip(&y) {
+                g += row * *yi;
+            }
+            g
+        };
+        let z = join(&x, &u);
+        for j in 0..8 {
+            let mut zp = z;
+            let mut zm = z;
+            zp[j] += h;
+            zm[j] -= h;
+            let col = (grad(&zp) - grad(&zm)) / (2.0 * h);
+            for i in 0..8 {
+                close(hess[(i, j)], col[i], &format!("H[{i},{j}]"));
+            }
+        }
+    }
+}
+
 #[test]
 fn hessian_matches_central_differences_of_gradient() {
     let mut seed = 5;
     for p in problems() {
-        for _ in 0..50 {
+        check_hessian(&p, 1e-5, &mut seed);
+    }
+}
+
+/// Problems of robots far from the preset, which the solver sees scaled.
+fn small_and_heavy() -> Vec<Problem> {
+    let small = RobotParams {
+        wheel_radius: 0.033,
+        half_width: 0.08,
+        mass_offset: 0.01,
+        body_mass: 1.2,
+        wheel_mass: 0.06,
+        body_inertia: 0.004,
+        wheel_inertia: 3e-5,
+        motor_inertia: 1.5e-5,
+    };
+    let heavy = RobotParams {
+        wheel_radius: 0.3,
+        half_width: 0.5,
+        mass_offset: 0.1,
+        body_mass: 400.0,
+        wheel_mass: 20.0,
+        body_inertia: 60.0,
+        wheel_inertia: 0.9,
+        motor_inertia: 0.45,
+    };
+    [(small, 0.1), (heavy, 40.0)]
+        .into_iter()
+        .flat_map(|(robot, torque)| {
+            [Discretization::Exact, Discretization::Taylor2].map(|discretization| {
+                let spec = ProblemSpec {
+                    robot,
+                    torque: Interval {
+                        min: -torque,
+                        max: torque,
+                    },
+                    discretization,
+                    ..Default::default()
+                };
+                Problem::new(spec).unwrap()
+            })
+        })
+        .collect()
+}
+
+#[test]
+fn scaled_problems_match_central_differences_and_split_evaluations() {
+    let mut seed = 17;
+    assert!(problems()[0].scaling().is_none());
+    for p in small_and_heavy() {
+        let s = p.scaling().expect("a robot unlike the preset is scaled");
+        let scaled = crate::solver::scaling::Scaled::new(&p, s);
+        // The scaled costs are large: a longer step keeps rounding below the tolerance.
+        check_first_derivatives(&scaled, 1e-5, &mut seed);
+        check_hessian(&scaled, 1e-4, &mut seed);
+        for _ in 0..20 {
             let (x, u) = random_point(&mut seed);
-            let lambda = VecX::from_fn(|_, _| 2.0 * lcg(&mut seed) - 1.0);
-            let m = p.stage_constraint_count(K);
-            let y: Vec<f64> = (0..m).map(|_| 2.0 * lcg(&mut seed) - 1.0).collect();
-            let sigma = 0.5 + lcg(&mut seed);
-            let mut hess = HessZ::zeros();
-            let mut at = StageEval::new(m);
-            p.eval_stage(K, &x, &u, &mut at);
-            p.stage_hessian(K, &x, &u, &at, sigma, &lambda, &y, &mut hess);
-            let grad = |z: &VecZ| {
-                let (x, u) = split(z);
-                let mut e = StageEval::new(m);
-                p.eval_stage(K, &x, &u, &mut e);
-                let mut g = e.grad * sigma + e.jf.transpose() * lambda;
-                for (row, yi) in e.jg.iter().zip(&y) {
-                    g += row * *yi;
-                }
-                g
-            };
-            let z = join(&x, &u);
-            let h = 1e-5;
-            for j in 0..8 {
-                let mut zp = z;
-                let mut zm = z;
-                zp[j] += h;
-                zm[j] -= h;
-                let col = (grad(&zp) - grad(&zm)) / (2.0 * h);
-                for i in 0..8 {
-                    close(hess[(i, j)], col[i], &format!("H[{i},{j}]"));
-                }
+            let m = scaled.stage_constraint_count(K);
+            let (mut whole, mut parts) = (StageEval::new(m), StageEval::new(m));
+            scaled.eval_stage(K, &x, &u, &mut whole);
+            if !scaled.eval_stage_values(K, &x, &u, &mut parts) {
+                scaled.eval_stage_derivatives(K, &x, &u, &mut parts);
             }
+            assert_eq!(eval_bits(&whole), eval_bits(&parts));
         }
     }
 }

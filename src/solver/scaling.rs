@@ -55,7 +55,7 @@ impl Scaling {
             u.component_mul_assign(&self.u);
         }
         for l in &mut sol.lambda {
-            l.component_div_assign(&self.x);
+            l.component_div_assign(&(self.x * self.cost));
         }
         sol.objective /= self.cost;
         sol

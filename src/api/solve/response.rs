@@ -154,7 +154,8 @@ pub struct SolverReport {
     pub solve_time_ms: f64,
     /// Largest constraint violation of the re-simulated plan.
     pub constraint_violation: f64,
-    /// KKT residual at the returned point.
+    /// KKT residual at the returned point, of the problem as the solver sees it: in units of the
+    /// robot's own size and time for a robot other than the preset.
     pub kkt_residual: f64,
     /// The multi-start behind the plan.
     pub starts: Starts,
