@@ -89,6 +89,11 @@ impl Problem {
         self.spec.energy_weight == 0.0 && self.spec.time_weight > 0.0
     }
 
+    /// Whether energy is weighed and time not: a pure-energy problem.
+    pub fn weighs_energy_only(&self) -> bool {
+        self.spec.time_weight == 0.0 && self.spec.energy_weight > 0.0
+    }
+
     /// Whether both weights are positive. Otherwise the problem is pure time, pure energy or
     /// without an objective, and the weights' size does not change its plan.
     pub fn weighs_time_and_energy(&self) -> bool {

@@ -13,7 +13,8 @@
 //! the problem with the energy weight scaled by it is solved from the winner and the real problem
 //! re-solved from that (both warm); a better result becomes the winner, for up to
 //! [`POLISH_ROUNDS`] rounds. A pure-time problem is polished through side problems that weigh
-//! energy too ([`PURE_TIME_POLISH_FACTORS`]); a pure-energy one is not polished. Escaping a
+//! energy too ([`PURE_TIME_POLISH_FACTORS`]), a pure-energy one through side problems that weigh
+//! time too ([`PURE_ENERGY_POLISH_FACTORS`]). Escaping a
 //! local optimum through a neighbouring problem this way is what continuation does across a
 //! sweep's grid, within one solve.
 //!
@@ -42,7 +43,9 @@ mod verdict;
 pub use budget::{post_solve_reserve, prewarm};
 pub use clearance::{CLEARANCE_ROUNDS, MARGIN_TOLERANCE};
 pub use family::{DEFAULT_STARTS, FAMILY, HOMOTOPY_SIDE_TOLERANCE, MAX_STARTS, Start, Strategy};
-pub use polish::{POLISH_FACTORS, POLISH_ROUNDS, PURE_TIME_POLISH_FACTORS};
+pub use polish::{
+    POLISH_FACTORS, POLISH_ROUNDS, PURE_ENERGY_POLISH_FACTORS, PURE_TIME_POLISH_FACTORS,
+};
 pub use refine::{COARSE_STEPS, REFINE_ABOVE};
 
 use crate::guess::{DETOURS, Recipe, default_guess, detours_apply};
@@ -423,6 +426,8 @@ fn polish_winner(
         &POLISH_FACTORS
     } else if problem.weighs_time_only() {
         &PURE_TIME_POLISH_FACTORS
+    } else if problem.weighs_energy_only() {
+        &PURE_ENERGY_POLISH_FACTORS
     } else {
         &[]
     };

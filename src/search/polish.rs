@@ -1,5 +1,6 @@
 //! Polishing: the winner re-solved through a neighbouring problem (the energy weight scaled, or
-//! for a pure-time problem set to a share of the time term), kept when that leads lower.
+//! for a pure-time or pure-energy problem the other weight set to a share of its term), kept
+//! when that leads lower.
 use super::budget::time_for_an_iteration;
 use super::{solve_one, warm_from};
 use crate::plan::Plan;
@@ -20,9 +21,14 @@ pub const POLISH_ROUNDS: usize = 1;
 /// winner (α/β = factor · t_f/E).
 pub const PURE_TIME_POLISH_FACTORS: [f64; 2] = [0.2, 0.7];
 
-/// The problem with the energy weight scaled by `factor` (for a pure-time problem, set by
-/// `factor` as [`PURE_TIME_POLISH_FACTORS`] says) solved from `from`, then `problem` from that
-/// plan; `None` when a step fails or the result is not better than `from`.
+/// Polishing factors of a pure-energy problem, the mirror image: each side problem weighs time
+/// so that its time term is this multiple of the energy term at the winner (β/α = factor · E/t_f).
+pub const PURE_ENERGY_POLISH_FACTORS: [f64; 2] = [1.0, 3.0];
+
+/// The problem with the energy weight scaled by `factor` (for a pure-time or pure-energy
+/// problem, the other weight set by `factor` as [`PURE_TIME_POLISH_FACTORS`] and
+/// [`PURE_ENERGY_POLISH_FACTORS`] say) solved from `from`, then `problem` from that plan; `None`
+/// when a step fails or the result is not better than `from`.
 pub(super) fn polish(
     problem: &Problem,
     settings: &Settings,
@@ -32,6 +38,14 @@ pub(super) fn polish(
     let mut spec = problem.spec().clone();
     if problem.weighs_time_and_energy() {
         spec.energy_weight *= factor;
+    } else if problem.weighs_energy_only() {
+        // Pure energy: time weighed so that it is `factor` times the energy term at `from`.
+        let weight = factor * from.e_optimal / from.t_f;
+        if !(weight.is_finite() && weight > 0.0) {
+            return None;
+        }
+        spec.energy_weight = 1.0;
+        spec.time_weight = weight;
     } else {
         // Pure time: energy weighed so that it is `factor` times the time term at `from`, in
         // weights normalised to β = 1 (the side problem is then the same whatever the size of
