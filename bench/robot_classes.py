@@ -127,7 +127,7 @@ def compare(paths, wheelopt):
     print("|---|---:|---:|---:|---:|---:|---:|")
     groups = [("all", rows)]
     for key in ("class", "weights"):
-        for name in sorted({r[key] for r in rows}, key=lambda n: float(n.split("-")[0].split("/")[0])):
+        for name in sorted({r[key] for r in rows}, key=lambda n: [float(v) for v in n.replace(" kg", "").replace("-", "/").split("/")]):
             groups.append((name if key == "class" else f"alpha/beta = {name}",
                            [r for r in rows if r[key] == name]))
     for name, g in groups:

@@ -51,6 +51,10 @@ pub struct Problem {
     weights: (f64, f64),
 }
 
+/// The least and largest units of length, time and wheel speed the solver is given relative to
+/// the preset's (the torque unit's range is their cube): robots from 1 to 500 kg lie well inside.
+pub const SCALE_RANGE: (f64, f64) = (0.1, 10.0);
+
 impl Problem {
     /// Validates a specification (every field, all errors at once) and builds the problem.
     pub fn new(spec: ProblemSpec) -> Result<Self, ProblemError> {
@@ -145,9 +149,13 @@ impl Problem {
             let a = torque * robot.r() / (m[(0, 0)] + m[(0, 1)]);
             (robot.b() / a).sqrt()
         };
-        let length = self.robot.b() / preset.b();
-        let time = crossing(&self.robot, torque) / crossing(&preset, 1.0);
-        let speed = length / time * preset.r() / self.robot.r();
+        // Units far beyond those of real robots are held at these bounds, where the cost's
+        // factor T⁻³ stays within 1e±3.
+        let held = |v: f64| v.clamp(SCALE_RANGE.0, SCALE_RANGE.1);
+        let length = held(self.robot.b() / preset.b());
+        let time = held(crossing(&self.robot, torque) / crossing(&preset, 1.0));
+        let speed = held(length / time * preset.r() / self.robot.r());
+        let torque_unit = torque.clamp(SCALE_RANGE.0.powi(3), SCALE_RANGE.1.powi(3));
         if !(length.is_finite() && time.is_finite() && speed.is_finite() && torque > 0.0)
             || (length == 1.0 && time == 1.0 && speed == 1.0 && torque == 1.0)
         {
@@ -157,7 +165,7 @@ impl Problem {
             x: VecX::new(length, length, 1.0, speed, speed),
             u: VecU::new(speed / time, speed / time, time),
             lead_rows: 2,
-            lead_factor: 1.0 / torque,
+            lead_factor: 1.0 / torque_unit,
             cost: time.powi(-3),
         })
     }

@@ -77,3 +77,23 @@ fn default_plans_of_robots_of_every_size_are_optimal_feasible_and_take_paper_lik
     );
     assert!(ours <= 1.5 * paper, "{ours} against {paper}");
 }
+
+#[test]
+fn robots_far_beyond_real_ones_still_get_optimal_plans() {
+    // A 10 g robot with 100 N m wheels, and the preset with torques of a million N m: units
+    // this far from the preset's are held at the scaling's bounds.
+    let tiny = json!({"body_mass": 0.01, "wheel_radius": 0.02, "half_width": 0.05,
+        "mass_offset": 0.001, "wheel_mass": 0.0005, "body_inertia": 8.3e-6,
+        "wheel_inertia": 1e-7, "motor_inertia": 5e-8});
+    for (robot, torque) in [(tiny, 100.0), (json!({}), 1e6)] {
+        let mut req: Value = serde_json::from_str(PAPER_CASES[0].1).expect("the first paper case");
+        req["robot"] = robot;
+        req["torque"] = json!({"min": -torque, "max": torque});
+        let resp = answer(&req);
+        assert_eq!(
+            resp["status"], "optimal",
+            "torque {torque}: {}",
+            resp["message"]
+        );
+    }
+}
