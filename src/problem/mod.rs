@@ -52,7 +52,7 @@ pub struct Problem {
 }
 
 /// The least and largest units of length, time and wheel speed the solver is given relative to
-/// the preset's (the torque unit's range is their cube): robots from 1 to 500 kg lie well inside.
+/// the preset's (the torque unit's range is their cube); most robots of 1 to 500 kg lie inside.
 pub const SCALE_RANGE: (f64, f64) = (0.1, 10.0);
 
 impl Problem {
