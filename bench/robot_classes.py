@@ -12,11 +12,13 @@ For each scenario CasADi 3.8 + IPOPT and + FATROP solve the service's default NL
 multiple shooting, exact Hessian, tolerance 1e-9, at most 1000 iterations) from six guesses each:
 straight-line states with uniform periods sized to the robot (0.6, 1 and 1.6 times an
 accelerate-then-brake estimate of the motion, over N), at rest or with wheel speeds of +-0.1 rad/s.
-The best converged objective of those twelve starts is the reference. `--write FILE` computes the
+The best converged objective of those twelve starts is the reference; CasADi gets the service's
+default bounds, the shortest period included (`least_period`). `--write FILE` computes the
 references and stores them with the scenarios (`tests/it/data/robot-classes-seed{2,3}.json` are
 read by the test `robots::`); `--compare FILE...` solves each stored scenario with wheelopt's
 defaults and prints one row per scenario and a table by robot mass and weighting (seed 1 was used
-for tuning, seeds 2 and 3 were not).
+for tuning, seeds 2 and 3 were not); `--refresh FILE` recomputes the references whose default
+shortest period has changed. Seed 1's references in bench/ still use 0.01 s throughout.
 
     python3 -m venv /tmp/cas && /tmp/cas/bin/pip install casadi numpy
     cargo build --release
@@ -70,6 +72,17 @@ def estimate(params, torque, distance, turn):
     return 2 * math.sqrt(distance / a) + 2 * math.sqrt(abs(turn) / alpha)
 
 
+def least_period(params, torque, steps):
+    """The service's default shortest period: 0.01 s (10 s / N past 1000 steps), times the
+    robot's time unit T where T < 1 (the time to cover its half-width from rest at full torque,
+    over the preset's; at least 0.1)."""
+    def crossing(p, tau):
+        r, b, m11, m12, _ = cc.derived(p)
+        return math.sqrt(b / (r * tau / (m11 + m12)))
+    unit = min(1.0, max(0.1, crossing(params, torque) / crossing(cc.PRESET, 1.0)))
+    return min(0.01, 10.0 / steps) * unit
+
+
 def scenarios(seed, robots):
     """`robots` robots of the given seed, each at the five weightings."""
     rng = random.Random(seed)
@@ -94,7 +107,9 @@ def scenarios(seed, robots):
 
 
 def reference(case):
-    spec = cc.spec_of(dict(case["request"], guess_periods=case["guess_periods"]))
+    req = case["request"]
+    spec = cc.spec_of(dict(req, guess_periods=case["guess_periods"]))
+    spec["ts"] = (least_period(req["robot"], req["torque"]["max"], req["steps"]), 2.0)
     spec["max_iter"] = MAX_ITER
     runs = [cc.run_casadi(spec, s, 1) for s in ("ipopt", "fatrop")]
     refs = [r["obj"] for r in runs if r["converged"]]
@@ -138,6 +153,18 @@ def compare(paths, wheelopt):
               f"{sum(not r['ok'] for r in g)} | {statistics.median(its):g} |")
 
 
+def refresh(seed, robots, path):
+    data = json.loads(pathlib.Path(path).read_text())
+    for i, (case, stored) in enumerate(zip(scenarios(seed, robots), data["cases"])):
+        req = case["request"]
+        tmin = least_period(req["robot"], req["torque"]["max"], req["steps"])
+        if stored.get("least_period", 0.01) != tmin:
+            stored["casadi_best"], stored["casadi_converged"] = reference(case)
+            print(f"{i:>3} T_min={tmin:.5f} best={stored['casadi_best']}", flush=True)
+        stored["least_period"] = tmin
+        pathlib.Path(path).write_text(json.dumps(data, indent=1) + "\n")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=int, default=1)
@@ -145,15 +172,22 @@ def main():
     ap.add_argument("--write", help="compute the references and store them in this JSON file")
     ap.add_argument("--compare", nargs="+", metavar="FILE",
                     help="compare wheelopt with the references stored in these files")
+    ap.add_argument("--refresh", metavar="FILE",
+                    help="recompute the references of the stored scenarios whose default "
+                         "shortest period differs from the one they were computed with")
     ap.add_argument("--wheelopt", default=str(ROOT / "target/release/wheelopt"))
     args = ap.parse_args()
     if args.compare:
         return compare(args.compare, args.wheelopt)
+    if args.refresh:
+        return refresh(args.seed, args.robots, args.refresh)
     stored = []
     for i, case in enumerate(scenarios(args.seed, args.robots)):
         best, converged = reference(case)
         req = case["request"]
-        stored.append({"request": req, "casadi_best": best, "casadi_converged": converged})
+        stored.append({"request": req, "casadi_best": best, "casadi_converged": converged,
+                       "least_period": least_period(req["robot"], req["torque"]["max"],
+                                                    req["steps"])})
         print(f"{i:>3} N={req['steps']:>2} m={req['robot']['body_mass']:7.2f} "
               f"best={best} ({converged}/12)", flush=True)
         if args.write:

@@ -51,6 +51,29 @@ pub struct Problem {
     weights: (f64, f64),
 }
 
+/// The larger magnitude of a torque interval's ends.
+fn torque_bound(torque: Interval) -> f64 {
+    torque.max.abs().max(torque.min.abs())
+}
+
+/// The time unit of `robot` under `torque` bounds, relative to the preset's under unit ones:
+/// the time it takes to cover its half-width from rest at full torque, held within
+/// [`SCALE_RANGE`] (1 where it is not a finite number).
+pub fn time_unit(robot: &Robot, torque: Interval) -> f64 {
+    let crossing = |robot: &Robot, torque: f64| {
+        let m = robot.M;
+        let a = torque * robot.r() / (m[(0, 0)] + m[(0, 1)]);
+        (robot.b() / a).sqrt()
+    };
+    let preset = Robot::new(RobotParams::default());
+    let t = crossing(robot, torque_bound(torque)) / crossing(&preset, 1.0);
+    if t.is_finite() {
+        t.clamp(SCALE_RANGE.0, SCALE_RANGE.1)
+    } else {
+        1.0
+    }
+}
+
 /// The least and largest units of length, time and wheel speed the solver is given relative to
 /// the preset's (the torque unit's range is their cube); most robots of 1 to 500 kg lie inside.
 pub const SCALE_RANGE: (f64, f64) = (0.1, 10.0);
@@ -143,17 +166,12 @@ impl Problem {
     /// bound and the cost in units of T³ (see docs/tuning.md); `None` where every unit is 1.
     pub fn scaling(&self) -> Option<Scaling> {
         let preset = Robot::new(RobotParams::default());
-        let torque = self.spec.torque.max.abs().max(self.spec.torque.min.abs());
-        let crossing = |robot: &Robot, torque: f64| {
-            let m = robot.M;
-            let a = torque * robot.r() / (m[(0, 0)] + m[(0, 1)]);
-            (robot.b() / a).sqrt()
-        };
+        let torque = torque_bound(self.spec.torque);
         // Units far beyond those of real robots are held at these bounds, where the cost's
         // factor T⁻³ stays within 1e±3.
         let held = |v: f64| v.clamp(SCALE_RANGE.0, SCALE_RANGE.1);
         let length = held(self.robot.b() / preset.b());
-        let time = held(crossing(&self.robot, torque) / crossing(&preset, 1.0));
+        let time = time_unit(&self.robot, self.spec.torque);
         let speed = held(length / time * preset.r() / self.robot.r());
         let torque_unit = torque.clamp(SCALE_RANGE.0.powi(3), SCALE_RANGE.1.powi(3));
         if !(length.is_finite() && time.is_finite() && speed.is_finite() && torque > 0.0)

@@ -67,8 +67,8 @@ fn default_multistart_reaches_the_best_casadi_objective_within_a_tenth_of_a_perc
 
 /// A random pure-time scenario (`bench/casadi_unseen.py`'s generator, seed 101, the 3rd draw,
 /// N = 20) whose default solve ended 0.17% above CasADi's best start (225.6929) before pure-time
-/// problems were polished.
-const SCENARIO_SEED101: &str = r#"{"start": {"x": -5.417650278960611, "y": -8.463224559343692, "heading": 1.5360441188597544}, "goal": {"x": -1.631288676482649, "y": 7.436574766651599, "heading": -1.7800261223791138}, "robot": {"wheel_radius": 0.08552168659489766, "half_width": 1.1298826844071772, "mass_offset": 0.2508406864391436, "body_mass": 24.69446016068253, "wheel_mass": 0.7190334164515394, "body_inertia": 24.327988288915716, "wheel_inertia": 0.009802656018660571, "motor_inertia": 0.002274428798369923}, "steps": 20, "weights": {"energy": 0, "time": 20}}"#;
+/// problems were polished. Its shortest period is the 0.01 s that reference was computed with.
+const SCENARIO_SEED101: &str = r#"{"start": {"x": -5.417650278960611, "y": -8.463224559343692, "heading": 1.5360441188597544}, "goal": {"x": -1.631288676482649, "y": 7.436574766651599, "heading": -1.7800261223791138}, "robot": {"wheel_radius": 0.08552168659489766, "half_width": 1.1298826844071772, "mass_offset": 0.2508406864391436, "body_mass": 24.69446016068253, "wheel_mass": 0.7190334164515394, "body_inertia": 24.327988288915716, "wheel_inertia": 0.009802656018660571, "motor_inertia": 0.002274428798369923}, "steps": 20, "weights": {"energy": 0, "time": 20}, "sampling_period": {"min": 0.01, "max": 2.0}}"#;
 
 #[test]
 fn pure_time_winners_are_polished_below_the_best_casadi_start() {

@@ -43,9 +43,18 @@ fn default_plans_of_robots_of_every_size_are_optimal_feasible_and_take_paper_lik
         let req = &case["request"];
         let resp = answer(req);
         assert_eq!(resp["status"], "optimal", "case {i}: {}", resp["message"]);
+        // The default shortest period, as the bench script computed it for CasADi.
+        let parsed: SolveRequest = serde_json::from_value(req.clone()).unwrap();
+        let posed = parsed.to_job(std::time::Duration::from_secs(60)).unwrap();
+        let least = case["least_period"].as_f64().unwrap();
+        let min = posed.problem.spec().sampling_period.min;
+        assert!(
+            (min - least).abs() <= 1e-12 * least,
+            "case {i}: {min} against {least}"
+        );
         // The request with every default written out, as the re-simulation reads it.
         let mut full = req.clone();
-        full["sampling_period"] = json!({"min": 0.01, "max": 2.0});
+        full["sampling_period"] = json!({"min": least, "max": 2.0});
         full["tolerances"] = json!({"position": 1e-3, "heading": 1e-7, "velocity": 1e-9});
         full["clearance"] = json!(0.0);
         full["obstacles"] = json!([]);
@@ -96,4 +105,22 @@ fn robots_far_beyond_real_ones_still_get_optimal_plans() {
             resp["message"]
         );
     }
+}
+
+#[test]
+fn a_small_robots_default_shortest_period_is_in_its_own_time_unit() {
+    // A 1 kg robot's pure-time move of 1.05 s: at 200 steps, 0.01 s periods would hold it to 2 s.
+    let case = &cases()[262]["request"];
+    assert_eq!(case["robot"]["body_mass"], 1.0);
+    let mut req = case.clone();
+    req["steps"] = 200.into();
+    let parsed: SolveRequest = serde_json::from_value(req.clone()).unwrap();
+    let job = parsed.to_job(std::time::Duration::from_secs(60)).unwrap();
+    let unit = job.problem.scaling().expect("scaled").u[2];
+    assert!(unit < 0.5, "{unit}");
+    assert_eq!(job.problem.spec().sampling_period.min, 0.01 * unit.min(1.0));
+    let resp = answer(&req);
+    assert_eq!(resp["status"], "optimal");
+    let t_f = resp["t_f"].as_f64().unwrap();
+    assert!(t_f < 1.1, "{t_f}");
 }

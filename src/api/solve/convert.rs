@@ -87,6 +87,13 @@ impl SolveRequest {
 
     /// The core's specification of this request's problem (not yet validated).
     fn spec(&self) -> ProblemSpec {
+        let steps = usize::try_from(self.steps).unwrap_or(usize::MAX);
+        // A robot faster than the preset gets shorter least periods, in its own time unit.
+        let unit = problem::time_unit(
+            &crate::model::Robot::new(self.robot.into()),
+            self.torque.into(),
+        )
+        .min(1.0);
         ProblemSpec {
             start: problem::Pose {
                 x: self.start.x,
@@ -102,10 +109,8 @@ impl SolveRequest {
             goal_heading_wrap: self.goal.heading_wrap,
             energy_weight: self.weights.energy,
             time_weight: self.weights.time,
-            steps: usize::try_from(self.steps).unwrap_or(usize::MAX),
-            sampling_period: self
-                .sampling_period
-                .interval(usize::try_from(self.steps).unwrap_or(usize::MAX)),
+            steps,
+            sampling_period: self.sampling_period.interval(steps, unit),
             torque: self.torque.into(),
             tol_position: self.tolerances.position,
             tol_heading: self.tolerances.heading,

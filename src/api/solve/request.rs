@@ -107,9 +107,10 @@ macro_rules! interval_dto {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct SamplingPeriod {
-    /// Shortest sampling period T_min (s). Default 0.01, or 10 s / `steps` past 1000 steps, so
-    /// that the least periods never force a long horizon to last over 10 s; never above `max`.
-    /// Equal to `max` fixes every period.
+    /// Shortest sampling period T_min (s). Default 0.01 s, or 10 s / `steps` past 1000 steps;
+    /// times T for a robot faster than the preset, T the time it takes to cover its half-width
+    /// from rest at full torque over the preset's (at least 0.1). Never above `max`. Equal to
+    /// `max` fixes every period.
     #[schema(exclusive_minimum = 0, maximum = 1e4)]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub min: Option<f64>,
@@ -128,12 +129,13 @@ impl Default for SamplingPeriod {
 }
 
 impl SamplingPeriod {
-    /// The bounds of a horizon of `steps`, with the default shortest period where none is given.
-    pub fn interval(&self, steps: usize) -> Interval {
+    /// The bounds of a horizon of `steps`, with the default shortest period times `unit` where
+    /// none is given (see [`problem::time_unit`]).
+    pub fn interval(&self, steps: usize, unit: f64) -> Interval {
         Interval {
             min: self
                 .min
-                .unwrap_or_else(|| problem::default_least_period(steps).min(self.max)),
+                .unwrap_or_else(|| (problem::default_least_period(steps) * unit).min(self.max)),
             max: self.max,
         }
     }
