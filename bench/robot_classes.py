@@ -18,7 +18,7 @@ references and stores them with the scenarios (`tests/it/data/robot-classes-seed
 read by the test `robots::`); `--compare FILE...` solves each stored scenario with wheelopt's
 defaults and prints one row per scenario and a table by robot mass and weighting (seed 1 was used
 for tuning, seeds 2 and 3 were not); `--refresh FILE` recomputes the references whose default
-shortest period has changed. Seed 1's references in bench/ still use 0.01 s throughout.
+shortest period has changed.
 
     python3 -m venv /tmp/cas && /tmp/cas/bin/pip install casadi numpy
     cargo build --release
