@@ -49,6 +49,8 @@ pub struct Problem {
     /// z(N) scaled by 1/max(α, β), so a pure-time or pure-energy problem is the same NLP, bit for
     /// bit, whatever the size of its weight.
     weights: (f64, f64),
+    /// The units the solver sees this problem in ([`Problem::scaling`]).
+    scaling: Option<Scaling>,
 }
 
 /// The larger magnitude of a torque interval's ends.
@@ -74,6 +76,31 @@ pub fn time_unit(robot: &Robot, torque: Interval) -> f64 {
     }
 }
 
+/// [`Problem::scaling`] of a validated spec and its robot.
+fn units(spec: &ProblemSpec, robot: &Robot) -> Option<Scaling> {
+    let preset = Robot::new(RobotParams::default());
+    let torque = torque_bound(spec.torque);
+    // Units far beyond those of real robots are held at these bounds, where the cost's
+    // factor T⁻³ stays within 1e±3.
+    let held = |v: f64| v.clamp(SCALE_RANGE.0, SCALE_RANGE.1);
+    let length = held(robot.b() / preset.b());
+    let time = time_unit(robot, spec.torque);
+    let speed = held(length / time * preset.r() / robot.r());
+    let torque_unit = torque.clamp(SCALE_RANGE.0.powi(3), SCALE_RANGE.1.powi(3));
+    if !(length.is_finite() && time.is_finite() && speed.is_finite() && torque > 0.0)
+        || (length == 1.0 && time == 1.0 && speed == 1.0 && torque == 1.0)
+    {
+        return None;
+    }
+    Some(Scaling {
+        x: VecX::new(length, length, 1.0, speed, speed),
+        u: VecU::new(speed / time, speed / time, time),
+        lead_rows: 2,
+        lead_factor: 1.0 / torque_unit,
+        cost: time.powi(-3),
+    })
+}
+
 /// The least and largest units of length, time and wheel speed the solver is given relative to
 /// the preset's (the torque unit's range is their cube); most robots of 1 to 500 kg lie inside.
 pub const SCALE_RANGE: (f64, f64) = (0.1, 10.0);
@@ -89,10 +116,12 @@ impl Problem {
         } else {
             (0.0, 0.0)
         };
+        let scaling = units(&spec, &robot);
         Ok(Self {
             spec,
             robot,
             weights,
+            scaling,
         })
     }
 
@@ -165,27 +194,7 @@ impl Problem {
     /// at full torque, wheel speeds and accelerations to match, torque rows in units of the torque
     /// bound and the cost in units of T³ (see docs/tuning.md); `None` where every unit is 1.
     pub fn scaling(&self) -> Option<Scaling> {
-        let preset = Robot::new(RobotParams::default());
-        let torque = torque_bound(self.spec.torque);
-        // Units far beyond those of real robots are held at these bounds, where the cost's
-        // factor T⁻³ stays within 1e±3.
-        let held = |v: f64| v.clamp(SCALE_RANGE.0, SCALE_RANGE.1);
-        let length = held(self.robot.b() / preset.b());
-        let time = time_unit(&self.robot, self.spec.torque);
-        let speed = held(length / time * preset.r() / self.robot.r());
-        let torque_unit = torque.clamp(SCALE_RANGE.0.powi(3), SCALE_RANGE.1.powi(3));
-        if !(length.is_finite() && time.is_finite() && speed.is_finite() && torque > 0.0)
-            || (length == 1.0 && time == 1.0 && speed == 1.0 && torque == 1.0)
-        {
-            return None;
-        }
-        Some(Scaling {
-            x: VecX::new(length, length, 1.0, speed, speed),
-            u: VecU::new(speed / time, speed / time, time),
-            lead_rows: 2,
-            lead_factor: 1.0 / torque_unit,
-            cost: time.powi(-3),
-        })
+        self.scaling
     }
 
     /// Factor by which the solver's objective differs from z(N): 1/max(α, β) (1 when both are 0).

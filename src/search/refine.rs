@@ -21,7 +21,8 @@ pub const REFINE_ABOVE: usize = 500;
 pub const COARSE_STEPS: usize = 250;
 
 /// Initial barrier parameter of the fine solve: a split coarse optimum is nearer the fine one
-/// than a neighbouring problem's plan is ([`crate::solver::ipm::NEIGHBOUR_MU_INIT`] took twice the iterations).
+/// than a neighbouring problem's plan is ([`crate::solver::ipm::NEIGHBOUR_MU_INIT`] took twice
+/// the iterations).
 pub const SPLIT_MU_INIT: f64 = 1e-5;
 
 /// The share of the time budget the coarse solve may take; the fine solve has the rest.

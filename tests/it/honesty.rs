@@ -318,7 +318,7 @@ fn infeasible_falsehood(
     (!holds).then(|| format!("infeasible ({}), but its evidence fails", resp["reason"]))
 }
 
-fn answer(job: &wheelopt::api::solve::SolveJob) -> Value {
+pub(crate) fn answer(job: &wheelopt::api::solve::SolveJob) -> Value {
     let plan = search::solve(&job.problem, &job.settings, &job.strategy).unwrap();
     serde_json::to_value(SolveResponse::from(&plan)).unwrap()
 }

@@ -5,8 +5,7 @@
 use crate::honesty::violations;
 use serde_json::{Value, json};
 use wheelopt::api::bench::PAPER_CASES;
-use wheelopt::api::solve::{SolveRequest, SolveResponse};
-use wheelopt::search;
+use wheelopt::api::solve::{SolveJob, SolveRequest};
 
 const FILES: [&str; 2] = ["robot-classes-seed2.json", "robot-classes-seed3.json"];
 
@@ -21,11 +20,13 @@ fn cases() -> Vec<Value> {
         .collect()
 }
 
-fn answer(req: &Value) -> Value {
+fn job(req: &Value) -> SolveJob {
     let req: SolveRequest = serde_json::from_value(req.clone()).unwrap();
-    let job = req.to_job(std::time::Duration::from_secs(60)).unwrap();
-    let plan = search::solve(&job.problem, &job.settings, &job.strategy).unwrap();
-    serde_json::to_value(SolveResponse::from(&plan)).unwrap()
+    req.to_job(std::time::Duration::from_secs(60)).unwrap()
+}
+
+fn answer(req: &Value) -> Value {
+    crate::honesty::answer(&job(req))
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -41,11 +42,10 @@ fn default_plans_of_robots_of_every_size_are_optimal_feasible_and_take_paper_lik
     let (mut iterations, mut within, mut worst) = (Vec::new(), 0, 0.0f64);
     for (i, case) in cases.iter().enumerate() {
         let req = &case["request"];
-        let resp = answer(req);
+        let posed = job(req);
+        let resp = crate::honesty::answer(&posed);
         assert_eq!(resp["status"], "optimal", "case {i}: {}", resp["message"]);
         // The default shortest period, as the bench script computed it for CasADi.
-        let parsed: SolveRequest = serde_json::from_value(req.clone()).unwrap();
-        let posed = parsed.to_job(std::time::Duration::from_secs(60)).unwrap();
         let least = case["least_period"].as_f64().unwrap();
         let min = posed.problem.spec().sampling_period.min;
         assert!(
@@ -114,12 +114,14 @@ fn a_small_robots_default_shortest_period_is_in_its_own_time_unit() {
     assert_eq!(case["robot"]["body_mass"], 1.0);
     let mut req = case.clone();
     req["steps"] = 200.into();
-    let parsed: SolveRequest = serde_json::from_value(req.clone()).unwrap();
-    let job = parsed.to_job(std::time::Duration::from_secs(60)).unwrap();
-    let unit = job.problem.scaling().expect("scaled").u[2];
+    let posed = job(&req);
+    let unit = posed.problem.scaling().expect("scaled").u[2];
     assert!(unit < 0.5, "{unit}");
-    assert_eq!(job.problem.spec().sampling_period.min, 0.01 * unit.min(1.0));
-    let resp = answer(&req);
+    assert_eq!(
+        posed.problem.spec().sampling_period.min,
+        0.01 * unit.min(1.0)
+    );
+    let resp = crate::honesty::answer(&posed);
     assert_eq!(resp["status"], "optimal");
     let t_f = resp["t_f"].as_f64().unwrap();
     assert!(t_f < 1.1, "{t_f}");
