@@ -19,7 +19,7 @@ pub const MAX_REFERENCE_PANELS: usize = 1_000_000;
 /// One sample of a reference.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReferenceSample {
-    /// Time since the start (s).
+    /// Time (s), on the clock of the problem's start time.
     pub t: f64,
     /// (x, y, φ, θ_R, θ_L, v_R, v_L) of the continuous motion at `t`.
     pub state: State,
@@ -55,6 +55,8 @@ pub fn reference(problem: &Problem, plan: &Plan, period: f64) -> Vec<ReferenceSa
         return Vec::new();
     };
     let mut out = Vec::new();
+    // Samples are timed on the clock of the problem's start time.
+    let clock = problem.spec().start_time;
     let mut budget = MAX_REFERENCE_PANELS;
     let mut x = first.state;
     let mut t0 = 0.0;
@@ -79,7 +81,7 @@ pub fn reference(problem: &Problem, plan: &Plan, period: f64) -> Vec<ReferenceSa
                 break;
             }
             let s = upto((t - t0).clamp(0.0, h), &mut from);
-            out.push(ReferenceSample::at(problem, t, s, u));
+            out.push(ReferenceSample::at(problem, clock + t, s, u));
             i += 1;
         }
         x = upto(h, &mut from);
@@ -89,9 +91,9 @@ pub fn reference(problem: &Problem, plan: &Plan, period: f64) -> Vec<ReferenceSa
     let last_u = plan.u.last().copied().unwrap_or([0.0; 2]);
     let on_it = out
         .last()
-        .is_some_and(|s| (t0 - s.t).abs() <= 1e-12 * t0.max(1.0));
+        .is_some_and(|s| (clock + t0 - s.t).abs() <= 1e-12 * (clock + t0).abs().max(1.0));
     if !on_it {
-        out.push(ReferenceSample::at(problem, t0, x, last_u));
+        out.push(ReferenceSample::at(problem, clock + t0, x, last_u));
     }
     out
 }

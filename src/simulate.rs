@@ -11,7 +11,7 @@ use crate::problem::{CHECKS_PER_STEP, KineticEnergy, Problem};
 /// One sample of the trajectory: time stamp and full state.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sample {
-    /// Time since the start (s).
+    /// Time (s), on the clock of the problem's start time.
     pub t: f64,
     /// (x, y, φ, θ_R, θ_L, v_R, v_L).
     pub state: State,
@@ -60,7 +60,7 @@ pub const FIDELITY_PART_TURN: f64 = 0.002;
 /// `x` under `u`: enough that none turns the heading by more than [`FIDELITY_PART_TURN`], at most
 /// ten. With obstacles, always ten: the margin is sampled at the end of each part.
 fn fidelity_parts(problem: &Problem, x: &State, u: [f64; 2], t: f64) -> usize {
-    if !problem.spec().obstacles.is_empty() {
+    if problem.has_obstacles() {
         return CHECKS_PER_STEP;
     }
     let parts = (period_turn(problem, x, u, t) / FIDELITY_PART_TURN).ceil();
@@ -91,23 +91,26 @@ const MAX_MARGIN_SAMPLES: usize = 10_000;
 /// their ends only, so that an absurd plan cannot make the check cost seconds.
 const MAX_PLAN_MARGIN_SAMPLES: usize = 200_000;
 
-/// The smallest obstacle margin over a part of length `t` from `from` to `to`: at its end, and
-/// where the part comes within its own length of an obstacle's edge, every [`MARGIN_STEP`] along
-/// it, as far as `budget` (samples left for the plan) allows. A part that stays deep inside an
-/// inflated obstacle is not sampled between its ends: its margin is negative throughout.
+/// The smallest obstacle margin over a part of length `t` from `from` (at time `at` after the
+/// start) to `to`: at its end, and where the part comes within its own length of an obstacle's
+/// edge, every [`MARGIN_STEP`] of the robot's motion relative to the obstacles, as far as
+/// `budget` (samples left for the plan) allows. A part that stays deep inside an inflated
+/// obstacle is not sampled between its ends: its margin is negative throughout.
+#[allow(clippy::too_many_arguments)]
 fn part_margin(
     problem: &Problem,
     from: &State,
     u: [f64; 2],
+    at: f64,
     t: f64,
     to: &State,
     budget: &mut usize,
 ) -> f64 {
     let robot = problem.robot();
-    let at_end = problem.obstacle_margin(to[0], to[1]);
+    let at_end = problem.margin_at(to[0], to[1], at + t);
     let speed = |s: &State| robot.body_velocity(s[5], s[6])[0].abs();
-    let length = t * speed(from).max(speed(to));
-    let at_start = problem.obstacle_margin(from[0], from[1]);
+    let length = t * (speed(from).max(speed(to)) + problem.fastest_obstacle());
+    let at_start = problem.margin_at(from[0], from[1], at);
     let near = at_start.min(at_end) <= length && at_start.max(at_end) >= -length;
     let samples = (length / MARGIN_STEP).ceil();
     if !near || samples.is_nan() || samples <= 1.0 || *budget == 0 {
@@ -127,7 +130,7 @@ fn part_margin(
         let d = robot.integrate_exact(&x, u, t / n as f64, 1);
         (next[0], next[1]) = (d[0], d[1]);
         x = next;
-        worst = worst.min(problem.obstacle_margin(x[0], x[1]));
+        worst = worst.min(problem.margin_at(x[0], x[1], at + t * i as f64 / n as f64));
     }
     worst
 }
@@ -156,11 +159,11 @@ pub fn fidelity(
     planned: &State,
 ) -> (Fidelity, Option<f64>) {
     let robot = problem.robot();
-    let spec = problem.spec();
     let panels = fidelity_panels(problem);
     let mut x = *x0;
-    let mut margin = (!spec.obstacles.is_empty()).then_some(f64::INFINITY);
+    let mut margin = problem.has_obstacles().then_some(f64::INFINITY);
     let mut budget = MAX_PLAN_MARGIN_SAMPLES;
+    let mut at = 0.0;
     for (uk, &tk) in u.iter().zip(ts) {
         let parts = fidelity_parts(problem, &x, *uk, tk);
         // Panels enough that none turns by more than FIDELITY_PART_TURN, whatever the parts.
@@ -185,9 +188,11 @@ pub fn fidelity(
             x = robot.evolve(&start, *uk, t1);
             (x[0], x[1]) = (end[0], end[1]);
             if let Some(m) = margin.as_mut() {
-                *m = m.min(part_margin(problem, &from, *uk, t1 - t0, &x, &mut budget));
+                let part = part_margin(problem, &from, *uk, at + t0, t1 - t0, &x, &mut budget);
+                *m = m.min(part);
             }
         }
+        at += tk;
     }
     let f = Fidelity {
         position_error: (x[0] - planned[0]).hypot(x[1] - planned[1]),
@@ -246,7 +251,9 @@ pub fn evaluate(problem: &Problem, u: &[[f64; 2]], ts: &[f64]) -> Evaluation {
         spec.start_wheel_speeds[1],
     ];
     let mut t = 0.0;
-    let mut trajectory = vec![Sample { t, state: x }];
+    // Samples are timed on the clock of the problem's start time; t_f counts from the start.
+    let clock = spec.start_time;
+    let mut trajectory = vec![Sample { t: clock, state: x }];
     let mut torque = Vec::with_capacity(u.len());
     let (alpha, beta) = (spec.energy_weight, spec.time_weight);
     let (mut objective, mut energy, mut effort) = (0.0, 0.0, 0.0);
@@ -273,7 +280,7 @@ pub fn evaluate(problem: &Problem, u: &[[f64; 2]], ts: &[f64]) -> Evaluation {
                 .max(over(uk[1], a.min, a.max));
         }
         torque.push(tau);
-        if !spec.obstacles.is_empty() {
+        if problem.has_obstacles() {
             // The planning model's motion at the checkpoints (the sample itself but at k = 0).
             let mut checks = [[0.0; 2]; CHECKS_PER_STEP];
             robot.offsets(
@@ -287,8 +294,9 @@ pub fn evaluate(problem: &Problem, u: &[[f64; 2]], ts: &[f64]) -> Evaluation {
                 &mut checks,
             );
             let first = usize::from(trajectory.len() == 1);
-            for c in &checks[first..] {
-                viol = viol.max(-problem.obstacle_margin(x[0] + c[0], x[1] + c[1]));
+            for (j, c) in checks.iter().enumerate().skip(first) {
+                let when = t + tk * j as f64 / CHECKS_PER_STEP as f64;
+                viol = viol.max(-problem.margin_at(x[0] + c[0], x[1] + c[1], when));
             }
         }
         x = robot.advance(&x, *uk, tk, spec.discretization);
@@ -298,7 +306,10 @@ pub fn evaluate(problem: &Problem, u: &[[f64; 2]], ts: &[f64]) -> Evaluation {
                 .max(over(x[5], s.min, s.max))
                 .max(over(x[6], s.min, s.max));
         }
-        trajectory.push(Sample { t, state: x });
+        trajectory.push(Sample {
+            t: clock + t,
+            state: x,
+        });
     }
     let [v, w] = robot.body_velocity(x[5], x[6]);
     let terminal_error = TerminalError {
@@ -308,8 +319,8 @@ pub fn evaluate(problem: &Problem, u: &[[f64; 2]], ts: &[f64]) -> Evaluation {
         v,
         omega: w,
     };
-    if !spec.obstacles.is_empty() {
-        viol = viol.max(-problem.obstacle_margin(x[0], x[1]));
+    if problem.has_obstacles() {
+        viol = viol.max(-problem.margin_at(x[0], x[1], t));
     }
     viol = viol
         .max(terminal_error.x.abs() - spec.tol_position)

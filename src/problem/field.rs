@@ -25,6 +25,21 @@ pub enum ObstacleField {
     Radius,
 }
 
+/// A field of a moving obstacle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MovingField {
+    /// Its radius.
+    Radius,
+    /// Its path as a whole (its length).
+    Path,
+    /// The time of path point `j`.
+    T(usize),
+    /// The x of path point `j`.
+    X(usize),
+    /// The y of path point `j`.
+    Y(usize),
+}
+
 /// An interval-valued field of the specification.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum IntervalField {
@@ -89,6 +104,12 @@ pub enum Field {
     Obstacles,
     /// A field of obstacle `i`.
     Obstacle(usize, ObstacleField),
+    /// The moving obstacle list as a whole (its length).
+    MovingObstacles,
+    /// A field of moving obstacle `i`.
+    MovingObstacle(usize, MovingField),
+    /// The plan's start time.
+    StartTime,
     /// The robot's own radius.
     Clearance,
     /// RK4 substeps.
@@ -114,6 +135,7 @@ impl fmt::Display for Field {
             Field::Interval(i, e) => write!(f, "{i:?}.{e:?}"),
             Field::Robot(r) => write!(f, "robot.{r:?}"),
             Field::Obstacle(i, o) => write!(f, "obstacles[{i}].{o:?}"),
+            Field::MovingObstacle(i, o) => write!(f, "moving_obstacles[{i}].{o:?}"),
             other => write!(f, "{other:?}"),
         }
     }

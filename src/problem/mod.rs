@@ -21,6 +21,9 @@
 mod closest;
 mod exact;
 mod field;
+mod moving;
+#[cfg(test)]
+mod moving_tests;
 mod ocp;
 mod reach;
 mod spec;
@@ -31,7 +34,10 @@ mod tests;
 mod validate;
 
 pub use closest::Closest;
-pub use field::{End, Field, FieldError, IntervalField, ObstacleField, PoseField, Wheel};
+pub use field::{
+    End, Field, FieldError, IntervalField, MovingField, ObstacleField, PoseField, Wheel,
+};
+pub use moving::Timed;
 pub use reach::Reach;
 pub use spec::*;
 pub use validate::ProblemError;
@@ -51,6 +57,8 @@ pub struct Problem {
     weights: (f64, f64),
     /// The units the solver sees this problem in ([`Problem::scaling`]).
     scaling: Option<Scaling>,
+    /// The moving obstacles on the plan's own clock, which starts at 0 at the start time.
+    moving: Vec<MovingObstacle>,
 }
 
 /// The larger magnitude of a torque interval's ends.
@@ -117,11 +125,17 @@ impl Problem {
             (0.0, 0.0)
         };
         let scaling = units(&spec, &robot);
+        let moving = spec
+            .moving_obstacles
+            .iter()
+            .map(|o| o.delayed(-spec.start_time))
+            .collect();
         Ok(Self {
             spec,
             robot,
             weights,
             scaling,
+            moving,
         })
     }
 
@@ -182,11 +196,16 @@ impl Problem {
     /// or every final position the tolerance allows inside one.
     pub fn is_blocked(&self) -> bool {
         let s = &self.spec;
-        s.obstacles.iter().any(|o| {
-            let r = self.inflated_radius(o);
-            (s.start.x - o.x).hypot(s.start.y - o.y) < r
-                || (s.goal.x - o.x).hypot(s.goal.y - o.y) + s.tol_position * 2f64.sqrt() < r
-        })
+        let moving = self.moving.iter().any(|o| {
+            let (c, _) = o.at(0.0);
+            (s.start.x - c[0]).hypot(s.start.y - c[1]) < o.radius + s.clearance
+        });
+        moving
+            || s.obstacles.iter().any(|o| {
+                let r = self.inflated_radius(o);
+                (s.start.x - o.x).hypot(s.start.y - o.y) < r
+                    || (s.goal.x - o.x).hypot(s.goal.y - o.y) + s.tol_position * 2f64.sqrt() < r
+            })
     }
 
     /// How the solver sees this problem, relative to the preset robot under unit torque bounds:

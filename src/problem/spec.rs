@@ -46,6 +46,70 @@ pub struct Obstacle {
     pub radius: f64,
 }
 
+/// Most moving obstacles in one problem (they count with the fixed ones against
+/// [`MAX_OBSTACLE_STEPS`]).
+pub const MAX_MOVING_OBSTACLES: usize = 32;
+
+/// Most points of one moving obstacle's path: a plan of [`MAX_STEPS`] has one more sample.
+pub const MAX_PATH_POINTS: usize = MAX_STEPS + 1;
+
+/// A point of a moving obstacle's path: where its centre is at time `t`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Waypoint {
+    /// Time (s), on the clock of the problem's [`ProblemSpec::start_time`].
+    pub t: f64,
+    /// Centre x (m).
+    pub x: f64,
+    /// Centre y (m).
+    pub y: f64,
+}
+
+/// A circular obstacle whose centre moves along a piecewise-linear path in time: at its first
+/// point before the first time, at its last after the last (as a robot that has arrived).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MovingObstacle {
+    /// Radius (m), > 0.
+    pub radius: f64,
+    /// The path, at strictly increasing times; at least one point.
+    pub path: Vec<Waypoint>,
+}
+
+impl MovingObstacle {
+    /// The same obstacle with every time of its path `dt` later.
+    pub fn delayed(&self, dt: f64) -> Self {
+        Self {
+            radius: self.radius,
+            path: self
+                .path
+                .iter()
+                .map(|w| Waypoint { t: w.t + dt, ..*w })
+                .collect(),
+        }
+    }
+
+    /// The centre and its velocity at time `t` (the velocity of the segment `t` lies on; zero
+    /// before the first point and after the last).
+    pub fn at(&self, t: f64) -> ([f64; 2], [f64; 2]) {
+        let p = &self.path;
+        let Some(first) = p.first() else {
+            return ([0.0; 2], [0.0; 2]);
+        };
+        // The first point later than t.
+        let i = p.partition_point(|w| w.t <= t);
+        if i == 0 {
+            return ([first.x, first.y], [0.0; 2]);
+        }
+        if i == p.len() {
+            let last = p[i - 1];
+            return ([last.x, last.y], [0.0; 2]);
+        }
+        let (a, b) = (p[i - 1], p[i]);
+        let v = [(b.x - a.x) / (b.t - a.t), (b.y - a.y) / (b.t - a.t)];
+        let dt = t - a.t;
+        ([v[0].mul_add(dt, a.x), v[1].mul_add(dt, a.y)], v)
+    }
+}
+
 /// A planar pose.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Pose {
@@ -119,6 +183,11 @@ pub struct ProblemSpec {
     /// Circular obstacles to keep clear of, at every sample and between samples (see
     /// [`CHECKS_PER_STEP`]). Default none.
     pub obstacles: Vec<Obstacle>,
+    /// Circles moving along paths in time, to keep clear of at every instant of the plan, at
+    /// the samples and between them. Default none.
+    pub moving_obstacles: Vec<MovingObstacle>,
+    /// The time the plan starts at (s), on the clock of the moving obstacles' paths. Default 0.
+    pub start_time: f64,
     /// The robot's own radius (m), added to every obstacle's. Default 0.
     pub clearance: f64,
     /// How the dynamics are discretized over a period. Default the exact step.
@@ -173,6 +242,8 @@ impl Default for ProblemSpec {
             wheel_speed: None,
             goal_heading_wrap: false,
             obstacles: Vec::new(),
+            moving_obstacles: Vec::new(),
+            start_time: 0.0,
             clearance: 0.0,
             discretization: Discretization::Exact,
         }

@@ -38,6 +38,58 @@ impl Problem {
     }
 }
 
+/// A checkpoint's change of position from the stage's sample, with its gradient over
+/// (φ, v_R, v_L, u_R, u_L, T_s).
+pub(super) type Checkpoint = ([f64; 2], [[f64; NV]; 2]);
+
+impl Problem {
+    /// The change of position at each checkpoint j/10 of the period (j = 0: the sample itself),
+    /// by the problem's discretization.
+    pub(super) fn checkpoints(&self, x: &VecX, u: &VecU) -> [Checkpoint; CHECKS_PER_STEP] {
+        let mut out = [([0.0; 2], [[0.0; NV]; 2]); CHECKS_PER_STEP];
+        if matches!(self.spec.discretization, Discretization::Rk4 { .. }) {
+            let mut duals = [[Dual::cst(0.0); 2]; CHECKS_PER_STEP];
+            self.offset_jets(x, u, Dual::var, &mut duals);
+            for (o, d) in out.iter_mut().zip(&duals) {
+                *o = ([d[0].v, d[1].v], [d[0].g, d[1].g]);
+            }
+        } else {
+            for (j, o) in out.iter_mut().enumerate().skip(1) {
+                *o = self.taylor2_check(x, u, j as f64 / CHECKS_PER_STEP as f64);
+            }
+        }
+        out
+    }
+
+    /// Adds to `h` the Hessian over z of Σ_j (l_j · Δp_j), Δp_j the change of position at
+    /// checkpoint j, for the weights `l` (one pair per checkpoint).
+    pub(super) fn add_checkpoint_curvature(
+        &self,
+        x: &VecX,
+        u: &VecU,
+        l: &[[f64; 2]; CHECKS_PER_STEP],
+        h: &mut Upper,
+    ) {
+        if matches!(self.spec.discretization, Discretization::Rk4 { .. }) {
+            let mut jets = [[Jet::cst(0.0); 2]; CHECKS_PER_STEP];
+            self.offset_jets(x, u, Jet::var, &mut jets);
+            for (j, lj) in jets.iter().zip(l) {
+                for i in 0..NV {
+                    for c in i..NV {
+                        h.0[2 + i][2 + c] += lj[0] * j[0].hess(i, c) + lj[1] * j[1].hess(i, c);
+                    }
+                }
+            }
+        } else {
+            let trig = x[2].sin_cos();
+            for (j, lj) in l.iter().enumerate().skip(1) {
+                let s = j as f64 / CHECKS_PER_STEP as f64;
+                self.add_taylor2_position_hessian(x, u, trig, s, lj[0], lj[1], h);
+            }
+        }
+    }
+}
+
 /// The stage evaluations behind [`Ocp::eval_stage`] and [`Ocp::stage_hessian`], as
 /// `wide_twin!`s (AVX2 builds where the CPU has it, the same values bit for bit).
 impl Problem {

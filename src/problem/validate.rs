@@ -1,8 +1,11 @@
 //! Validation of a [`ProblemSpec`]: every field checked, every error reported at once, each
 //! naming its field.
-use super::field::{End, Field, FieldError, IntervalField, ObstacleField, PoseField, Wheel};
+use super::field::{
+    End, Field, FieldError, IntervalField, MovingField, ObstacleField, PoseField, Wheel,
+};
 use super::spec::{
-    Interval, MAX_HEADING, MAX_MAGNITUDE, MAX_OBSTACLE_STEPS, MAX_OBSTACLES, MAX_STEPS, ProblemSpec,
+    Interval, MAX_HEADING, MAX_MAGNITUDE, MAX_MOVING_OBSTACLES, MAX_OBSTACLE_STEPS, MAX_OBSTACLES,
+    MAX_PATH_POINTS, MAX_STEPS, MovingObstacle, ProblemSpec,
 };
 use crate::model::{Discretization, MAX_SUBSTEPS};
 
@@ -93,6 +96,78 @@ fn interval(c: &mut Checker, name: IntervalField, iv: Interval, must_hold_zero: 
     true
 }
 
+/// The moving obstacles, their paths and the start time.
+fn moving(c: &mut Checker, spec: &ProblemSpec) {
+    let m = MAX_MAGNITUDE;
+    c.range(Field::StartTime, spec.start_time, -m, m);
+    let count = spec.moving_obstacles.len();
+    let all = (spec.obstacles.len() + count).saturating_mul(spec.steps);
+    if count > MAX_MOVING_OBSTACLES {
+        c.fail(
+            Field::MovingObstacles,
+            format!("at most {MAX_MOVING_OBSTACLES} moving obstacles, got {count}"),
+        );
+    } else if count > 0 && all > MAX_OBSTACLE_STEPS {
+        c.fail(
+            Field::MovingObstacles,
+            format!(
+                "(obstacles + moving obstacles) × steps must be at most {MAX_OBSTACLE_STEPS}, \
+                 got ({} + {count}) × {}",
+                spec.obstacles.len(),
+                spec.steps
+            ),
+        );
+    }
+    for (i, o) in spec
+        .moving_obstacles
+        .iter()
+        .enumerate()
+        .take(MAX_MOVING_OBSTACLES)
+    {
+        path(c, i, o);
+    }
+}
+
+/// Most errors reported for one moving obstacle's path.
+const MAX_PATH_ERRORS: usize = 8;
+
+/// One moving obstacle: its radius, and a path of finite points at strictly increasing times.
+fn path(c: &mut Checker, i: usize, o: &MovingObstacle) {
+    let m = MAX_MAGNITUDE;
+    let field = |f| Field::MovingObstacle(i, f);
+    c.positive(field(MovingField::Radius), o.radius, m);
+    if o.path.is_empty() || o.path.len() > MAX_PATH_POINTS {
+        c.fail(
+            field(MovingField::Path),
+            format!(
+                "must have between 1 and {MAX_PATH_POINTS} points, got {}",
+                o.path.len()
+            ),
+        );
+        return;
+    }
+    let mut last = f64::NEG_INFINITY;
+    let before = c.errors.len();
+    for (j, w) in o.path.iter().enumerate() {
+        if c.errors.len() >= before + MAX_PATH_ERRORS {
+            // A path of thousands of bad points is named by its first few.
+            break;
+        }
+        let t_ok = c.range(field(MovingField::T(j)), w.t, -m, m);
+        c.range(field(MovingField::X(j)), w.x, -m, m);
+        c.range(field(MovingField::Y(j)), w.y, -m, m);
+        if t_ok && w.t <= last {
+            c.fail(
+                field(MovingField::T(j)),
+                format!("times must increase along the path: {} follows {last}", w.t),
+            );
+        }
+        if t_ok {
+            last = last.max(w.t);
+        }
+    }
+}
+
 /// Checks every field of `spec`, reporting every invalid one.
 pub(super) fn validate(spec: &ProblemSpec) -> Result<(), ProblemError> {
     let mut c = Checker::default();
@@ -175,6 +250,7 @@ pub(super) fn validate(spec: &ProblemSpec) -> Result<(), ProblemError> {
             ),
         );
     }
+    moving(&mut c, spec);
     for (i, o) in spec.obstacles.iter().enumerate().take(MAX_OBSTACLES) {
         c.range(Field::Obstacle(i, ObstacleField::X), o.x, -m, m);
         c.range(Field::Obstacle(i, ObstacleField::Y), o.y, -m, m);

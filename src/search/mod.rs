@@ -50,7 +50,7 @@ pub use refine::{COARSE_STEPS, REFINE_ABOVE};
 
 use crate::guess::{DETOURS, Recipe, default_guess, detours_apply};
 use crate::plan::{self, Origin, Plan, Reason, StartsReport};
-use crate::problem::Problem;
+use crate::problem::{Problem, Timed};
 use crate::solver::ipm::SettingsError;
 use crate::solver::scaling::Scaled;
 use crate::solver::{Guess, Settings, Solver, Status};
@@ -117,12 +117,16 @@ pub fn solve_one(
             (&default, Origin::Default)
         }
     };
-    let mut sol = match problem.scaling() {
-        Some(s) => {
-            let scaled = Scaled::new(problem, s);
-            s.unscale(Solver::new(&scaled, settings)?.solve(&s.guess(guess)))
+    let mut sol = if problem.has_moving_obstacles() {
+        solve_timed(problem, settings, guess)?
+    } else {
+        match problem.scaling() {
+            Some(s) => {
+                let scaled = Scaled::new(problem, s);
+                s.unscale(Solver::new(&scaled, settings)?.solve(&s.guess(guess)))
+            }
+            None => Solver::new(problem, settings)?.solve(guess),
         }
-        None => Solver::new(problem, settings)?.solve(guess),
     };
     let raw = sol.status;
     if sol.u.iter().any(|c| !c.iter().all(|v| v.is_finite())) {
@@ -172,6 +176,29 @@ pub fn solve_one(
     Ok(plan)
 }
 
+/// One solve of a problem with moving obstacles, with time as a state ([`Timed`]).
+fn solve_timed(
+    problem: &Problem,
+    settings: Settings,
+    guess: &Guess,
+) -> Result<crate::solver::Solution, SettingsError> {
+    use crate::solver::timed::{Solver, scaling::Scaled};
+    let timed = Timed::new(problem);
+    let guess = timed.guess(guess);
+    let sol = match problem.scaling().map(Timed::scaling) {
+        Some(s) => {
+            let scaled = Scaled::new(&timed, s);
+            let mut solver = Solver::new(&scaled, settings).map_err(|e| SettingsError(e.0))?;
+            s.unscale(solver.solve(&s.guess(&guess)))
+        }
+        None => {
+            let mut solver = Solver::new(&timed, settings).map_err(|e| SettingsError(e.0))?;
+            solver.solve(&guess)
+        }
+    };
+    Ok(timed.narrow(sol))
+}
+
 /// Solves `problem` by `strategy` and returns the best plan; its `solver.starts` says which
 /// starts ran and which won. With `goal_heading_wrap`, the goal headings φ_F + 2πk for the three k
 /// nearest the start heading are each solved so, and the best plan wins (ties: the smaller turn).
@@ -201,7 +228,7 @@ pub fn solve(
         // The start or the goal lies inside an inflated obstacle: no plan can exist.
         let mut p = plan::of_default_guess(problem, Status::Infeasible);
         let start = &problem.spec().start;
-        p.reason = Some(if problem.obstacle_margin(start.x, start.y) < 0.0 {
+        p.reason = Some(if problem.margin_at(start.x, start.y, 0.0) < 0.0 {
             Reason::StartBlocked
         } else {
             Reason::GoalBlocked

@@ -12,10 +12,22 @@
 //!
 //! Not converging is a [`Status`], never an error: every exit returns the best iterate found.
 
+/// Items only this build of the solver has, not its six-state copy in [`timed`]: the tests,
+/// which pose five-state problems.
+macro_rules! five_states_only {
+    ($($item:item)*) => { $($item)* };
+}
+
+/// States per stage: (x, y, φ, v_R, v_L).
+const STATES: usize = 5;
+
 pub mod ipm;
 pub mod ocp;
 pub mod riccati;
 pub mod scaling;
+// The six-state copy compiles these files a second time, on purpose.
+#[allow(clippy::duplicate_mod)]
+pub mod timed;
 pub(crate) mod wide;
 
 use std::sync::Arc;

@@ -16,8 +16,8 @@
 //! recursion in O(N).
 use nalgebra::{SMatrix, SVector};
 
-/// States per stage in the optimisation model.
-pub const NX: usize = 5;
+/// States per stage in the optimisation model: the including module's `STATES`.
+pub const NX: usize = super::STATES;
 /// Controls per stage.
 pub const NU: usize = 3;
 /// Stage variables z = (x, u).

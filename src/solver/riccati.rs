@@ -355,6 +355,7 @@ fn axpy(y: &mut Row, a: f64, x: &Row) {
     }
 }
 
+five_states_only! {
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -576,4 +577,5 @@ mod tests {
             }
         }
     }
+}
 }

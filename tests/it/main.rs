@@ -13,6 +13,7 @@ mod horizons;
 mod http;
 mod layout;
 mod limits;
+mod moving;
 mod multistart;
 mod openapi;
 mod paper_cases;

@@ -5,7 +5,7 @@ use crate::api::error::FieldProblem;
 use crate::api::error::ValidationError;
 use crate::model::{self, MAX_SUBSTEPS, RobotField, RobotParams};
 use crate::problem::{
-    self, End, Field, IntervalField, ObstacleField, PoseField, ProblemSpec, Wheel,
+    self, End, Field, IntervalField, MovingField, ObstacleField, PoseField, ProblemSpec, Wheel,
 };
 use crate::reference;
 use crate::search::{MAX_STARTS, Strategy};
@@ -122,6 +122,8 @@ impl SolveRequest {
             wheel_acceleration: self.wheel_acceleration.map(Into::into),
             wheel_speed: self.wheel_speed.map(Into::into),
             obstacles: self.obstacles.iter().map(|&o| o.into()).collect(),
+            moving_obstacles: self.moving_obstacles.iter().map(Into::into).collect(),
+            start_time: self.start.t,
             clearance: self.clearance,
             discretization: self.discretization.into(),
         }
@@ -369,6 +371,15 @@ pub fn json_path(field: Field) -> String {
             };
             format!("obstacles[{i}].{name}")
         }
+        Field::MovingObstacles => "moving_obstacles".into(),
+        Field::MovingObstacle(i, f) => match f {
+            MovingField::Radius => format!("moving_obstacles[{i}].radius"),
+            MovingField::Path => format!("moving_obstacles[{i}].trajectory"),
+            MovingField::T(j) => format!("moving_obstacles[{i}].trajectory[{j}].t"),
+            MovingField::X(j) => format!("moving_obstacles[{i}].trajectory[{j}].x"),
+            MovingField::Y(j) => format!("moving_obstacles[{i}].trajectory[{j}].y"),
+        },
+        Field::StartTime => "start.t".into(),
         Field::Clearance => "clearance".into(),
         Field::Substeps => "discretization.substeps".into(),
     }

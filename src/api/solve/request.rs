@@ -47,6 +47,11 @@ pub struct Start {
     #[serde(default)]
     #[schema(minimum = -1e6, maximum = 1e6)]
     pub v_l: f64,
+    /// The time the plan starts at (s), on the clock of `moving_obstacles`; the answer's
+    /// trajectory and reference count from it. Default 0.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    #[schema(minimum = -1e6, maximum = 1e6)]
+    pub t: f64,
 }
 
 /// Weights of the cost: `energy` is the paper's α, `time` its β.
@@ -284,6 +289,69 @@ pub struct Obstacle {
     pub radius: f64,
 }
 
+/// A point of a moving obstacle's path: its centre at time `t`. A sample of an answer's
+/// `trajectory` is one (its other fields are accepted and ignored), so another robot's plan can
+/// be passed as it came.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PathPoint {
+    /// Time (s), on the clock of `start.t`.
+    #[schema(minimum = -1e6, maximum = 1e6)]
+    pub t: f64,
+    /// Centre x (m).
+    #[schema(minimum = -1e6, maximum = 1e6)]
+    pub x: f64,
+    /// Centre y (m).
+    #[schema(minimum = -1e6, maximum = 1e6)]
+    pub y: f64,
+    /// Ignored (a trajectory sample's heading).
+    #[serde(default, skip_serializing)]
+    pub heading: Option<f64>,
+    /// Ignored (a trajectory sample's right wheel angle).
+    #[serde(default, skip_serializing)]
+    pub theta_r: Option<f64>,
+    /// Ignored (a trajectory sample's left wheel angle).
+    #[serde(default, skip_serializing)]
+    pub theta_l: Option<f64>,
+    /// Ignored (a trajectory sample's right wheel speed).
+    #[serde(default, skip_serializing)]
+    pub v_r: Option<f64>,
+    /// Ignored (a trajectory sample's left wheel speed).
+    #[serde(default, skip_serializing)]
+    pub v_l: Option<f64>,
+}
+
+/// A circle moving along a piecewise-linear path in time: at its first point before the first
+/// time, at its last after the last (as a robot that has arrived).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct MovingObstacle {
+    /// Radius (m).
+    #[schema(exclusive_minimum = 0, maximum = 1e6)]
+    pub radius: f64,
+    /// The path: 1 to 2001 points at strictly increasing times.
+    #[schema(min_items = 1, max_items = 2001)]
+    #[serde(deserialize_with = "crate::api::object::objects")]
+    pub trajectory: Vec<PathPoint>,
+}
+
+impl From<&MovingObstacle> for problem::MovingObstacle {
+    fn from(o: &MovingObstacle) -> Self {
+        Self {
+            radius: o.radius,
+            path: o
+                .trajectory
+                .iter()
+                .map(|p| problem::Waypoint {
+                    t: p.t,
+                    x: p.x,
+                    y: p.y,
+                })
+                .collect(),
+        }
+    }
+}
+
 /// How the dynamics are discretized over one sampling period.
 #[derive(
     Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, ToSchema, clap::ValueEnum,
@@ -446,6 +514,14 @@ pub struct SolveRequest {
     #[schema(max_items = 32)]
     #[serde(deserialize_with = "crate::api::object::objects")]
     pub obstacles: Vec<Obstacle>,
+    /// Circles moving along paths in time (at most 32, and (obstacles + moving obstacles) ×
+    /// steps at most 4000). The robot's centre keeps `radius + clearance` from each at every
+    /// sample and at nine points between consecutive samples, each at its own time. Default
+    /// none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    #[schema(max_items = 32)]
+    #[serde(deserialize_with = "crate::api::object::objects")]
+    pub moving_obstacles: Vec<MovingObstacle>,
     /// The robot's own radius (m), added to every obstacle's. Default 0.
     #[serde(default, skip_serializing_if = "is_zero")]
     #[schema(minimum = 0, maximum = 1e6)]

@@ -27,8 +27,10 @@ mod iterate;
 mod newton;
 mod pool;
 mod residuals;
-#[cfg(test)]
-mod tests;
+five_states_only! {
+    #[cfg(test)]
+    mod tests;
+}
 mod workspace;
 
 pub use constants::{NEIGHBOUR_MU_INIT, WARM_MU_INIT};

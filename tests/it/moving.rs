@@ -1,0 +1,236 @@
+//! Moving obstacles: a robot whose straight path a moving obstacle crosses — head-on along the
+//! line, at right angles, overtaking from behind — ends optimal and keeps radius + clearance at
+//! every millisecond of its motion, integrated here; the plan's clock, another plan as an
+//! obstacle, and what is refused.
+use crate::common::spawn_app;
+use crate::honesty::Robot;
+use serde_json::{Value, json};
+use wheelopt::config::Config;
+
+pub(crate) fn preset_robot() -> Value {
+    json!({"wheel_radius": 0.15, "half_width": 0.75, "mass_offset": 0.3, "body_mass": 30.0,
+           "wheel_mass": 1.0, "body_inertia": 15.625, "wheel_inertia": 0.005,
+           "motor_inertia": 0.0025})
+}
+
+pub(crate) fn solve(req: &Value) -> Value {
+    crate::golden::wheelopt(&["solve", "-"], &req.to_string())
+}
+
+/// The robot's 8 m move along the x axis with one obstacle of radius 0.5 m on `path`.
+fn crossed(path: Value) -> Value {
+    json!({
+        "start": {"x": 0.0, "y": 0.0, "heading": 0.0},
+        "goal": {"x": 8.0, "y": 0.0, "heading": 0.0},
+        "robot": preset_robot(),
+        "clearance": 0.3,
+        "discretization": {"method": "rk4", "substeps": 4},
+        "moving_obstacles": [{"radius": 0.5, "trajectory": path}],
+    })
+}
+
+/// Where an obstacle on `path` is at `t`: linear between its points, held before and after.
+pub(crate) fn obstacle_at(path: &[Value], t: f64) -> (f64, f64) {
+    let f = |p: &Value, k: &str| p[k].as_f64().unwrap();
+    let first = &path[0];
+    if t <= f(first, "t") {
+        return (f(first, "x"), f(first, "y"));
+    }
+    for w in path.windows(2) {
+        let (t0, t1) = (f(&w[0], "t"), f(&w[1], "t"));
+        if t <= t1 {
+            let a = (t - t0) / (t1 - t0);
+            let lerp = |k: &str| f(&w[0], k) + a * (f(&w[1], k) - f(&w[0], k));
+            return (lerp("x"), lerp("y"));
+        }
+    }
+    let last = path.last().unwrap();
+    (f(last, "x"), f(last, "y"))
+}
+
+/// The robot's centre every millisecond of the plan of `resp` (and at each sample), on the
+/// continuous motion integrated here by RK4, with its time on the request's clock.
+pub(crate) fn motion(req: &Value, resp: &Value) -> Vec<(f64, f64, f64)> {
+    let robot = Robot::of(req);
+    let f = |v: &Value| v.as_f64().unwrap();
+    let s = &req["start"];
+    let mut z = [f(&s["x"]), f(&s["y"]), f(&s["heading"]), 0.0, 0.0];
+    let mut t = s["t"].as_f64().unwrap_or(0.0);
+    let mut out = vec![(t, z[0], z[1])];
+    let rows = resp["u"].as_array().unwrap();
+    for (u, h) in rows.iter().zip(resp["ts"].as_array().unwrap()) {
+        let (u, h) = ([f(&u[0]), f(&u[1])], f(h));
+        let n = (h / 1e-3).ceil().max(1.0) as usize;
+        let start = t;
+        for i in 1..=n {
+            z = robot.rk4(&z, u, h / n as f64, 4);
+            t = start + h * i as f64 / n as f64;
+            out.push((t, z[0], z[1]));
+        }
+    }
+    out
+}
+
+/// The least distance of the motion from each moving obstacle's centre less its radius and the
+/// clearance (m), over every millisecond.
+pub(crate) fn least_margin(req: &Value, resp: &Value) -> f64 {
+    let clearance = req["clearance"].as_f64().unwrap_or(0.0);
+    let obstacles = req["moving_obstacles"].as_array().unwrap();
+    motion(req, resp)
+        .iter()
+        .flat_map(|&(t, x, y)| {
+            obstacles.iter().map(move |o| {
+                let (ox, oy) = obstacle_at(o["trajectory"].as_array().unwrap(), t);
+                (x - ox).hypot(y - oy) - o["radius"].as_f64().unwrap() - clearance
+            })
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+#[test]
+fn robots_crossed_by_moving_obstacles_keep_clear_at_every_millisecond() {
+    let free = {
+        let mut r = crossed(json!([{"t": 0.0, "x": 100.0, "y": 100.0}]));
+        r.as_object_mut().unwrap().remove("moving_obstacles");
+        solve(&r)
+    };
+    assert_eq!(free["status"], "optimal");
+    let cases = [
+        (
+            "head-on",
+            json!([{"t": 0.0, "x": 10.0, "y": 0.0}, {"t": 14.0, "x": -2.0, "y": 0.0}]),
+        ),
+        (
+            "crossing",
+            json!([{"t": 2.0, "x": 4.0, "y": -5.0}, {"t": 12.1, "x": 4.0, "y": 5.0}]),
+        ),
+        (
+            "overtaking",
+            json!([{"t": 0.0, "x": -3.0, "y": 0.0}, {"t": 14.0, "x": 13.0, "y": 0.0}]),
+        ),
+    ];
+    for (name, path) in cases {
+        let req = crossed(path);
+        // The plan without the obstacle would run into it: the obstacle matters.
+        let blind = least_margin(&req, &free);
+        assert!(blind < -0.5, "{name}: the free plan clears it by {blind}");
+        let resp = solve(&req);
+        assert_eq!(resp["status"], "optimal", "{name}: {}", resp["status"]);
+        let margin = least_margin(&req, &resp);
+        assert!(
+            margin >= -1e-6,
+            "{name}: enters the inflated obstacle by {}",
+            -margin
+        );
+        let reported = resp["obstacle_margin"].as_f64().unwrap();
+        assert!(
+            (reported - margin).abs() < 1e-4,
+            "{name}: margin {reported} reported, {margin} measured"
+        );
+    }
+}
+
+#[test]
+fn a_plan_starting_later_on_the_clock_is_the_same_plan_shifted() {
+    let path = json!([{"t": 2.0, "x": 4.0, "y": -5.0}, {"t": 14.0, "x": 4.0, "y": 5.0}]);
+    let at_zero = solve(&crossed(path));
+    let shift = 1000.0;
+    let later = {
+        let path = json!([{"t": 2.0 + shift, "x": 4.0, "y": -5.0},
+                          {"t": 14.0 + shift, "x": 4.0, "y": 5.0}]);
+        let mut r = crossed(path);
+        r["start"]["t"] = json!(shift);
+        solve(&r)
+    };
+    assert_eq!(later["status"], "optimal");
+    let z = |r: &Value| r["objective"].as_f64().unwrap();
+    assert_eq!(z(&later), z(&at_zero));
+    let t = |r: &Value, i: usize| r["trajectory"][i]["t"].as_f64().unwrap();
+    assert_eq!(t(&later, 0), shift);
+    let n = later["trajectory"].as_array().unwrap().len() - 1;
+    let t_f = later["t_f"].as_f64().unwrap();
+    assert!((t(&later, n) - shift - t_f).abs() < 1e-9);
+}
+
+#[test]
+fn another_robots_plan_is_accepted_as_a_moving_obstacle() {
+    // Robot A drives up the y axis through the middle of B's move.
+    let a_req = json!({
+        "start": {"x": 4.0, "y": -5.0, "heading": std::f64::consts::FRAC_PI_2},
+        "goal": {"x": 4.0, "y": 5.0, "heading": std::f64::consts::FRAC_PI_2},
+        "robot": preset_robot(),
+    });
+    let a = solve(&a_req);
+    assert_eq!(a["status"], "optimal");
+    let mut b_req = crossed(a["trajectory"].clone());
+    b_req["moving_obstacles"][0]["radius"] = json!(0.3);
+    let b = solve(&b_req);
+    assert_eq!(b["status"], "optimal", "{}", b["status"]);
+    // A's plan, followed between its samples as the service holds it (linear), is kept clear of.
+    assert!(least_margin(&b_req, &b) >= -1e-6);
+}
+
+#[tokio::test]
+async fn bad_moving_obstacles_get_422_naming_the_field() {
+    let app = spawn_app(Config::default()).await;
+    let client = reqwest::Client::new();
+    let base = crossed(json!([{"t": 0.0, "x": 10.0, "y": 0.0}]));
+    let with = |f: &dyn Fn(&mut Value)| {
+        let mut r = base.clone();
+        f(&mut r);
+        r
+    };
+    let cases: Vec<(Value, &str)> = vec![
+        (
+            with(&|r| {
+                r["moving_obstacles"][0]["trajectory"] =
+                    json!([{"t": 1.0, "x": 0.0, "y": 0.0}, {"t": 0.5, "x": 1.0, "y": 0.0}])
+            }),
+            "moving_obstacles[0].trajectory[1].t",
+        ),
+        (
+            with(&|r| r["moving_obstacles"][0]["trajectory"] = json!([])),
+            "moving_obstacles[0].trajectory",
+        ),
+        (
+            with(&|r| r["moving_obstacles"][0]["trajectory"][0]["x"] = json!(1e300)),
+            "moving_obstacles[0].trajectory[0].x",
+        ),
+        (
+            with(&|r| r["moving_obstacles"][0]["radius"] = json!(0.0)),
+            "moving_obstacles[0].radius",
+        ),
+        (with(&|r| r["start"]["t"] = json!(-1e12)), "start.t"),
+        (
+            with(&|r| {
+                let one = r["moving_obstacles"][0].clone();
+                r["moving_obstacles"] = Value::Array(vec![one; 33]);
+            }),
+            "moving_obstacles",
+        ),
+        (
+            with(&|r| {
+                let one = r["moving_obstacles"][0].clone();
+                r["moving_obstacles"] = Value::Array(vec![one; 20]);
+                r["steps"] = json!(400);
+            }),
+            "moving_obstacles",
+        ),
+    ];
+    for (req, field) in cases {
+        let resp = client
+            .post(app.url("/solve"))
+            .json(&req)
+            .send()
+            .await
+            .unwrap();
+        assert_eq!(resp.status(), 422, "{field}");
+        let body: Value = resp.json().await.unwrap();
+        let named = body["errors"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|e| e["field"] == field);
+        assert!(named, "{field} not named in {body}");
+    }
+}
