@@ -48,8 +48,8 @@ pub struct Config {
         default_value_t = DEFAULT_MAX_TIME_LIMIT_MS
     )]
     pub max_time_limit_ms: u64,
-    /// Wall-clock budget of one whole sweep (ms): points not reached by then are answered
-    /// `time_limit` at once, without a plan, so a sweep's answer is due within this budget.
+    /// Wall-clock budget of one whole sweep or fleet (ms): points (robots) not reached by then
+    /// are answered `time_limit` at once, without a plan, so an answer is due within this budget.
     #[arg(
         long,
         env = "WHEELOPT_MAX_SWEEP_TIME_MS",
@@ -81,6 +81,14 @@ pub struct Config {
         default_value_t = DEFAULT_MAX_SCENARIOS
     )]
     pub max_scenarios: usize,
+    /// Most robots in one fleet (/fleet); each later robot keeps clear of the earlier ones as
+    /// moving obstacles, so at most 33 whatever this says.
+    #[arg(
+        long,
+        env = "WHEELOPT_MAX_FLEET_ROBOTS",
+        default_value_t = crate::fleet::DEFAULT_MAX_ROBOTS
+    )]
+    pub max_fleet_robots: usize,
     /// Seconds to let in-flight work finish after SIGTERM/Ctrl-C before it is cancelled.
     #[arg(
         long,
@@ -144,6 +152,7 @@ impl Default for Config {
             max_sweep_points: DEFAULT_MAX_SWEEP_POINTS,
             max_scenarios: DEFAULT_MAX_SCENARIOS,
             max_sweep_steps: DEFAULT_MAX_SWEEP_STEPS,
+            max_fleet_robots: crate::fleet::DEFAULT_MAX_ROBOTS,
             shutdown_grace_s: DEFAULT_SHUTDOWN_GRACE_S,
             max_connections: DEFAULT_MAX_CONNECTIONS,
             header_read_timeout_ms: DEFAULT_HEADER_READ_TIMEOUT_MS,

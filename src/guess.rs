@@ -220,6 +220,33 @@ pub fn detours_apply(problem: &Problem) -> bool {
     !detour_waypoints(problem, 1.0).is_empty()
 }
 
+/// The rest-to-rest guess at `pace` along the curve from the start through `point` to the goal,
+/// driven the way the default guess is.
+pub fn via(problem: &Problem, point: [f64; 2], pace: f64) -> Guess {
+    let s = problem.spec();
+    let (fwd, fwd_extra) = hermite(problem, false, TANGENT);
+    let (rev, rev_extra) = hermite(problem, true, TANGENT);
+    let reverse = (rev_extra, rev.length()) < (fwd_extra, fwd.length());
+    let points = [[s.start.x, s.start.y], point, [s.goal.x, s.goal.y]];
+    guess_along(problem, &spline(problem, &points, reverse, TANGENT).0, pace)
+}
+
+/// `g` driven `s` times slower along the same path: periods times s, wheel speeds over s,
+/// accelerations over s².
+pub fn stretch(g: &Guess, s: f64) -> Guess {
+    Guess {
+        x: g.x
+            .iter()
+            .map(|x| VecX::new(x[0], x[1], x[2], x[3] / s, x[4] / s))
+            .collect(),
+        u: g.u
+            .iter()
+            .map(|u| VecU::new(u[0] / (s * s), u[1] / (s * s), u[2] * s))
+            .collect(),
+        mu_init: g.mu_init,
+    }
+}
+
 /// Turning on the spot from the start heading to the goal heading.
 fn spin(problem: &Problem) -> Path {
     let s = problem.spec();

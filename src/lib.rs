@@ -8,6 +8,8 @@
 //! - [`problem`]: the NLP of eq. (25) — cost, constraints g1–g8, validation;
 //! - [`solver`]: a structure-exploiting interior-point method with exact derivatives;
 //! - [`guess`]: default initial guesses; [`plan`]: re-simulation and the reported figures;
+//! - [`search`]: the multi-start solve; [`sweep`]: weight grids; [`fleet`]: several robots
+//!   kept apart by prioritised planning;
 //! - [`api`]: the JSON contract, the HTTP service and the command line.
 //!
 //! The numerical core (`model`, `problem`, `solver`, `guess`, `plan`) knows nothing of HTTP.
@@ -15,6 +17,7 @@
 
 pub mod api;
 pub mod config;
+pub mod fleet;
 pub mod guess;
 pub mod jet;
 pub mod model;

@@ -30,6 +30,7 @@ fn main() -> ExitCode {
             cli::solve_file(&file, &overrides).map(|out| println!("{out}"))
         }
         Command::Sweep { file } => cli::sweep_file(&file).map(|out| println!("{out}")),
+        Command::Fleet { file } => cli::fleet_file(&file).map(|out| println!("{out}")),
         Command::Plot { file, output } => cli::plot_file(&file).and_then(|svg| match output {
             Some(path) => {
                 std::fs::write(&path, svg).map_err(|e| cli::CliError::Write(path.clone(), e))

@@ -1,4 +1,5 @@
-//! The command line: `serve` (default), `solve FILE|-`, `sweep FILE|-`, `openapi`.
+//! The command line: `serve` (default), `solve FILE|-`, `sweep FILE|-`, `fleet FILE|-`, `plot`,
+//! `bench`, `openapi`.
 use super::solve::{DiscretizationMethod, Obstacle, SolveRequest, SolveResponse, ValidationError};
 use super::sweep::{Answering, SweepPoint, SweepRequest, SweepResponse, answer, validate_sweep};
 use super::{AppState, app};
@@ -44,8 +45,14 @@ pub enum Command {
         /// Request file, or - for standard input.
         file: String,
     },
-    /// Draw a plan or a sweep as SVG: FILE holds a SolveRequest, {"request", "plan"}, a
-    /// SweepRequest or a saved SweepResponse (or - for stdin). Requests are solved first.
+    /// Plan a FleetRequest (a file, or - for stdin) and print the FleetResponse.
+    Fleet {
+        /// Request file, or - for standard input.
+        file: String,
+    },
+    /// Draw a plan, a sweep or a fleet as SVG: FILE holds a SolveRequest, {"request", "plan"},
+    /// a SweepRequest, a saved SweepResponse, a FleetRequest or {"request", "fleet"} with a
+    /// saved FleetResponse (or - for stdin). Requests are solved first.
     Plot {
         /// Input file, or - for standard input.
         file: String,
@@ -202,7 +209,9 @@ fn read_input(file: &str) -> Result<String, CliError> {
 fn other_kind(text: &str, this: &str) -> Option<&'static str> {
     let v: serde_json::Value = serde_json::from_str(text).ok()?;
     let o = v.as_object()?;
-    let kind = if o.contains_key("problem") {
+    let kind = if o.contains_key("robots") {
+        "fleet"
+    } else if o.contains_key("problem") {
         "sweep"
     } else if o.contains_key("start") && o.contains_key("goal") {
         "solve"
@@ -296,6 +305,16 @@ pub fn sweep_file(file: &str) -> Result<String, CliError> {
     }
     let summary = summary.ok_or_else(|| CliError::Serve("the sweep was cancelled".into()))?;
     Ok(serde_json::to_string_pretty(&SweepResponse { points, summary }).unwrap_or_default())
+}
+
+/// `wheelopt fleet`.
+pub fn fleet_file(file: &str) -> Result<String, CliError> {
+    let text = read_input(file)?;
+    let req: super::fleet::FleetRequest = parse(&input_name(file), &text, "fleet")?;
+    let job = super::fleet::validate_fleet(&req, &Config::default())
+        .map_err(|e| CliError::Invalid(input_name(file), e))?;
+    let (_, resp) = job.run(None, |_| {});
+    Ok(serde_json::to_string_pretty(&resp).unwrap_or_default())
 }
 
 /// `wheelopt plot`: the SVG text.

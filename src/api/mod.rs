@@ -1,8 +1,8 @@
 //! The edge of the system: the JSON contract, the HTTP service and the command line. Everything
 //! here converts to and from the numerical core; none of the core depends on it.
 //!
-//! One module per resource, each with its routes and types: [`solve`], [`sweep`], [`plot`] and
-//! [`health`]; around them the [`router`], the [`server`] that accepts its connections, the shared
+//! One module per resource, each with its routes and types: [`solve`], [`sweep`], [`fleet`], [`plot`]
+//! and [`health`]; around them the [`router`], the [`server`] that accepts its connections, the shared
 //! [`state`], the body [`extract`]or, the [`status`] names, the [`error`]s as problem+json,
 //! [`metrics`], the [`openapi`] document, the [`cli`] and [`bench`].
 pub mod bench;
@@ -10,6 +10,7 @@ pub mod cli;
 pub mod error;
 pub mod examples;
 pub mod extract;
+pub mod fleet;
 pub mod health;
 pub mod metrics;
 pub mod object;

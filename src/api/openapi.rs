@@ -1,8 +1,9 @@
 //! The routes and the OpenAPI document built from them: each route is listed once, with the
 //! handler whose `utoipa::path` describes it; [`super::router`] serves the same lists.
+use super::fleet::{FleetRestartLine, FleetSummaryLine};
 use super::state::AppState;
 use super::sweep::SweepSummaryLine;
-use super::{examples, health, plot, solve, sweep};
+use super::{examples, fleet, health, plot, solve, sweep};
 use utoipa::OpenApi;
 use utoipa::openapi::RefOr;
 use utoipa::openapi::example::ExampleBuilder;
@@ -19,8 +20,8 @@ use utoipa_axum::routes;
 Conventions: SI units, angles in radians. Poses are in one fixed world frame, y 90° counter-clockwise from x; a heading of 0 faces +x and grows counter-clockwise. Wheel speeds and accelerations are positive driving forward; the right wheel is on the robot's right (−y in its own frame). The robot starts at rest unless `start.v_r` / `start.v_l` say otherwise and must end at rest at the goal within the tolerances. Each operation's request examples are the files of the project's `examples/` folder and answer as shipped.",
         license(name = "MIT")
     ),
-    // The last line of an NDJSON sweep, which no operation's body names.
-    components(schemas(SweepSummaryLine)),
+    // The NDJSON lines that no operation's body names.
+    components(schemas(SweepSummaryLine, FleetRestartLine, FleetSummaryLine)),
     tags((name = "planning", description = "Motion planning"), (name = "operations", description = "Health and metrics"))
 )]
 pub struct ApiDoc;
@@ -35,6 +36,7 @@ pub(super) fn protected_routes() -> OpenApiRouter<AppState> {
     OpenApiRouter::new()
         .routes(routes!(solve::solve))
         .routes(routes!(sweep::sweep))
+        .routes(routes!(fleet::fleet))
         .routes(routes!(plot::solve_plot))
         .routes(routes!(plot::sweep_plot))
         .routes(routes!(health::metrics))

@@ -59,6 +59,8 @@ pub struct Problem {
     scaling: Option<Scaling>,
     /// The moving obstacles on the plan's own clock, which starts at 0 at the start time.
     moving: Vec<MovingObstacle>,
+    /// The greatest speed of any moving obstacle (m/s).
+    fastest: f64,
 }
 
 /// The larger magnitude of a torque interval's ends.
@@ -125,17 +127,23 @@ impl Problem {
             (0.0, 0.0)
         };
         let scaling = units(&spec, &robot);
-        let moving = spec
+        let moving: Vec<MovingObstacle> = spec
             .moving_obstacles
             .iter()
             .map(|o| o.delayed(-spec.start_time))
             .collect();
+        let fastest = moving
+            .iter()
+            .flat_map(|o| o.path.windows(2))
+            .map(|w| (w[1].x - w[0].x).hypot(w[1].y - w[0].y) / (w[1].t - w[0].t))
+            .fold(0.0, f64::max);
         Ok(Self {
             spec,
             robot,
             weights,
             scaling,
             moving,
+            fastest,
         })
     }
 

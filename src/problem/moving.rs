@@ -48,7 +48,8 @@ impl Problem {
             .iter()
             .map(|o| {
                 let (c, _) = o.at(t);
-                (x - c[0]).hypot(y - c[1]) - o.radius - self.spec.clearance
+                let (dx, dy) = (x - c[0], y - c[1]);
+                (dx * dx + dy * dy).sqrt() - o.radius - self.spec.clearance
             })
             .fold(self.obstacle_margin(x, y), f64::min)
     }
@@ -56,11 +57,7 @@ impl Problem {
     /// The greatest speed of any moving obstacle (m/s): how fast a margin can change by their
     /// motion alone.
     pub fn fastest_obstacle(&self) -> f64 {
-        self.moving
-            .iter()
-            .flat_map(|o| o.path.windows(2))
-            .map(|w| (w[1].x - w[0].x).hypot(w[1].y - w[0].y) / (w[1].t - w[0].t))
-            .fold(0.0, f64::max)
+        self.fastest
     }
 }
 
@@ -69,7 +66,13 @@ pub struct Timed<'a> {
     problem: &'a Problem,
     /// The five-state problem's evaluation, reused across calls.
     inner: RefCell<five::StageEval>,
+    /// Each stage's checkpoints at the point they were last computed at: the Hessian is asked
+    /// for at the point the derivatives were.
+    checks: RefCell<Vec<Option<Cached>>>,
 }
+
+/// A stage's point and its checkpoints there.
+type Cached = (VecX, VecU, [Checkpoint; CHECKS_PER_STEP]);
 
 impl<'a> Timed<'a> {
     /// `problem` with its moving obstacles.
@@ -77,6 +80,7 @@ impl<'a> Timed<'a> {
         Self {
             problem,
             inner: RefCell::new(five::StageEval::new(0)),
+            checks: RefCell::new(Vec::new()),
         }
     }
 
@@ -169,7 +173,19 @@ impl<'a> Timed<'a> {
     ) -> ([Checkpoint; CHECKS_PER_STEP], usize, usize) {
         let p = self.problem;
         let mk = p.checks_at(k);
-        (p.checkpoints(&narrow(x), u), CHECKS_PER_STEP - mk, mk)
+        let mut cache = self.checks.borrow_mut();
+        if cache.len() <= k {
+            cache.resize(k + 1, None);
+        }
+        let checks = match &cache[k] {
+            Some((cx, cu, c)) if cx == x && cu == u => *c,
+            _ => {
+                let c = p.checkpoints(&narrow(x), u);
+                cache[k] = Some((*x, *u, c));
+                c
+            }
+        };
+        (checks, CHECKS_PER_STEP - mk, mk)
     }
 }
 
@@ -251,6 +267,44 @@ impl Ocp for Timed<'_> {
         out.aux = e.aux;
         drop(e);
         self.moving_rows(k, x, u, out);
+    }
+
+    /// The values alone for the closed-form steps (the line search's trial points), the
+    /// whole evaluation for RK4.
+    fn eval_stage_values(&self, k: usize, x: &VecX, u: &VecU, out: &mut StageEval) -> bool {
+        let p = self.problem;
+        let Some(checks) = p.checkpoint_values(&narrow(x), u) else {
+            self.eval_stage(k, x, u, out);
+            return true;
+        };
+        let mut e = self.inner.borrow_mut();
+        let m = self.rows(k);
+        e.reset(m);
+        if p.eval_stage_values(k, &narrow(x), u, &mut e) {
+            p.eval_stage_derivatives(k, &narrow(x), u, &mut e);
+        }
+        out.f = widen(&e.f, x[T] + u[2]);
+        out.cost = e.cost;
+        out.g[..m].copy_from_slice(&e.g);
+        out.aux = e.aux;
+        drop(e);
+        let mk = p.checks_at(k);
+        for (jj, j) in (CHECKS_PER_STEP - mk..CHECKS_PER_STEP).enumerate() {
+            let s = j as f64 / CHECKS_PER_STEP as f64;
+            let c = checks[j];
+            let at = x[T] + s * u[2];
+            for (oi, o) in p.moving.iter().enumerate() {
+                let (q, _) = o.at(at);
+                let r2 = (o.radius + p.spec.clearance).powi(2);
+                let d = [x[0] + c[0] - q[0], x[1] + c[1] - q[1]];
+                out.g[m + oi * mk + jj] = (d[0] * d[0] + d[1] * d[1]) / r2;
+            }
+        }
+        false
+    }
+
+    fn eval_stage_derivatives(&self, k: usize, x: &VecX, u: &VecU, out: &mut StageEval) {
+        self.eval_stage(k, x, u, out);
     }
 
     fn eval_terminal(&self, x: &VecX, out: &mut TerminalEval) {

@@ -61,6 +61,26 @@ impl Problem {
         out
     }
 
+    /// The values alone of [`Problem::checkpoints`], the same bit for bit, for the closed-form
+    /// steps (`None` for RK4, whose values come with its duals).
+    pub(super) fn checkpoint_values(
+        &self,
+        x: &VecX,
+        u: &VecU,
+    ) -> Option<[[f64; 2]; CHECKS_PER_STEP]> {
+        if matches!(self.spec.discretization, Discretization::Rk4 { .. }) {
+            return None;
+        }
+        let (sn, cs) = x[2].sin_cos();
+        let mut out = [[0.0; 2]; CHECKS_PER_STEP];
+        for (j, o) in out.iter_mut().enumerate().skip(1) {
+            let s = j as f64 / CHECKS_PER_STEP as f64;
+            let (a1, a2) = self.displacement_value(x, &VecU::new(u[0], u[1], u[2] * s));
+            *o = [a1 * cs - a2 * sn, a1 * sn + a2 * cs];
+        }
+        Some(out)
+    }
+
     /// Adds to `h` the Hessian over z of Σ_j (l_j · Δp_j), Δp_j the change of position at
     /// checkpoint j, for the weights `l` (one pair per checkpoint).
     pub(super) fn add_checkpoint_curvature(

@@ -63,7 +63,7 @@ impl Problem {
 
     /// [`Problem::displacement`] without its gradients.
     #[inline(always)]
-    fn displacement_value(&self, x: &VecX, u: &VecU) -> (f64, f64) {
+    pub(super) fn displacement_value(&self, x: &VecX, u: &VecU) -> (f64, f64) {
         if self.spec.discretization == Discretization::Exact {
             let a = self.robot.swept_value(&[x[3], x[4], u[0], u[1], u[2]]);
             (a[0], a[1])

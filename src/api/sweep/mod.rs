@@ -291,7 +291,8 @@ pub fn answer(
     })
 }
 
-fn wants_ndjson(headers: &HeaderMap) -> bool {
+/// Whether the client asks for NDJSON (`Accept: application/x-ndjson`).
+pub(crate) fn wants_ndjson(headers: &HeaderMap) -> bool {
     headers
         .get(header::ACCEPT)
         .and_then(|v| v.to_str().ok())

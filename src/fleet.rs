@@ -1,0 +1,575 @@
+//! Fleets: plans for several robots that never come closer than a separation, by prioritised
+//! planning. The robots are planned one at a time in their order ([`order`]); each treats the
+//! plans already made as moving obstacles ([`crate::problem::MovingObstacle`]) of radius
+//! separation − clearance, so that its centre keeps `separation` from theirs. A robot whose solve
+//! does not converge is moved to the front and the fleet planned again in that order, up to
+//! [`MAX_ORDERS`] orders. The plans are then checked pair by pair on their accurately integrated
+//! motions every [`CHECK_PERIOD`].
+use crate::plan::{self, Plan};
+use crate::problem::{MovingObstacle, Problem, ProblemError, ProblemSpec, Waypoint};
+use crate::reference::reference;
+use crate::search::{self, Strategy};
+use crate::solver::ipm::NEIGHBOUR_MU_INIT;
+use crate::solver::{Guess, Settings, Status};
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, mpsc};
+use std::time::Instant;
+
+/// Most robots in one fleet by default.
+pub const DEFAULT_MAX_ROBOTS: usize = 32;
+
+/// Orders tried at most: the priority order, then each time with the robot that failed first.
+pub const MAX_ORDERS: usize = 3;
+
+/// The resolution of the separation check on the accurately integrated motions (s).
+pub const CHECK_PERIOD: f64 = 0.01;
+
+/// How much farther than the separation each robot keeps from the paths of the others, beyond
+/// the most their motion strays from those paths between path points (m): what the obstacle
+/// clearance check between samples may leave ([`crate::search::MARGIN_TOLERANCE`]), ten times.
+pub const SEPARATION_SLACK: f64 = 1e-5;
+
+/// One robot of a fleet: its problem alone (start, goal, robot, the shared settings) and its
+/// priority.
+#[derive(Debug, Clone)]
+pub struct Member {
+    /// The robot's problem without the other robots.
+    pub spec: ProblemSpec,
+    /// Higher is planned earlier.
+    pub priority: i64,
+}
+
+/// Where two robots come closer than the separation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Conflict {
+    /// The robots, by their index in the fleet, `a` < `b`.
+    pub a: usize,
+    /// See `a`.
+    pub b: usize,
+    /// When they are closest (s, on the plans' clock).
+    pub t: f64,
+    /// Their distance then (m).
+    pub distance: f64,
+}
+
+/// How a fleet's planning ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FleetStatus {
+    /// Every plan optimal, and every pair keeps the separation.
+    Optimal,
+    /// Every plan meets its constraints and every pair keeps the separation, but not every plan
+    /// is proven optimal.
+    Feasible,
+    /// Some robot has no plan that keeps the separation from those planned before it, in every
+    /// order tried; [`FleetPlan::conflict`] says where.
+    Conflict,
+    /// The budget ran out before every robot had a plan.
+    TimeLimit,
+    /// Some robot has no plan even alone (its own status says why).
+    Failed,
+}
+
+/// A fleet's plans and how they keep apart.
+#[derive(Debug, Clone)]
+pub struct FleetPlan {
+    /// How planning ended.
+    pub status: FleetStatus,
+    /// The plans, in the fleet's order (`None` for a robot not planned).
+    pub plans: Vec<Option<Plan>>,
+    /// The order of the last attempt, by index.
+    pub order: Vec<usize>,
+    /// Orders tried.
+    pub attempts: usize,
+    /// The least distance between two robots' centres on the check (m); `None` with fewer than
+    /// two plans.
+    pub min_separation: Option<f64>,
+    /// The closest pair when it is closer than the separation.
+    pub conflict: Option<Conflict>,
+}
+
+/// What [`plan_fleet`] tells its caller as it goes.
+pub enum Progress<'a> {
+    /// Robot `index` has a plan in this attempt.
+    Planned(usize, &'a Plan),
+    /// The plans so far are dropped: the fleet is planned again in this order.
+    Restart(&'a [usize]),
+}
+
+/// The planning order: higher priority first. Among robots of equal priority, a robot whose
+/// start lies on another's path alone (within the separation), or on whose path alone another's
+/// goal lies, goes before that other, so that it leaves before the other comes and the other
+/// parks after it has passed; where these rules go round in a circle, and otherwise, the fleet's
+/// order. `alone` holds each robot's motion alone, (t, x, y) samples.
+pub fn order(members: &[Member], alone: &[Vec<[f64; 3]>], separation: f64) -> Vec<usize> {
+    let n = members.len();
+    let near = |p: [f64; 2], m: &[[f64; 3]]| {
+        m.iter()
+            .any(|s| (s[1] - p[0]).hypot(s[2] - p[1]) < separation)
+    };
+    let start = |i: usize| [members[i].spec.start.x, members[i].spec.start.y];
+    let goal = |i: usize| [members[i].spec.goal.x, members[i].spec.goal.y];
+    // before[a][b]: a should be planned before b.
+    let before = |a: usize, b: usize| {
+        a != b
+            && members[a].priority == members[b].priority
+            && alone.len() == n
+            && (near(start(a), &alone[b]) || near(goal(b), &alone[a]))
+    };
+    let mut waiting: Vec<usize> = (0..n).collect();
+    waiting.sort_by_key(|&i| std::cmp::Reverse(members[i].priority));
+    let mut order = Vec::with_capacity(n);
+    while !waiting.is_empty() {
+        // The first waiting robot no other waiting robot should precede, or the first at all.
+        let pick = waiting
+            .iter()
+            .position(|&b| !waiting.iter().any(|&a| before(a, b) && !before(b, a)))
+            .unwrap_or(0);
+        order.push(waiting.remove(pick));
+    }
+    order
+}
+
+/// The continuous motion of `plan` every [`CHECK_PERIOD`], on its clock: (t, x, y).
+pub fn motion(problem: &Problem, plan: &Plan) -> Vec<[f64; 3]> {
+    reference(problem, plan, CHECK_PERIOD)
+        .iter()
+        .map(|s| [s.t, s.state[0], s.state[1]])
+        .collect()
+}
+
+/// `motion` as a path of at most [`crate::problem::MAX_PATH_POINTS`] points, and the most the
+/// motion strays from it (m).
+fn path_of(motion: &[[f64; 3]]) -> (Vec<Waypoint>, f64) {
+    let most = crate::problem::MAX_PATH_POINTS - 1;
+    let stride = motion.len().div_ceil(most).max(1);
+    let mut idx: Vec<usize> = (0..motion.len()).step_by(stride).collect();
+    if idx.last() != Some(&(motion.len() - 1)) {
+        idx.push(motion.len() - 1);
+    }
+    let mut stray: f64 = 0.0;
+    for w in idx.windows(2) {
+        let (a, b) = (motion[w[0]], motion[w[1]]);
+        for m in &motion[w[0]..w[1]] {
+            let f = (m[0] - a[0]) / (b[0] - a[0]);
+            let (x, y) = (a[1] + f * (b[1] - a[1]), a[2] + f * (b[2] - a[2]));
+            stray = stray.max((m[1] - x).hypot(m[2] - y));
+        }
+    }
+    let path = idx
+        .iter()
+        .map(|&i| Waypoint {
+            t: motion[i][0],
+            x: motion[i][1],
+            y: motion[i][2],
+        })
+        .collect();
+    (path, stray)
+}
+
+/// Where robot positions `a` and `b` (each sampled every [`CHECK_PERIOD`] on a common clock,
+/// held at their ends) come closest: (t, distance).
+fn closest(a: &[[f64; 3]], b: &[[f64; 3]]) -> (f64, f64) {
+    let (Some(fa), Some(fb)) = (a.first(), b.first()) else {
+        return (0.0, f64::INFINITY);
+    };
+    let t0 = fa[0].min(fb[0]);
+    let end = a
+        .last()
+        .map_or(t0, |s| s[0])
+        .max(b.last().map_or(t0, |s| s[0]));
+    let at = |m: &[[f64; 3]], t: f64| {
+        let i = m.partition_point(|s| s[0] <= t);
+        if i == 0 {
+            return (m[0][1], m[0][2]);
+        }
+        if i == m.len() {
+            return (m[i - 1][1], m[i - 1][2]);
+        }
+        let (p, q) = (m[i - 1], m[i]);
+        let f = (t - p[0]) / (q[0] - p[0]);
+        (p[1] + f * (q[1] - p[1]), p[2] + f * (q[2] - p[2]))
+    };
+    let steps = ((end - t0) / CHECK_PERIOD).ceil().max(0.0) as usize;
+    let mut best = (t0, f64::INFINITY);
+    for k in 0..=steps {
+        let t = (t0 + k as f64 * CHECK_PERIOD).min(end);
+        let (pa, pb) = (at(a, t), at(b, t));
+        let d = (pa.0 - pb.0).hypot(pa.1 - pb.1);
+        if d < best.1 {
+            best = (t, d);
+        }
+    }
+    best
+}
+
+/// The closest pair of robots among `motions` (`None` for robots without one).
+fn closest_pair(motions: &[Option<Vec<[f64; 3]>>]) -> Option<Conflict> {
+    let mut best: Option<Conflict> = None;
+    for a in 0..motions.len() {
+        for b in a + 1..motions.len() {
+            let (Some(ma), Some(mb)) = (&motions[a], &motions[b]) else {
+                continue;
+            };
+            let (t, distance) = closest(ma, mb);
+            if best.is_none_or(|c| distance < c.distance) {
+                best = Some(Conflict { a, b, t, distance });
+            }
+        }
+    }
+    best
+}
+
+/// Factors by which a guess may be slowed down: the same path, later at every point.
+const STRETCHES: [f64; 7] = [1.0, 1.25, 1.5, 2.0, 2.5, 3.0, 4.0];
+
+/// Rounds of adding the robots a plan turns out to come near to the robots it keeps clear of.
+const NEAR_ROUNDS: usize = 4;
+
+/// The least distance of `mine` from the motions of `others` (∞ without any).
+fn least_distance(mine: &[[f64; 3]], others: &[&[[f64; 3]]]) -> f64 {
+    others
+        .iter()
+        .map(|o| closest(mine, o).1)
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Lateral offsets of the via points of the detour guesses, in separations from the midpoint
+/// of the start–goal segment, each to either side.
+const DETOURS: [f64; 2] = [1.0, 2.0];
+
+/// The positions of guess `g` of `problem` at its samples, on the plans' clock.
+fn guess_motion(problem: &Problem, g: &Guess) -> Vec<[f64; 3]> {
+    let mut t = problem.spec().start_time;
+    let mut out = Vec::with_capacity(g.x.len());
+    for (k, x) in g.x.iter().enumerate() {
+        out.push([t, x[0], x[1]]);
+        t += g.u.get(k).map_or(0.0, |u| u[2]);
+    }
+    out
+}
+
+/// Guesses for robot `problem` among `others`, in order of preference: its plan alone, then
+/// detours through a via point beside the midpoint of its start–goal segment, each as it is and
+/// slowed down by [`STRETCHES`] within the longest period; the first two that keep `separation`
+/// from the others at their samples (or, short of two, those that come nearest to it).
+fn guesses(problem: &Problem, alone: &Plan, others: &[&[[f64; 3]]], separation: f64) -> Vec<Guess> {
+    let spec = problem.spec();
+    let states: Vec<[f64; 5]> = alone
+        .trajectory
+        .iter()
+        .map(|p| [p.state[0], p.state[1], p.state[2], p.state[5], p.state[6]])
+        .collect();
+    let mut shapes = vec![crate::guess::warm_at(
+        problem,
+        &alone.u,
+        &alone.ts,
+        &states,
+        Some(NEIGHBOUR_MU_INIT),
+    )];
+    let (dx, dy) = (spec.goal.x - spec.start.x, spec.goal.y - spec.start.y);
+    let len = dx.hypot(dy);
+    if len > 0.0 {
+        let mid = [
+            (spec.start.x + spec.goal.x) / 2.0,
+            (spec.start.y + spec.goal.y) / 2.0,
+        ];
+        for b in DETOURS {
+            for side in [1.0, -1.0] {
+                let off = side * b * separation / len;
+                let point = [mid[0] - off * dy, mid[1] + off * dx];
+                shapes.push(crate::guess::via(problem, point, 0.5));
+            }
+        }
+    }
+    let tmax = spec.sampling_period.max;
+    let mut scored: Vec<(f64, Guess)> = Vec::new();
+    for shape in &shapes {
+        let longest = shape.u.iter().map(|u| u[2]).fold(0.0, f64::max);
+        for s in STRETCHES {
+            if s > 1.0 && s * longest > tmax {
+                break;
+            }
+            let g = crate::guess::stretch(shape, s);
+            let d = least_distance(&guess_motion(problem, &g), others);
+            let clear = d >= separation;
+            scored.push((d, g));
+            if clear {
+                // A slower copy of a shape that clears is not needed.
+                break;
+            }
+        }
+    }
+    let clear: Vec<Guess> = scored
+        .iter()
+        .filter(|(d, _)| *d >= separation)
+        .take(2)
+        .map(|(_, g)| g.clone())
+        .collect();
+    if clear.len() == 2 {
+        return clear;
+    }
+    scored.sort_by(|a, b| b.0.total_cmp(&a.0));
+    clear
+        .into_iter()
+        .chain(scored.into_iter().map(|(_, g)| g))
+        .take(2)
+        .collect()
+}
+
+/// How long the other solves of [`solve_from`] may go on after the first converges, in times
+/// that first one's time: they may find a better plan, but one that takes many times longer
+/// is stalling.
+const RACE_GRACE: u32 = 3;
+
+/// The better of the solves of `problem` from each of `guesses`, run side by side: once one
+/// converges, the others get [`RACE_GRACE`] times its time to finish, and are cancelled then.
+fn solve_from(problem: &Problem, guesses: Vec<Guess>, settings: &Settings) -> Option<Plan> {
+    let started = Instant::now();
+    let flags: Vec<Arc<AtomicBool>> = guesses.iter().map(|_| Arc::default()).collect();
+    let (tx, rx) = mpsc::channel::<(usize, Option<Plan>)>();
+    std::thread::scope(|scope| {
+        for (i, g) in guesses.into_iter().enumerate() {
+            let (tx, flag) = (tx.clone(), flags[i].clone());
+            scope.spawn(move || {
+                let mut s = settings.clone();
+                s.cancel.push(flag);
+                let quick = Strategy {
+                    starts: 0,
+                    warm: Some(g),
+                    polish_rounds: Some(1),
+                };
+                let _ = tx.send((i, search::solve(problem, &s, &quick).ok()));
+            });
+        }
+        drop(tx);
+        let mut best: Option<Plan> = None;
+        let mut cutoff: Option<Instant> = None;
+        let mut left = flags.len();
+        while left > 0 {
+            let got = match cutoff {
+                Some(c) => rx.recv_timeout(c.saturating_duration_since(Instant::now())),
+                None => rx.recv().map_err(|_| mpsc::RecvTimeoutError::Disconnected),
+            };
+            let Ok((_, plan)) = got else {
+                // Past the grace (or every solver gone): the rest are cancelled and awaited.
+                flags.iter().for_each(|f| f.store(true, Ordering::Relaxed));
+                cutoff = None;
+                continue;
+            };
+            left -= 1;
+            if let Some(p) = plan {
+                if cutoff.is_none() && plan::converged(problem, p.status) {
+                    cutoff = Some(Instant::now() + started.elapsed() * RACE_GRACE);
+                }
+                if best.as_ref().is_none_or(|b| search::compare(&p, b).is_lt()) {
+                    best = Some(p);
+                }
+            }
+        }
+        best
+    })
+}
+
+/// `spec` with the robots `near` (indices into `paths`) as moving obstacles besides its own.
+fn among(spec: &ProblemSpec, paths: &[Option<MovingObstacle>], near: &[usize]) -> ProblemSpec {
+    let mut spec = spec.clone();
+    spec.moving_obstacles
+        .extend(near.iter().filter_map(|&j| paths[j].clone()));
+    spec
+}
+
+/// Robot `i`'s plan among the robots planned before it (`planned`, with their motions and
+/// paths): its plan alone when that keeps the separation, otherwise the plan of its problem with
+/// the robots it comes near as moving obstacles, from its plan alone slowed down, adding the
+/// robots that plan comes near until it comes near no other. The plan is reported as a plan of
+/// the problem with every robot planned before it (an obstacle it keeps clear of is an inactive
+/// constraint there). `None` when no plan converges.
+#[allow(clippy::too_many_arguments)]
+fn plan_among(
+    member: &Member,
+    alone: &Plan,
+    motions: &[Option<Vec<[f64; 3]>>],
+    paths: &[Option<MovingObstacle>],
+    planned: &[usize],
+    separation: f64,
+    settings: &Settings,
+    strategy: &Strategy,
+) -> Result<(Problem, Plan), ProblemError> {
+    let full = Problem::new(among(&member.spec, paths, planned))?;
+    let own = Problem::new(member.spec.clone())?;
+    let mine = motion(&own, alone);
+    let others = |js: &[usize]| -> Vec<&[[f64; 3]]> {
+        js.iter().filter_map(|&j| motions[j].as_deref()).collect()
+    };
+    let too_near = |m: &[[f64; 3]], js: &[usize]| -> Vec<usize> {
+        js.iter()
+            .copied()
+            .filter(|&j| {
+                motions[j]
+                    .as_deref()
+                    .is_some_and(|o| closest(m, o).1 < separation)
+            })
+            .collect()
+    };
+    let mut near = too_near(&mine, planned);
+    if near.is_empty() {
+        return Ok((full.clone(), settle(&full, alone)));
+    }
+    let mut plan = alone.clone();
+    for _ in 0..NEAR_ROUNDS {
+        let problem = Problem::new(among(&member.spec, paths, &near))?;
+        let tries = guesses(&problem, alone, &others(&near), separation);
+        let mut p = solve_from(&problem, tries, settings);
+        if !p
+            .as_ref()
+            .is_some_and(|p| plan::converged(&problem, p.status))
+        {
+            p = search::solve(&problem, settings, strategy).ok();
+        }
+        let Some(p) = p else { break };
+        let converged = plan::converged(&problem, p.status);
+        plan = p;
+        if !converged {
+            break;
+        }
+        let more: Vec<usize> = too_near(&motion(&problem, &plan), planned)
+            .into_iter()
+            .filter(|j| !near.contains(j))
+            .collect();
+        if more.is_empty() {
+            break;
+        }
+        near.extend(more);
+    }
+    Ok((full.clone(), settle(&full, &plan)))
+}
+
+/// `plan` re-evaluated as a plan of `full` (the problem with every robot planned before), its
+/// status kept only if it meets `full`'s constraints.
+fn settle(full: &Problem, plan: &Plan) -> Plan {
+    let mut p = plan::with_fidelity(full, plan::re_evaluated(full, plan));
+    let clear = p
+        .obstacle_margin
+        .is_none_or(|m| m >= -search::MARGIN_TOLERANCE);
+    if matches!(p.status, Status::Optimal | Status::Feasible) && !clear {
+        p.status = Status::NumericalError;
+    }
+    p
+}
+
+/// Plans the fleet `members` so that no two robots' centres come closer than `separation` (see
+/// the module header), within `settings`' deadline; `progress` hears of each plan as it is made.
+pub fn plan_fleet(
+    members: &[Member],
+    separation: f64,
+    settings: &Settings,
+    strategy: &Strategy,
+    mut progress: impl FnMut(Progress<'_>),
+) -> Result<FleetPlan, ProblemError> {
+    let started = Instant::now();
+    let problems: Vec<Problem> = members
+        .iter()
+        .map(|m| Problem::new(m.spec.clone()))
+        .collect::<Result<_, _>>()?;
+    // Every robot alone, in parallel: the plan of a robot that meets no other, and the warm
+    // start of one that does.
+    let alone: Vec<Plan> = problems
+        .par_iter()
+        .map(|p| {
+            search::solve(p, settings, strategy)
+                .unwrap_or_else(|_| plan::of_default_guess(p, Status::NumericalError))
+        })
+        .collect();
+    let alone_motions: Vec<Vec<[f64; 3]>> = problems
+        .iter()
+        .zip(&alone)
+        .map(|(p, a)| motion(p, a))
+        .collect();
+    let mut order = order(members, &alone_motions, separation);
+    let mut attempts = 0;
+    loop {
+        attempts += 1;
+        let n = members.len();
+        let mut plans: Vec<Option<Plan>> = vec![None; n];
+        let mut motions: Vec<Option<Vec<[f64; 3]>>> = vec![None; n];
+        let mut paths: Vec<Option<MovingObstacle>> = vec![None; n];
+        let mut planned: Vec<usize> = Vec::new();
+        let mut failed = None;
+        for &i in &order {
+            if settings.limit_from(started).is_zero() || settings.cancelled() {
+                break;
+            }
+            let (problem, plan) = if plan::converged(&problems[i], alone[i].status) {
+                plan_among(
+                    &members[i],
+                    &alone[i],
+                    &motions,
+                    &paths,
+                    &planned,
+                    separation,
+                    settings,
+                    strategy,
+                )?
+            } else {
+                (problems[i].clone(), alone[i].clone())
+            };
+            let m = motion(&problem, &plan);
+            let good = plan::converged(&problem, plan.status)
+                || (plan.status == Status::Feasible && problem.has_objective());
+            if good {
+                let (path, stray) = path_of(&m);
+                paths[i] = Some(MovingObstacle {
+                    radius: separation - problem.spec().clearance + stray + SEPARATION_SLACK,
+                    path,
+                });
+                planned.push(i);
+                progress(Progress::Planned(i, &plan));
+            }
+            plans[i] = Some(plan);
+            motions[i] = Some(m);
+            if !good {
+                failed = Some(i);
+                break;
+            }
+        }
+        if let Some(i) = failed {
+            let retry = attempts < MAX_ORDERS && order[0] != i;
+            if retry && !settings.limit_from(started).is_zero() && !settings.cancelled() {
+                order.retain(|&j| j != i);
+                order.insert(0, i);
+                progress(Progress::Restart(&order));
+                continue;
+            }
+        }
+        // The closest pair, reported as a conflict when it is too close: for a robot that found
+        // no plan, where its best attempt comes closest to a robot planned before it.
+        let closest = closest_pair(&motions);
+        let min_separation = closest.map(|c| c.distance);
+        let conflict = closest.filter(|c| c.distance < separation);
+        let made = plans.iter().flatten();
+        let status = match failed {
+            Some(i)
+                if plans[i]
+                    .as_ref()
+                    .is_some_and(|p| p.status == Status::TimeLimit) =>
+            {
+                FleetStatus::TimeLimit
+            }
+            Some(_) if conflict.is_some() => FleetStatus::Conflict,
+            Some(_) => FleetStatus::Failed,
+            None if plans.iter().any(Option::is_none) => FleetStatus::TimeLimit,
+            None if conflict.is_some() => FleetStatus::Conflict,
+            None if made.clone().all(|p| p.status == Status::Optimal) => FleetStatus::Optimal,
+            None => FleetStatus::Feasible,
+        };
+        return Ok(FleetPlan {
+            status,
+            plans,
+            order,
+            attempts,
+            min_separation,
+            conflict,
+        });
+    }
+}
