@@ -12,8 +12,6 @@ use crate::search::{self, Strategy};
 use crate::solver::ipm::NEIGHBOUR_MU_INIT;
 use crate::solver::{Guess, Settings, Status};
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, mpsc};
 use std::time::Instant;
 
 /// Most robots in one fleet by default.
@@ -178,8 +176,12 @@ fn closest(a: &[[f64; 3]], b: &[[f64; 3]]) -> (f64, f64) {
         .last()
         .map_or(t0, |s| s[0])
         .max(b.last().map_or(t0, |s| s[0]));
-    let at = |m: &[[f64; 3]], t: f64| {
-        let i = m.partition_point(|s| s[0] <= t);
+    // Each motion's first sample later than t, advanced as t grows.
+    let at = |m: &[[f64; 3]], i: &mut usize, t: f64| {
+        while *i < m.len() && m[*i][0] <= t {
+            *i += 1;
+        }
+        let i = *i;
         if i == 0 {
             return (m[0][1], m[0][2]);
         }
@@ -192,9 +194,10 @@ fn closest(a: &[[f64; 3]], b: &[[f64; 3]]) -> (f64, f64) {
     };
     let steps = ((end - t0) / CHECK_PERIOD).ceil().max(0.0) as usize;
     let mut best = (t0, f64::INFINITY);
+    let (mut ia, mut ib) = (0, 0);
     for k in 0..=steps {
         let t = (t0 + k as f64 * CHECK_PERIOD).min(end);
-        let (pa, pb) = (at(a, t), at(b, t));
+        let (pa, pb) = (at(a, &mut ia, t), at(b, &mut ib, t));
         let d = (pa.0 - pb.0).hypot(pa.1 - pb.1);
         if d < best.1 {
             best = (t, d);
@@ -317,57 +320,34 @@ fn guesses(problem: &Problem, alone: &Plan, others: &[&[[f64; 3]]], separation: 
         .collect()
 }
 
-/// How long the other solves of [`solve_from`] may go on after the first converges, in times
-/// that first one's time: they may find a better plan, but one that takes many times longer
-/// is stalling.
-const RACE_GRACE: u32 = 3;
+/// Most iterations of each solve from [`guesses`]: a solve that needs more is stalling
+/// against the others' motions, and the fallback multi-start takes over when neither converges.
+const GUESS_ITERATIONS: usize = 300;
 
-/// The better of the solves of `problem` from each of `guesses`, run side by side: once one
-/// converges, the others get [`RACE_GRACE`] times its time to finish, and are cancelled then.
+/// The better of the solves of `problem` from each of `guesses`, side by side, each of at most
+/// [`GUESS_ITERATIONS`] (ties: the first).
 fn solve_from(problem: &Problem, guesses: Vec<Guess>, settings: &Settings) -> Option<Plan> {
-    let started = Instant::now();
-    let flags: Vec<Arc<AtomicBool>> = guesses.iter().map(|_| Arc::default()).collect();
-    let (tx, rx) = mpsc::channel::<(usize, Option<Plan>)>();
-    std::thread::scope(|scope| {
-        for (i, g) in guesses.into_iter().enumerate() {
-            let (tx, flag) = (tx.clone(), flags[i].clone());
-            scope.spawn(move || {
-                let mut s = settings.clone();
-                s.cancel.push(flag);
-                let quick = Strategy {
-                    starts: 0,
-                    warm: Some(g),
-                    polish_rounds: Some(1),
-                };
-                let _ = tx.send((i, search::solve(problem, &s, &quick).ok()));
-            });
-        }
-        drop(tx);
-        let mut best: Option<Plan> = None;
-        let mut cutoff: Option<Instant> = None;
-        let mut left = flags.len();
-        while left > 0 {
-            let got = match cutoff {
-                Some(c) => rx.recv_timeout(c.saturating_duration_since(Instant::now())),
-                None => rx.recv().map_err(|_| mpsc::RecvTimeoutError::Disconnected),
+    let settings = Settings {
+        max_iterations: settings.max_iterations.min(GUESS_ITERATIONS),
+        ..settings.clone()
+    };
+    let plans: Vec<Option<Plan>> = guesses
+        .into_par_iter()
+        .map(|g| {
+            let quick = Strategy {
+                starts: 0,
+                warm: Some(g),
+                polish_rounds: Some(1),
             };
-            let Ok((_, plan)) = got else {
-                // Past the grace (or every solver gone): the rest are cancelled and awaited.
-                flags.iter().for_each(|f| f.store(true, Ordering::Relaxed));
-                cutoff = None;
-                continue;
-            };
-            left -= 1;
-            if let Some(p) = plan {
-                if cutoff.is_none() && plan::converged(problem, p.status) {
-                    cutoff = Some(Instant::now() + started.elapsed() * RACE_GRACE);
-                }
-                if best.as_ref().is_none_or(|b| search::compare(&p, b).is_lt()) {
-                    best = Some(p);
-                }
-            }
+            search::solve(problem, &settings, &quick).ok()
+        })
+        .collect();
+    plans.into_iter().flatten().reduce(|best, p| {
+        if search::compare(&p, &best).is_lt() {
+            p
+        } else {
+            best
         }
-        best
     })
 }
 
@@ -395,7 +375,7 @@ fn plan_among(
     separation: f64,
     settings: &Settings,
     strategy: &Strategy,
-) -> Result<(Problem, Plan), ProblemError> {
+) -> Result<(Problem, Plan, Vec<usize>), ProblemError> {
     let full = Problem::new(among(&member.spec, paths, planned))?;
     let own = Problem::new(member.spec.clone())?;
     let mine = motion(&own, alone);
@@ -414,17 +394,25 @@ fn plan_among(
     };
     let mut near = too_near(&mine, planned);
     if near.is_empty() {
-        return Ok((full.clone(), settle(&full, alone)));
+        return Ok((full.clone(), settle(&full, alone, settings), near));
     }
     let mut plan = alone.clone();
     for _ in 0..NEAR_ROUNDS {
         let problem = Problem::new(among(&member.spec, paths, &near))?;
         let tries = guesses(&problem, alone, &others(&near), separation);
         let mut p = solve_from(&problem, tries, settings);
-        if !p
-            .as_ref()
-            .is_some_and(|p| plan::converged(&problem, p.status))
+        let done = |p: &Option<Plan>| {
+            p.as_ref()
+                .is_some_and(|p| plan::converged(&problem, p.status))
+        };
+        if !done(&p)
+            && let Some(best) = &p
         {
+            // The better of the two, further from where it stopped.
+            let warm = search::warm_from(&problem, best, NEIGHBOUR_MU_INIT);
+            p = solve_from(&problem, vec![warm], settings).or(p);
+        }
+        if !done(&p) {
             p = search::solve(&problem, settings, strategy).ok();
         }
         let Some(p) = p else { break };
@@ -442,20 +430,167 @@ fn plan_among(
         }
         near.extend(more);
     }
-    Ok((full.clone(), settle(&full, &plan)))
+    Ok((full.clone(), settle(&full, &plan, settings), near))
 }
 
 /// `plan` re-evaluated as a plan of `full` (the problem with every robot planned before), its
-/// status kept only if it meets `full`'s constraints.
-fn settle(full: &Problem, plan: &Plan) -> Plan {
+/// status kept only if it meets `full`'s constraints (to `settings`' tolerance) and keeps
+/// clear of every obstacle between the samples.
+fn settle(full: &Problem, plan: &Plan, settings: &Settings) -> Plan {
     let mut p = plan::with_fidelity(full, plan::re_evaluated(full, plan));
     let clear = p
         .obstacle_margin
-        .is_none_or(|m| m >= -search::MARGIN_TOLERANCE);
+        .is_none_or(|m| m >= -search::MARGIN_TOLERANCE)
+        && p.solver.constraint_violation <= settings.tolerance.max(1e-8);
     if matches!(p.status, Status::Optimal | Status::Feasible) && !clear {
         p.status = Status::NumericalError;
     }
     p
+}
+
+/// A robot's plan as an attempt made it: the plan, its motion, the robots it was planned
+/// among with the versions of their plans, and its own version.
+#[derive(Debug, Clone)]
+struct Made {
+    plan: Plan,
+    motion: Vec<[f64; 3]>,
+    against: Vec<(usize, u64)>,
+    version: u64,
+}
+
+/// What every attempt shares: the robots, their problems and plans alone, and the settings.
+struct Fleet<'a> {
+    members: &'a [Member],
+    problems: Vec<Problem>,
+    alone: Vec<Plan>,
+    separation: f64,
+    settings: &'a Settings,
+    strategy: &'a Strategy,
+    started: Instant,
+}
+
+/// One attempt's plans and motions (`None` for robots it did not reach), and the robot that
+/// failed it.
+struct Attempt {
+    plans: Vec<Option<Plan>>,
+    motions: Vec<Option<Vec<[f64; 3]>>>,
+    failed: Option<usize>,
+}
+
+/// Plans the robots in `order`, reusing from `made` the plans whose robots planned among keep
+/// their plans, until one fails or the deadline passes.
+fn attempt(
+    f: &Fleet,
+    order: &[usize],
+    made: &mut [Option<Made>],
+    version: &mut u64,
+    progress: &mut impl FnMut(Progress<'_>),
+) -> Result<Attempt, ProblemError> {
+    let n = f.members.len();
+    let mut plans: Vec<Option<Plan>> = vec![None; n];
+    let mut motions: Vec<Option<Vec<[f64; 3]>>> = vec![None; n];
+    let mut paths: Vec<Option<MovingObstacle>> = vec![None; n];
+    let mut versions: Vec<Option<u64>> = vec![None; n];
+    let mut planned: Vec<usize> = Vec::new();
+    for &i in order {
+        if f.settings.limit_from(f.started).is_zero() || f.settings.cancelled() {
+            break;
+        }
+        let reusable = made[i].as_ref().filter(|m| {
+            m.against.iter().all(|&(j, v)| versions[j] == Some(v))
+                && planned.iter().all(|&j| {
+                    motions[j]
+                        .as_deref()
+                        .is_none_or(|o| closest(&m.motion, o).1 >= f.separation)
+                })
+        });
+        let (problem, plan) = if let Some(m) = reusable {
+            let full = Problem::new(among(&f.members[i].spec, &paths, &planned))?;
+            versions[i] = Some(m.version);
+            let plan = settle(&full, &m.plan, f.settings);
+            (full, plan)
+        } else if plan::converged(&f.problems[i], f.alone[i].status) {
+            let (full, plan, near) = plan_among(
+                &f.members[i],
+                &f.alone[i],
+                &motions,
+                &paths,
+                &planned,
+                f.separation,
+                f.settings,
+                f.strategy,
+            )?;
+            *version += 1;
+            versions[i] = Some(*version);
+            made[i] = Some(Made {
+                plan: plan.clone(),
+                motion: Vec::new(),
+                against: near
+                    .iter()
+                    .map(|&j| (j, versions[j].unwrap_or(0)))
+                    .collect(),
+                version: *version,
+            });
+            (full, plan)
+        } else {
+            (f.problems[i].clone(), f.alone[i].clone())
+        };
+        let m = motion(&problem, &plan);
+        if let Some(made) = made[i].as_mut().filter(|m| m.motion.is_empty()) {
+            made.motion.clone_from(&m);
+        }
+        let good = plan::converged(&problem, plan.status)
+            || (plan.status == Status::Feasible && problem.has_objective());
+        if good {
+            let (path, stray) = path_of(&m);
+            paths[i] = Some(MovingObstacle {
+                radius: f.separation - problem.spec().clearance + stray + SEPARATION_SLACK,
+                path,
+            });
+            planned.push(i);
+            progress(Progress::Planned(i, &plan));
+        }
+        plans[i] = Some(plan);
+        motions[i] = Some(m);
+        if !good {
+            return Ok(Attempt {
+                plans,
+                motions,
+                failed: Some(i),
+            });
+        }
+    }
+    Ok(Attempt {
+        plans,
+        motions,
+        failed: None,
+    })
+}
+
+/// The fleet's status, least separation and conflict after its last attempt. The closest pair
+/// is reported as a conflict when it is too close: for a robot that found no plan, where its
+/// best attempt comes closest to a robot planned before it.
+fn conclude(a: &Attempt, separation: f64) -> (FleetStatus, Option<f64>, Option<Conflict>) {
+    let closest = closest_pair(&a.motions);
+    let min_separation = closest.map(|c| c.distance);
+    let conflict = closest.filter(|c| c.distance < separation);
+    let plans = &a.plans;
+    let status = match a.failed {
+        Some(i)
+            if plans[i]
+                .as_ref()
+                .is_some_and(|p| p.status == Status::TimeLimit) =>
+        {
+            FleetStatus::TimeLimit
+        }
+        Some(_) if conflict.is_some() => FleetStatus::Conflict,
+        Some(_) => FleetStatus::Failed,
+        None if plans.iter().any(Option::is_none) => FleetStatus::TimeLimit,
+        None if conflict.is_some() => FleetStatus::Conflict,
+        None if plans.iter().flatten().all(|p| p.status == Status::Optimal) => FleetStatus::Optimal,
+        None => FleetStatus::Feasible,
+    };
+    (status, min_separation, conflict)
 }
 
 /// Plans the fleet `members` so that no two robots' centres come closer than `separation` (see
@@ -487,85 +622,36 @@ pub fn plan_fleet(
         .map(|(p, a)| motion(p, a))
         .collect();
     let mut order = order(members, &alone_motions, separation);
+    let fleet = Fleet {
+        members,
+        problems,
+        alone,
+        separation,
+        settings,
+        strategy,
+        started,
+    };
+    // Each robot's last plan, the robots it was planned among (with their plans' versions) and
+    // its own version: a later order reuses it while those robots keep those plans.
+    let mut made: Vec<Option<Made>> = vec![None; members.len()];
+    let mut version = 0u64;
     let mut attempts = 0;
     loop {
         attempts += 1;
-        let n = members.len();
-        let mut plans: Vec<Option<Plan>> = vec![None; n];
-        let mut motions: Vec<Option<Vec<[f64; 3]>>> = vec![None; n];
-        let mut paths: Vec<Option<MovingObstacle>> = vec![None; n];
-        let mut planned: Vec<usize> = Vec::new();
-        let mut failed = None;
-        for &i in &order {
-            if settings.limit_from(started).is_zero() || settings.cancelled() {
-                break;
-            }
-            let (problem, plan) = if plan::converged(&problems[i], alone[i].status) {
-                plan_among(
-                    &members[i],
-                    &alone[i],
-                    &motions,
-                    &paths,
-                    &planned,
-                    separation,
-                    settings,
-                    strategy,
-                )?
-            } else {
-                (problems[i].clone(), alone[i].clone())
-            };
-            let m = motion(&problem, &plan);
-            let good = plan::converged(&problem, plan.status)
-                || (plan.status == Status::Feasible && problem.has_objective());
-            if good {
-                let (path, stray) = path_of(&m);
-                paths[i] = Some(MovingObstacle {
-                    radius: separation - problem.spec().clearance + stray + SEPARATION_SLACK,
-                    path,
-                });
-                planned.push(i);
-                progress(Progress::Planned(i, &plan));
-            }
-            plans[i] = Some(plan);
-            motions[i] = Some(m);
-            if !good {
-                failed = Some(i);
-                break;
-            }
-        }
-        if let Some(i) = failed {
-            let retry = attempts < MAX_ORDERS && order[0] != i;
-            if retry && !settings.limit_from(started).is_zero() && !settings.cancelled() {
+        let a = attempt(&fleet, &order, &mut made, &mut version, &mut progress)?;
+        if let Some(i) = a.failed {
+            let time_left = !settings.limit_from(started).is_zero() && !settings.cancelled();
+            if attempts < MAX_ORDERS && order[0] != i && time_left {
                 order.retain(|&j| j != i);
                 order.insert(0, i);
                 progress(Progress::Restart(&order));
                 continue;
             }
         }
-        // The closest pair, reported as a conflict when it is too close: for a robot that found
-        // no plan, where its best attempt comes closest to a robot planned before it.
-        let closest = closest_pair(&motions);
-        let min_separation = closest.map(|c| c.distance);
-        let conflict = closest.filter(|c| c.distance < separation);
-        let made = plans.iter().flatten();
-        let status = match failed {
-            Some(i)
-                if plans[i]
-                    .as_ref()
-                    .is_some_and(|p| p.status == Status::TimeLimit) =>
-            {
-                FleetStatus::TimeLimit
-            }
-            Some(_) if conflict.is_some() => FleetStatus::Conflict,
-            Some(_) => FleetStatus::Failed,
-            None if plans.iter().any(Option::is_none) => FleetStatus::TimeLimit,
-            None if conflict.is_some() => FleetStatus::Conflict,
-            None if made.clone().all(|p| p.status == Status::Optimal) => FleetStatus::Optimal,
-            None => FleetStatus::Feasible,
-        };
+        let (status, min_separation, conflict) = conclude(&a, separation);
         return Ok(FleetPlan {
             status,
-            plans,
+            plans: a.plans,
             order,
             attempts,
             min_separation,

@@ -51,8 +51,8 @@ pub enum Command {
         file: String,
     },
     /// Draw a plan, a sweep or a fleet as SVG: FILE holds a SolveRequest, {"request", "plan"},
-    /// a SweepRequest, a saved SweepResponse, a FleetRequest or {"request", "fleet"} with a
-    /// saved FleetResponse (or - for stdin). Requests are solved first.
+    /// a SweepRequest, a saved SweepResponse or a FleetRequest (or - for stdin). Requests are
+    /// solved first.
     Plot {
         /// Input file, or - for standard input.
         file: String,
@@ -330,6 +330,14 @@ pub fn plot_file(file: &str) -> Result<String, CliError> {
     })?;
     let ceiling = Config::default().time_limit_ceiling();
     let figure = match input {
+        PlotInput::Fleet(req) => {
+            let job = super::fleet::validate_fleet(&req, &Config::default())
+                .map_err(|e| CliError::Invalid(name.clone(), e))?;
+            let (fleet, _) = job.run(None, |_| {});
+            return super::plot::fleet_svg(&job, &fleet)
+                .map(|f| f.svg)
+                .map_err(|e| CliError::Serve(e.to_string()));
+        }
         PlotInput::SweepResponse(resp) => sweep_response_svg(&resp),
         PlotInput::SweepRequest(req) => {
             let (tasks, settings, starts) = validate_sweep(&req, &Config::default())

@@ -42,7 +42,17 @@ pub const SOLVE: &[Example] = &[
         "Example 1 past an obstacle with a clearance"
     ),
     example!("beyond-moving-start.json", "A replan from a start at speed"),
+    example!(
+        "beyond-moving-obstacle.json",
+        "An 8 m move past an obstacle coming head-on"
+    ),
 ];
+
+/// FleetRequests.
+pub const FLEET: &[Example] = &[example!(
+    "fleet-swap.json",
+    "Eight robots swapping places across a circle of radius 5 m"
+)];
 
 /// SweepRequests.
 pub const SWEEP: &[Example] = &[example!(

@@ -29,6 +29,7 @@ pub const MAX_ID_LEN: usize = 64;
 #[serde(deny_unknown_fields)]
 pub struct FleetRobot {
     /// The robot's name in the answer: 1 to 64 characters, unique in the fleet.
+    #[schema(min_length = 1, max_length = 64)]
     pub id: String,
     /// Its start pose (and `t`, the time it starts at; default 0).
     #[serde(deserialize_with = "crate::api::object::object")]
@@ -129,14 +130,60 @@ pub struct FleetSummary {
     pub wall_time_ms: f64,
 }
 
-/// A fleet's plans, in the request's order, and its summary.
+/// A fleet's plans, in the request's order, and the summary's fields.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct FleetResponse {
+    /// How planning ended.
+    pub status: FleetStatus,
     /// One plan per robot, in the request's order; null for a robot not planned.
     pub plans: Vec<Option<SolveResponse>>,
-    /// The summary.
-    #[serde(flatten)]
-    pub summary: FleetSummary,
+    /// The least distance between two robots' centres on their accurately integrated motions,
+    /// checked every 10 ms (m); null with fewer than two plans.
+    pub min_separation: Option<f64>,
+    /// The closest pair, when it is closer than the separation.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub conflict: Option<FleetConflict>,
+    /// The order of the last attempt, by id.
+    pub order: Vec<String>,
+    /// Orders tried.
+    pub attempts: u64,
+    /// Wall time (ms).
+    pub wall_time_ms: f64,
+}
+
+impl FleetResponse {
+    /// The answer of `plans` with `summary`.
+    fn of(plans: Vec<Option<SolveResponse>>, summary: FleetSummary) -> Self {
+        let FleetSummary {
+            status,
+            min_separation,
+            conflict,
+            order,
+            attempts,
+            wall_time_ms,
+        } = summary;
+        Self {
+            status,
+            plans,
+            min_separation,
+            conflict,
+            order,
+            attempts,
+            wall_time_ms,
+        }
+    }
+
+    /// The summary's fields.
+    pub fn summary(&self) -> FleetSummary {
+        FleetSummary {
+            status: self.status,
+            min_separation: self.min_separation,
+            conflict: self.conflict.clone(),
+            order: self.order.clone(),
+            attempts: self.attempts,
+            wall_time_ms: self.wall_time_ms,
+        }
+    }
 }
 
 /// An NDJSON line: robot `id`'s plan in the current order.
@@ -191,6 +238,53 @@ fn fleet_path(i: usize, own_robot: bool, field: &str) -> String {
     }
 }
 
+/// The fields every robot shares, against the limits: the separation, no references or warm
+/// starts, and the moving obstacles each robot's problem gets.
+fn check_shared(req: &FleetRequest, b: &SolveRequest, fail: &mut impl FnMut(String, String)) {
+    let k = req.robots.len();
+    let s = req.separation;
+    if !(s.is_finite() && s > 0.0 && s <= crate::problem::MAX_MAGNITUDE) {
+        fail(
+            "separation".into(),
+            "must be a finite number in (0, 1e6]".into(),
+        );
+    } else if s <= b.clearance {
+        fail(
+            "separation".into(),
+            format!(
+                "must exceed problem.clearance ({}), each robot's own radius",
+                b.clearance
+            ),
+        );
+    }
+    if b.output.sample_period.is_some() {
+        fail(
+            "problem.output.sample_period".into(),
+            "a fleet answers no references: ask /solve for them, with the other robots' plans \
+             as moving_obstacles"
+                .into(),
+        );
+    }
+    if b.solver.initial_guess.is_some() {
+        fail(
+            "problem.solver.initial_guess".into(),
+            "is not supported in fleets".into(),
+        );
+    }
+    let others = k.saturating_sub(1) + b.moving_obstacles.len();
+    let rows = (others + b.obstacles.len()).saturating_mul(b.steps as usize);
+    if others > MAX_MOVING_OBSTACLES || rows > MAX_OBSTACLE_STEPS {
+        fail(
+            "robots".into(),
+            format!(
+                "each robot keeps clear of the others as moving obstacles: robots − 1 + \
+                 moving_obstacles must be at most {MAX_MOVING_OBSTACLES} (got {others}), and \
+                 with the obstacles, times steps, at most {MAX_OBSTACLE_STEPS} (got {rows})"
+            ),
+        );
+    }
+}
+
 /// Checks a fleet request against the limits and builds its job.
 pub fn validate_fleet(req: &FleetRequest, config: &Config) -> Result<FleetJob, ValidationError> {
     let mut errors = Vec::new();
@@ -238,47 +332,7 @@ pub fn validate_fleet(req: &FleetRequest, config: &Config) -> Result<FleetJob, V
         }
     };
     if let Some(b) = &base {
-        let s = req.separation;
-        if !(s.is_finite() && s > 0.0 && s <= crate::problem::MAX_MAGNITUDE) {
-            fail(
-                "separation".into(),
-                "must be a finite number in (0, 1e6]".into(),
-            );
-        } else if s <= b.clearance {
-            fail(
-                "separation".into(),
-                format!(
-                    "must exceed problem.clearance ({}), each robot's own radius",
-                    b.clearance
-                ),
-            );
-        }
-        if b.output.sample_period.is_some() {
-            fail(
-                "problem.output.sample_period".into(),
-                "a fleet answers no references: ask /solve for them, with the other robots' plans \
-                 as moving_obstacles"
-                    .into(),
-            );
-        }
-        if b.solver.initial_guess.is_some() {
-            fail(
-                "problem.solver.initial_guess".into(),
-                "is not supported in fleets".into(),
-            );
-        }
-        let others = k.saturating_sub(1) + b.moving_obstacles.len();
-        let rows = (others + b.obstacles.len()).saturating_mul(b.steps as usize);
-        if others > MAX_MOVING_OBSTACLES || rows > MAX_OBSTACLE_STEPS {
-            fail(
-                "robots".into(),
-                format!(
-                    "each robot keeps clear of the others as moving obstacles: robots − 1 + \
-                     moving_obstacles must be at most {MAX_MOVING_OBSTACLES} (got {others}), and \
-                     with the obstacles, times steps, at most {MAX_OBSTACLE_STEPS} (got {rows})"
-                ),
-            );
-        }
+        check_shared(req, b, &mut fail);
     }
     let Some(base) = base.filter(|_| errors.is_empty()) else {
         return Err(ValidationError(errors));
@@ -390,7 +444,7 @@ impl FleetJob {
             .iter()
             .map(|p| p.as_ref().map(SolveResponse::from))
             .collect();
-        (fleet, FleetResponse { plans, summary })
+        (fleet, FleetResponse::of(plans, summary))
     }
 }
 
@@ -444,7 +498,7 @@ pub async fn fleet(
         }
         if ndjson {
             send(serde_json::to_vec(&FleetSummaryLine {
-                summary: resp.summary,
+                summary: resp.summary(),
             }));
         } else {
             send(serde_json::to_vec(&resp));

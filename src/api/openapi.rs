@@ -39,6 +39,7 @@ pub(super) fn protected_routes() -> OpenApiRouter<AppState> {
         .routes(routes!(fleet::fleet))
         .routes(routes!(plot::solve_plot))
         .routes(routes!(plot::sweep_plot))
+        .routes(routes!(plot::fleet_plot))
         .routes(routes!(health::metrics))
 }
 
@@ -72,6 +73,8 @@ pub(super) fn add_examples(doc: &mut utoipa::openapi::OpenApi) {
         ("/solve/plot", examples::SOLVE),
         ("/sweep", examples::SWEEP),
         ("/sweep/plot", examples::SWEEP),
+        ("/fleet", examples::FLEET),
+        ("/fleet/plot", examples::FLEET),
     ] {
         let content = doc
             .paths

@@ -1,6 +1,8 @@
-//! The figures: POST /solve/plot and /sweep/plot, and the inputs `wheelopt plot` accepts.
+//! The figures: POST /solve/plot, /sweep/plot and /fleet/plot, and the inputs `wheelopt plot`
+//! accepts.
 use super::error::{ApiError, WorkErrors};
 use super::extract::ApiJson;
+use super::fleet::{FleetJob, FleetRequest, validate_fleet};
 use super::solve::{InitialGuess, SolveJob, SolveRequest, ValidationError, check_initial_guess};
 use super::state::{AppState, on_blocking_pool, record};
 use super::sweep::{SweepRequest, SweepResponse, validate_sweep};
@@ -69,10 +71,12 @@ impl<'de> Deserialize<'de> for SolvePlotRequest {
     }
 }
 
-/// A saved plan or sweep for `wheelopt plot`: a SolveRequest, `{request, plan}`, a SweepRequest
-/// or a SweepResponse, told apart by their keys.
+/// A saved plan or sweep for `wheelopt plot`: a SolveRequest, `{request, plan}`, a SweepRequest,
+/// a SweepResponse or a FleetRequest, told apart by their keys.
 #[derive(Debug, Clone, PartialEq)]
 pub enum PlotInput {
+    /// A fleet to plan.
+    Fleet(FleetRequest),
     /// A sweep's response (its points carry the weights and results).
     SweepResponse(SweepResponse),
     /// A sweep to run.
@@ -84,7 +88,9 @@ pub enum PlotInput {
 impl<'de> Deserialize<'de> for PlotInput {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         let v = serde_json::Value::deserialize(d)?;
-        if v.get("points").is_some() && v.get("summary").is_some() {
+        if v.get("robots").is_some() {
+            by_keys::<D, _>(v).map(Self::Fleet)
+        } else if v.get("points").is_some() && v.get("summary").is_some() {
             by_keys::<D, _>(v).map(Self::SweepResponse)
         } else if v.get("energy_weights").is_some() || v.get("time_weights").is_some() {
             by_keys::<D, _>(v).map(Self::SweepRequest)
@@ -309,6 +315,43 @@ pub async fn sweep_plot(
             true
         });
         sweep_svg(&tasks, &plans).map_err(|e| ApiError::Internal(e.to_string()))
+    })
+    .await??;
+    Ok(svg_response(figure.svg))
+}
+
+/// The figure of a planned fleet.
+pub fn fleet_svg(job: &FleetJob, fleet: &crate::fleet::FleetPlan) -> Result<Figure, ApiError> {
+    let problems = job
+        .members
+        .iter()
+        .map(|m| Problem::new(m.spec.clone()))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| ApiError::Internal(e.to_string()))?;
+    plot::fleet_figure(&problems, &fleet.plans, &job.ids, job.separation)
+        .map_err(|e| ApiError::Internal(e.to_string()))
+}
+
+/// Plan a fleet and draw it as SVG: every robot's path in one top view, with its start, its goal
+/// and its position at common time marks. Same body, validation and limits as /fleet.
+#[utoipa::path(
+    post, path = "/fleet/plot", tag = "planning",
+    request_body(content = FleetRequest, content_type = "application/json"),
+    responses(
+        (status = 200, description = "The figure, 800 px wide", body = String, content_type = "image/svg+xml"),
+        WorkErrors,
+    )
+)]
+pub async fn fleet_plot(
+    State(state): State<AppState>,
+    ApiJson(req): ApiJson<FleetRequest>,
+) -> Result<Response, ApiError> {
+    let mut job = validate_fleet(&req, &state.config)?;
+    let metrics = state.metrics.clone();
+    let figure = on_blocking_pool(&state, move |cancel| {
+        job.settings.cancel = cancel;
+        let (fleet, _) = job.run(Some(&metrics), |_| {});
+        fleet_svg(&job, &fleet)
     })
     .await??;
     Ok(svg_response(figure.svg))

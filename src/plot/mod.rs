@@ -3,15 +3,18 @@
 //! over time (Fig. 4) and the sampling periods per step (Fig. 5), with the terminal errors
 //! (Fig. 7) in the caption; for a sweep, t_f against the time weight per energy weight (Fig. 8),
 //! E_optimal against the energy weight per time weight (Fig. 9) and the normalised time and energy
-//! over the weight grid as heatmaps (Fig. 10).
+//! over the weight grid as heatmaps (Fig. 10); for a fleet, every robot's path in one top view
+//! with time marks.
 //!
 //! Figures are 800 px wide on a white background. Nothing here knows HTTP.
 
+mod fleet;
 mod sweep;
 
 use crate::plan::Plan;
 use crate::problem::Problem;
 use crate::reference::ReferenceSample;
+pub use fleet::fleet_figure;
 use plotters::coord::Shift;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
@@ -182,6 +185,7 @@ fn top_view(
         .draw()
         .map_err(err)?;
     draw_obstacles(&mut chart, problem)?;
+    draw_moving(&mut chart, problem, plan)?;
     draw_path(&mut chart, problem, plan)?;
     draw_reference(&mut chart, reference)?;
     draw_poses(&mut chart, problem)?;
@@ -233,14 +237,6 @@ fn top_view_extent(problem: &Problem, plan: &Plan) -> ((f64, f64), (f64, f64)) {
 /// Obstacles (filled) and their radius plus clearance (outline).
 fn draw_obstacles(chart: &mut Chart, problem: &Problem) -> Result<(), PlotError> {
     let spec = problem.spec();
-    let circle = |x: f64, y: f64, r: f64| -> Vec<(f64, f64)> {
-        (0..=64)
-            .map(|i| {
-                let a = i as f64 / 64.0 * std::f64::consts::TAU;
-                (x + r * a.cos(), y + r * a.sin())
-            })
-            .collect()
-    };
     if !spec.obstacles.is_empty() {
         chart
             .draw_series(
@@ -263,6 +259,51 @@ fn draw_obstacles(chart: &mut Chart, problem: &Problem) -> Result<(), PlotError>
                 .legend(|(x, y)| Circle::new((x + 10, y), 5, GREY));
         }
     }
+    Ok(())
+}
+
+/// A circle of radius `r` about (x, y), as a closed polyline.
+fn circle(x: f64, y: f64, r: f64) -> Vec<(f64, f64)> {
+    (0..=64)
+        .map(|i| {
+            let a = i as f64 / 64.0 * std::f64::consts::TAU;
+            (x + r * a.cos(), y + r * a.sin())
+        })
+        .collect()
+}
+
+/// The samples at which the top view draws the robot's footprint (and the moving obstacles).
+fn marks(plan: &Plan) -> Vec<usize> {
+    let n = plan.trajectory.len().saturating_sub(1).max(1);
+    (0..=5)
+        .map(|i| (i * n / 5).min(plan.trajectory.len().saturating_sub(1)))
+        .collect()
+}
+
+/// Moving obstacles: each path dashed, and the obstacle where it is at the footprints' times.
+fn draw_moving(chart: &mut Chart, problem: &Problem, plan: &Plan) -> Result<(), PlotError> {
+    let spec = problem.spec();
+    if spec.moving_obstacles.is_empty() || plan.trajectory.is_empty() {
+        return Ok(());
+    }
+    for o in &spec.moving_obstacles {
+        let pts: Vec<(f64, f64)> = o.path.iter().map(|w| (w.x, w.y)).collect();
+        chart
+            .draw_series(DashedLineSeries::new(pts, 5, 4, GREY.into()))
+            .map_err(err)?;
+    }
+    let at_marks = marks(plan).into_iter().flat_map(|i| {
+        let t = plan.trajectory[i].t;
+        spec.moving_obstacles.iter().map(move |o| {
+            let (c, _) = o.at(t);
+            Polygon::new(circle(c[0], c[1], o.radius), GREY.mix(0.3).filled())
+        })
+    });
+    chart
+        .draw_series(at_marks)
+        .map_err(err)?
+        .label("moving obstacle at the footprints' times")
+        .legend(|(x, y)| Circle::new((x + 10, y), 5, GREY.mix(0.3).filled()));
     Ok(())
 }
 
@@ -296,11 +337,9 @@ fn draw_path(chart: &mut Chart, problem: &Problem, plan: &Plan) -> Result<(), Pl
         .label("heading φ")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 12, y - 6)], PATH.mix(0.6)));
     // Footprint at a few samples: the axle (2b wide) and a body outline.
-    let n = plan.trajectory.len().saturating_sub(1).max(1);
-    let marks: Vec<usize> = (0..=5).map(|i| i * n / 5).collect();
     chart
-        .draw_series(marks.iter().map(|&i| {
-            let s = &plan.trajectory[i.min(plan.trajectory.len() - 1)].state;
+        .draw_series(marks(plan).iter().map(|&i| {
+            let s = &plan.trajectory[i].state;
             footprint(s[0], s[1], s[2], b)
         }))
         .map_err(err)?
@@ -417,7 +456,8 @@ fn torques(
         .y_desc("torque (N m)")
         .draw()
         .map_err(err)?;
-    let times: Vec<f64> = plan.trajectory.iter().map(|s| s.t).collect();
+    let t0 = plan.trajectory.first().map_or(0.0, |s| s.t);
+    let times: Vec<f64> = plan.trajectory.iter().map(|s| s.t - t0).collect();
     for (i, (name, color)) in [("τ_R (right)", RIGHT), ("τ_L (left)", LEFT)]
         .into_iter()
         .enumerate()

@@ -69,6 +69,8 @@ pub struct Timed<'a> {
     /// Each stage's checkpoints at the point they were last computed at: the Hessian is asked
     /// for at the point the derivatives were.
     checks: RefCell<Vec<Option<Cached>>>,
+    /// Per moving obstacle, where its path was last looked up ([`MovingObstacle::at_from`]).
+    hints: RefCell<Vec<usize>>,
 }
 
 /// A stage's point and its checkpoints there.
@@ -81,6 +83,7 @@ impl<'a> Timed<'a> {
             problem,
             inner: RefCell::new(five::StageEval::new(0)),
             checks: RefCell::new(Vec::new()),
+            hints: RefCell::new(vec![0; problem.moving.len()]),
         }
     }
 
@@ -140,12 +143,13 @@ impl<'a> Timed<'a> {
         let p = self.problem;
         let (checks, first, mk) = self.layout(k, x, u);
         let base = self.rows(k);
+        let mut hints = self.hints.borrow_mut();
         for (jj, j) in (first..CHECKS_PER_STEP).enumerate() {
             let s = j as f64 / CHECKS_PER_STEP as f64;
             let (c, g) = checks[j];
             let at = x[T] + s * u[2];
             for (oi, o) in p.moving.iter().enumerate() {
-                let (q, v) = o.at(at);
+                let (q, v) = o.at_from(at, &mut hints[oi]);
                 let r2 = (o.radius + p.spec.clearance).powi(2);
                 let d = [x[0] + c[0] - q[0], x[1] + c[1] - q[1]];
                 let row = base + oi * mk + jj;
@@ -288,13 +292,14 @@ impl Ocp for Timed<'_> {
         out.g[..m].copy_from_slice(&e.g);
         out.aux = e.aux;
         drop(e);
+        let mut hints = self.hints.borrow_mut();
         let mk = p.checks_at(k);
         for (jj, j) in (CHECKS_PER_STEP - mk..CHECKS_PER_STEP).enumerate() {
             let s = j as f64 / CHECKS_PER_STEP as f64;
             let c = checks[j];
             let at = x[T] + s * u[2];
             for (oi, o) in p.moving.iter().enumerate() {
-                let (q, _) = o.at(at);
+                let (q, _) = o.at_from(at, &mut hints[oi]);
                 let r2 = (o.radius + p.spec.clearance).powi(2);
                 let d = [x[0] + c[0] - q[0], x[1] + c[1] - q[1]];
                 out.g[m + oi * mk + jj] = (d[0] * d[0] + d[1] * d[1]) / r2;
@@ -313,12 +318,13 @@ impl Ocp for Timed<'_> {
         let mut inner = five::TerminalEval::default();
         inner.reset(n);
         p.eval_terminal(&narrow(x), &mut inner);
+        let mut hints = self.hints.borrow_mut();
         out.g[..n].copy_from_slice(&inner.g);
         for (row, g) in out.jg.iter_mut().zip(&inner.jg) {
             *row = widen(g, 0.0);
         }
         for (oi, o) in p.moving.iter().enumerate() {
-            let (q, v) = o.at(x[T]);
+            let (q, v) = o.at_from(x[T], &mut hints[oi]);
             let r2 = (o.radius + p.spec.clearance).powi(2);
             let d = [x[0] - q[0], x[1] - q[1]];
             out.g[n + oi] = (d[0] * d[0] + d[1] * d[1]) / r2;
@@ -350,6 +356,7 @@ impl Ocp for Timed<'_> {
         let (checks, first, mk) = self.layout(k, x, u);
         let mut curvature = [[0.0; 2]; CHECKS_PER_STEP];
         let mut gn = [[0.0; NZ]; NZ];
+        let mut hints = self.hints.borrow_mut();
         for (jj, j) in (first..CHECKS_PER_STEP).enumerate() {
             let s = j as f64 / CHECKS_PER_STEP as f64;
             let (c, g) = checks[j];
@@ -367,7 +374,7 @@ impl Ocp for Timed<'_> {
             // Σ w, Σ w v and Σ w v² per axis (the axes' terms add, without cross terms).
             let (mut w0, mut wv, mut wvv) = (0.0, [0.0; 2], [0.0; 2]);
             for (oi, o) in p.moving.iter().enumerate() {
-                let (q, v) = o.at(at);
+                let (q, v) = o.at_from(at, &mut hints[oi]);
                 let r2 = (o.radius + p.spec.clearance).powi(2);
                 let w = 2.0 * y[m + oi * mk + jj] / r2;
                 let d = [x[0] + c[0] - q[0], x[1] + c[1] - q[1]];
@@ -424,8 +431,9 @@ impl Ocp for Timed<'_> {
         p.terminal_hessian(&narrow(x), &y[..n], &mut inner);
         out.fill(0.0);
         out.fixed_view_mut::<5, 5>(0, 0).copy_from(&inner);
+        let mut hints = self.hints.borrow_mut();
         for (oi, o) in p.moving.iter().enumerate() {
-            let (_, v) = o.at(x[T]);
+            let (_, v) = o.at_from(x[T], &mut hints[oi]);
             let w = 2.0 * y[n + oi] / (o.radius + p.spec.clearance).powi(2);
             // ∂d = (e_x − v_x e_t, e_y − v_y e_t).
             out[(0, 0)] += w;

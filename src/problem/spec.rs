@@ -90,12 +90,27 @@ impl MovingObstacle {
     /// The centre and its velocity at time `t` (the velocity of the segment `t` lies on; zero
     /// before the first point and after the last).
     pub fn at(&self, t: f64) -> ([f64; 2], [f64; 2]) {
+        self.at_from(t, &mut 0)
+    }
+
+    /// [`MovingObstacle::at`], looking first at the segment after `hint` (the index of the first
+    /// point later than the time asked before, which it is updated to): times asked in
+    /// increasing order find their segment in a step or two.
+    pub fn at_from(&self, t: f64, hint: &mut usize) -> ([f64; 2], [f64; 2]) {
         let p = &self.path;
         let Some(first) = p.first() else {
             return ([0.0; 2], [0.0; 2]);
         };
         // The first point later than t.
-        let i = p.partition_point(|w| w.t <= t);
+        let h = (*hint).min(p.len());
+        let i = if (h == 0 || p[h - 1].t <= t) && p[h..].first().is_none_or(|w| w.t > t) {
+            h
+        } else if h < p.len() && p[h].t <= t && p[h + 1..].first().is_none_or(|w| w.t > t) {
+            h + 1
+        } else {
+            p.partition_point(|w| w.t <= t)
+        };
+        *hint = i;
         if i == 0 {
             return ([first.x, first.y], [0.0; 2]);
         }

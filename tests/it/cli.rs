@@ -28,13 +28,15 @@ fn every_example_file_solves() {
         let name = path.file_name().unwrap().to_str().unwrap().to_string();
         let cmd = if name.contains("sweep") {
             "sweep"
+        } else if name.contains("fleet") {
+            "fleet"
         } else {
             "solve"
         };
         let (code, out, err) = run(&[cmd, path.to_str().unwrap()], "");
         assert_eq!(code, 0, "{name}: {err}");
         let v: serde_json::Value = serde_json::from_str(&out).unwrap();
-        if cmd == "solve" {
+        if cmd == "solve" || cmd == "fleet" {
             assert_eq!(v["status"], "optimal", "{name}");
         } else {
             assert_eq!(v["summary"]["points"], 25, "{name}");

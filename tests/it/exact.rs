@@ -38,6 +38,13 @@ fn every_example_with_the_default_ends_within_a_nanometre_of_the_continuous_moti
                 assert_arrives(&p["solution"], &name);
                 seen += 1;
             }
+        } else if req.get("robots").is_some() {
+            let resp = wheelopt(&["fleet", "-"], &req.to_string());
+            assert_eq!(resp["status"], "optimal", "{name}");
+            for p in resp["plans"].as_array().expect("plans") {
+                assert_arrives(p, &name);
+                seen += 1;
+            }
         } else {
             let resp = wheelopt(&["solve", "-"], &req.to_string());
             assert_eq!(resp["status"], "optimal", "{name}");

@@ -75,6 +75,16 @@ fn current_plans() -> Value {
                     })
                     .collect(),
             )
+        } else if req.get("robots").is_some() {
+            let resp = wheelopt(&["fleet", "-"], &req.to_string());
+            Value::Array(
+                resp["plans"]
+                    .as_array()
+                    .expect("plans")
+                    .iter()
+                    .map(essentials)
+                    .collect(),
+            )
         } else {
             essentials(&wheelopt(&["solve", "-"], &req.to_string()))
         };

@@ -6,6 +6,7 @@ mod cli;
 mod common;
 mod deploy;
 mod exact;
+mod fleet;
 mod golden;
 mod hardening;
 mod honesty;

@@ -234,3 +234,26 @@ async fn bad_moving_obstacles_get_422_naming_the_field() {
         assert!(named, "{field} not named in {body}");
     }
 }
+
+#[test]
+fn the_figure_draws_the_moving_obstacles_where_they_are_at_the_footprints() {
+    let req = crossed(json!([{"t": 0.0, "x": 10.0, "y": 0.0}, {"t": 14.0, "x": -2.0, "y": 0.0}]));
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_wheelopt"))
+        .args(["plot", "-"])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    use std::io::Write;
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(req.to_string().as_bytes())
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success());
+    let svg = String::from_utf8(out.stdout).unwrap();
+    assert!(svg.starts_with("<svg"));
+    assert!(svg.contains("moving obstacle at the footprints"));
+}

@@ -13,7 +13,14 @@ async fn every_request_example_is_an_example_file_and_answers_as_shipped() {
     let doc = document();
     let app = spawn_app(Config::default()).await;
     let mut files = std::collections::BTreeSet::new();
-    for path in ["/solve", "/solve/plot", "/sweep", "/sweep/plot"] {
+    for path in [
+        "/solve",
+        "/solve/plot",
+        "/sweep",
+        "/sweep/plot",
+        "/fleet",
+        "/fleet/plot",
+    ] {
         let examples =
             doc["paths"][path]["post"]["requestBody"]["content"]["application/json"]["examples"]
                 .as_object()
@@ -45,7 +52,7 @@ async fn every_request_example_is_an_example_file_and_answers_as_shipped() {
                 continue;
             }
             let body: Value = resp.json().await.unwrap();
-            if path == "/solve" {
+            if path == "/solve" || path == "/fleet" {
                 assert_eq!(body["status"], "optimal", "{name}: {}", body["message"]);
             } else {
                 assert_eq!(body["summary"]["complete"], true, "{name}");

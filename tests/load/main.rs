@@ -5,6 +5,7 @@
 #![allow(dead_code)]
 #[path = "../it/common.rs"]
 mod common;
+mod fleet;
 
 use crate::common::example;
 use reqwest::StatusCode;
