@@ -1,8 +1,9 @@
 //! Fleets: plans for several robots that never come closer than a separation, by prioritised
 //! planning. The robots are planned one at a time in their order ([`order`]); each treats the
 //! plans already made as moving obstacles ([`crate::problem::MovingObstacle`]) of radius
-//! separation − clearance, so that its centre keeps `separation` from theirs. A robot whose solve
-//! does not converge is moved to the front and the fleet planned again in that order, up to
+//! separation − clearance, so that its centre keeps `separation` from theirs, and arrives only
+//! once none of them passes its goal again. A robot whose solve does not converge is moved to
+//! the front and the fleet planned again in that order, up to
 //! [`MAX_ORDERS`] orders. The plans are then checked pair by pair on their accurately integrated
 //! motions every [`CHECK_PERIOD`].
 use crate::plan::{self, Plan};
@@ -38,7 +39,8 @@ pub struct Member {
     pub priority: i64,
 }
 
-/// Where two robots come closer than the separation.
+/// Where two robots come closer than the separation, or where a robot that found no plan comes
+/// closest to another.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Conflict {
     /// The robots, by their index in the fleet, `a` < `b`.
@@ -59,8 +61,8 @@ pub enum FleetStatus {
     /// Every plan meets its constraints and every pair keeps the separation, but not every plan
     /// is proven optimal.
     Feasible,
-    /// Some robot has no plan that keeps the separation from those planned before it, in every
-    /// order tried; [`FleetPlan::conflict`] says where.
+    /// Two robots come closer than the separation, or some robot has no plan among those
+    /// planned before it in every order tried; [`FleetPlan::conflict`] says where.
     Conflict,
     /// The budget ran out before every robot had a plan.
     TimeLimit,
@@ -82,7 +84,7 @@ pub struct FleetPlan {
     /// The least distance between two robots' centres on the check (m); `None` with fewer than
     /// two plans.
     pub min_separation: Option<f64>,
-    /// The closest pair when it is closer than the separation.
+    /// With [`FleetStatus::Conflict`], the pair behind it (see [`conclude`]).
     pub conflict: Option<Conflict>,
 }
 
@@ -204,6 +206,23 @@ fn closest(a: &[[f64; 3]], b: &[[f64; 3]]) -> (f64, f64) {
         }
     }
     best
+}
+
+/// The robot whose motion comes closest to robot `i`'s, as a pair.
+fn nearest_to(motions: &[Option<Vec<[f64; 3]>>], i: usize) -> Option<Conflict> {
+    let mine = motions[i].as_deref()?;
+    motions
+        .iter()
+        .enumerate()
+        .filter(|&(j, _)| j != i)
+        .filter_map(|(j, m)| m.as_deref().map(|m| (j, closest(mine, m))))
+        .min_by(|a, b| a.1.1.total_cmp(&b.1.1))
+        .map(|(j, (t, distance))| Conflict {
+            a: i.min(j),
+            b: i.max(j),
+            t,
+            distance,
+        })
 }
 
 /// The closest pair of robots among `motions` (`None` for robots without one).
@@ -351,12 +370,34 @@ fn solve_from(problem: &Problem, guesses: Vec<Guess>, settings: &Settings) -> Op
     })
 }
 
-/// `spec` with the robots `near` (indices into `paths`) as moving obstacles besides its own.
+/// `spec` with the robots `near` (indices into `paths`) as moving obstacles besides its own,
+/// arriving only once none of them comes near its goal again ([`clear_of_goal`]).
 fn among(spec: &ProblemSpec, paths: &[Option<MovingObstacle>], near: &[usize]) -> ProblemSpec {
     let mut spec = spec.clone();
-    spec.moving_obstacles
-        .extend(near.iter().filter_map(|&j| paths[j].clone()));
+    let others: Vec<MovingObstacle> = near.iter().filter_map(|&j| paths[j].clone()).collect();
+    spec.arrive_after = clear_of_goal(&spec, &others);
+    spec.moving_obstacles.extend(others);
     spec
+}
+
+/// The time after which no obstacle of `others` comes within its radius and the clearance of
+/// any goal position the tolerance allows: a robot that arrives earlier would stand in its way
+/// (`None` when none ever does).
+fn clear_of_goal(spec: &ProblemSpec, others: &[MovingObstacle]) -> Option<f64> {
+    let (gx, gy) = (spec.goal.x, spec.goal.y);
+    let slack = spec.tol_position * std::f64::consts::SQRT_2;
+    let mut last: Option<f64> = None;
+    for o in others {
+        let reach = o.radius + spec.clearance + slack;
+        let near = |w: &Waypoint| (w.x - gx).hypot(w.y - gy) < reach;
+        // The first point after the last one near the goal: clear from then on (the path is
+        // sampled every 10 ms, finer than the robot could come and go between two points).
+        if let Some(i) = o.path.iter().rposition(near) {
+            let after = o.path.get(i + 1).map_or(o.path[i].t, |w| w.t);
+            last = Some(last.map_or(after, |l: f64| l.max(after)));
+        }
+    }
+    last
 }
 
 /// Robot `i`'s plan among the robots planned before it (`planned`, with their motions and
@@ -374,7 +415,6 @@ fn plan_among(
     planned: &[usize],
     separation: f64,
     settings: &Settings,
-    strategy: &Strategy,
 ) -> Result<(Problem, Plan, Vec<usize>), ProblemError> {
     let full = Problem::new(among(&member.spec, paths, planned))?;
     let own = Problem::new(member.spec.clone())?;
@@ -412,9 +452,7 @@ fn plan_among(
             let warm = search::warm_from(&problem, best, NEIGHBOUR_MU_INIT);
             p = solve_from(&problem, vec![warm], settings).or(p);
         }
-        if !done(&p) {
-            p = search::solve(&problem, settings, strategy).ok();
-        }
+
         let Some(p) = p else { break };
         let converged = plan::converged(&problem, p.status);
         plan = p;
@@ -465,16 +503,15 @@ struct Fleet<'a> {
     alone: Vec<Plan>,
     separation: f64,
     settings: &'a Settings,
-    strategy: &'a Strategy,
     started: Instant,
 }
 
 /// One attempt's plans and motions (`None` for robots it did not reach), and the robot that
-/// failed it.
+/// failed it, with whether it failed alone.
 struct Attempt {
     plans: Vec<Option<Plan>>,
     motions: Vec<Option<Vec<[f64; 3]>>>,
-    failed: Option<usize>,
+    failed: Option<(usize, bool)>,
 }
 
 /// Plans the robots in `order`, reusing from `made` the plans whose robots planned among keep
@@ -518,7 +555,6 @@ fn attempt(
                 &planned,
                 f.separation,
                 f.settings,
-                f.strategy,
             )?;
             *version += 1;
             versions[i] = Some(*version);
@@ -553,10 +589,11 @@ fn attempt(
         plans[i] = Some(plan);
         motions[i] = Some(m);
         if !good {
+            let alone = !plan::converged(&f.problems[i], f.alone[i].status);
             return Ok(Attempt {
                 plans,
                 motions,
-                failed: Some(i),
+                failed: Some((i, alone)),
             });
         }
     }
@@ -567,24 +604,27 @@ fn attempt(
     })
 }
 
-/// The fleet's status, least separation and conflict after its last attempt. The closest pair
-/// is reported as a conflict when it is too close: for a robot that found no plan, where its
-/// best attempt comes closest to a robot planned before it.
+/// The fleet's status, least separation and conflict after its last attempt. The conflict is
+/// the closest pair when it is too close, or, for a robot that found no plan among the others,
+/// the robot its best attempt comes closest to.
 fn conclude(a: &Attempt, separation: f64) -> (FleetStatus, Option<f64>, Option<Conflict>) {
     let closest = closest_pair(&a.motions);
     let min_separation = closest.map(|c| c.distance);
-    let conflict = closest.filter(|c| c.distance < separation);
+    let mut conflict = closest.filter(|c| c.distance < separation);
+    if let Some((i, false)) = a.failed {
+        conflict = conflict.or_else(|| nearest_to(&a.motions, i));
+    }
     let plans = &a.plans;
     let status = match a.failed {
-        Some(i)
+        Some((i, _))
             if plans[i]
                 .as_ref()
                 .is_some_and(|p| p.status == Status::TimeLimit) =>
         {
             FleetStatus::TimeLimit
         }
-        Some(_) if conflict.is_some() => FleetStatus::Conflict,
-        Some(_) => FleetStatus::Failed,
+        Some((_, true)) => FleetStatus::Failed,
+        Some(_) => FleetStatus::Conflict,
         None if plans.iter().any(Option::is_none) => FleetStatus::TimeLimit,
         None if conflict.is_some() => FleetStatus::Conflict,
         None if plans.iter().flatten().all(|p| p.status == Status::Optimal) => FleetStatus::Optimal,
@@ -628,7 +668,6 @@ pub fn plan_fleet(
         alone,
         separation,
         settings,
-        strategy,
         started,
     };
     // Each robot's last plan, the robots it was planned among (with their plans' versions) and
@@ -639,7 +678,7 @@ pub fn plan_fleet(
     loop {
         attempts += 1;
         let a = attempt(&fleet, &order, &mut made, &mut version, &mut progress)?;
-        if let Some(i) = a.failed {
+        if let Some((i, _)) = a.failed {
             let time_left = !settings.limit_from(started).is_zero() && !settings.cancelled();
             if attempts < MAX_ORDERS && order[0] != i && time_left {
                 order.retain(|&j| j != i);

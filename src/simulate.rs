@@ -323,6 +323,7 @@ pub fn evaluate(problem: &Problem, u: &[[f64; 2]], ts: &[f64]) -> Evaluation {
         viol = viol.max(-problem.margin_at(x[0], x[1], t));
     }
     viol = viol
+        .max(problem.least_duration() - t)
         .max(terminal_error.x.abs() - spec.tol_position)
         .max(terminal_error.y.abs() - spec.tol_position)
         .max(terminal_error.heading.abs() - spec.tol_heading)

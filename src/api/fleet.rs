@@ -74,12 +74,12 @@ pub enum FleetStatus {
     /// Every plan meets its constraints and every pair keeps the separation; not every plan is
     /// proven optimal.
     Feasible,
-    /// Some robot found no plan that keeps the separation from those planned before it, in every
-    /// order tried: `conflict` names the pair and the time.
+    /// Two robots come closer than the separation, or some robot found no plan among those
+    /// planned before it in every order tried: `conflict` names the pair and the time.
     Conflict,
     /// The budget (`--max-sweep-time-ms`) ran out before every robot had a plan.
     TimeLimit,
-    /// Some robot has no plan for a reason of its own (its plan's status says which).
+    /// Some robot has no plan even alone (its plan's status says why).
     Failed,
     /// The server began shutting down before every robot had a plan.
     Cancelled,
@@ -98,7 +98,8 @@ impl From<crate::fleet::FleetStatus> for FleetStatus {
     }
 }
 
-/// Two robots closer than the separation.
+/// What keeps a fleet from its plans: two robots closer than the separation, or a robot that
+/// found no plan among the others (`a` or `b`) and the robot its best attempt came closest to.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct FleetConflict {
     /// One robot's id.
@@ -119,7 +120,7 @@ pub struct FleetSummary {
     /// The least distance between two robots' centres on their accurately integrated motions,
     /// checked every 10 ms (m); null with fewer than two plans.
     pub min_separation: Option<f64>,
-    /// The closest pair, when it is closer than the separation.
+    /// With status `conflict`, the pair behind it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub conflict: Option<FleetConflict>,
     /// The order of the last attempt, by id.
@@ -140,7 +141,7 @@ pub struct FleetResponse {
     /// The least distance between two robots' centres on their accurately integrated motions,
     /// checked every 10 ms (m); null with fewer than two plans.
     pub min_separation: Option<f64>,
-    /// The closest pair, when it is closer than the separation.
+    /// With status `conflict`, the pair behind it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub conflict: Option<FleetConflict>,
     /// The order of the last attempt, by id.

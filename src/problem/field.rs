@@ -110,6 +110,8 @@ pub enum Field {
     MovingObstacle(usize, MovingField),
     /// The plan's start time.
     StartTime,
+    /// The earliest end of the plan.
+    ArriveAfter,
     /// The robot's own radius.
     Clearance,
     /// RK4 substeps.

@@ -36,9 +36,17 @@ impl Problem {
         !(self.spec.obstacles.is_empty() && self.spec.moving_obstacles.is_empty())
     }
 
-    /// Whether the problem has moving obstacles (and is solved with time as a state).
-    pub fn has_moving_obstacles(&self) -> bool {
-        !self.spec.moving_obstacles.is_empty()
+    /// Whether the problem is solved with time as a state: it has moving obstacles, or an
+    /// earliest end.
+    pub fn is_timed(&self) -> bool {
+        !self.spec.moving_obstacles.is_empty() || self.spec.arrive_after.is_some()
+    }
+
+    /// The least duration of a plan, from [`ProblemSpec::arrive_after`] (−∞ without one).
+    pub fn least_duration(&self) -> f64 {
+        self.spec
+            .arrive_after
+            .map_or(f64::NEG_INFINITY, |t| t - self.spec.start_time)
     }
 
     /// The smallest margin of position (x, y) at time `t` after the start (s) over every
@@ -218,7 +226,12 @@ impl Ocp for Timed<'_> {
 
     fn state_bounds(&self, k: usize) -> (VecX, VecX) {
         let (lo, hi) = self.problem.state_bounds(k);
-        (widen(&lo, f64::NEG_INFINITY), widen(&hi, f64::INFINITY))
+        let earliest = if k == self.horizon() {
+            self.problem.least_duration()
+        } else {
+            f64::NEG_INFINITY
+        };
+        (widen(&lo, earliest), widen(&hi, f64::INFINITY))
     }
 
     fn regularization_weights(&self) -> (VecX, VecU) {
@@ -284,9 +297,8 @@ impl Ocp for Timed<'_> {
         let mut e = self.inner.borrow_mut();
         let m = self.rows(k);
         e.reset(m);
-        if p.eval_stage_values(k, &narrow(x), u, &mut e) {
-            p.eval_stage_derivatives(k, &narrow(x), u, &mut e);
-        }
+        // Whether or not that computed the derivatives too, only the values are used here.
+        let _ = p.eval_stage_values(k, &narrow(x), u, &mut e);
         out.f = widen(&e.f, x[T] + u[2]);
         out.cost = e.cost;
         out.g[..m].copy_from_slice(&e.g);

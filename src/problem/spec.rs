@@ -203,6 +203,9 @@ pub struct ProblemSpec {
     pub moving_obstacles: Vec<MovingObstacle>,
     /// The time the plan starts at (s), on the clock of the moving obstacles' paths. Default 0.
     pub start_time: f64,
+    /// The earliest time the plan may end (s), on the same clock: a fleet's robot arrives only
+    /// once no robot planned before it passes its goal again. Default none.
+    pub arrive_after: Option<f64>,
     /// The robot's own radius (m), added to every obstacle's. Default 0.
     pub clearance: f64,
     /// How the dynamics are discretized over a period. Default the exact step.
@@ -259,6 +262,7 @@ impl Default for ProblemSpec {
             obstacles: Vec::new(),
             moving_obstacles: Vec::new(),
             start_time: 0.0,
+            arrive_after: None,
             clearance: 0.0,
             discretization: Discretization::Exact,
         }

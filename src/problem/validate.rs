@@ -100,6 +100,9 @@ fn interval(c: &mut Checker, name: IntervalField, iv: Interval, must_hold_zero: 
 fn moving(c: &mut Checker, spec: &ProblemSpec) {
     let m = MAX_MAGNITUDE;
     c.range(Field::StartTime, spec.start_time, -m, m);
+    if let Some(t) = spec.arrive_after {
+        c.range(Field::ArriveAfter, t, -m, m);
+    }
     let count = spec.moving_obstacles.len();
     let all = (spec.obstacles.len() + count).saturating_mul(spec.steps);
     if count > MAX_MOVING_OBSTACLES {

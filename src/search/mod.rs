@@ -117,7 +117,7 @@ pub fn solve_one(
             (&default, Origin::Default)
         }
     };
-    let mut sol = if problem.has_moving_obstacles() {
+    let mut sol = if problem.is_timed() {
         solve_timed(problem, settings, guess)?
     } else {
         match problem.scaling() {

@@ -124,6 +124,7 @@ impl SolveRequest {
             obstacles: self.obstacles.iter().map(|&o| o.into()).collect(),
             moving_obstacles: self.moving_obstacles.iter().map(Into::into).collect(),
             start_time: self.start.t,
+            arrive_after: None,
             clearance: self.clearance,
             discretization: self.discretization.into(),
         }
@@ -380,6 +381,7 @@ pub fn json_path(field: Field) -> String {
             MovingField::Y(j) => format!("moving_obstacles[{i}].trajectory[{j}].y"),
         },
         Field::StartTime => "start.t".into(),
+        Field::ArriveAfter => "arrive_after".into(),
         Field::Clearance => "clearance".into(),
         Field::Substeps => "discretization.substeps".into(),
     }
