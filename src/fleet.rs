@@ -340,7 +340,7 @@ fn guesses(problem: &Problem, alone: &Plan, others: &[&[[f64; 3]]], separation: 
 }
 
 /// Most iterations of each solve from [`guesses`]: a solve that needs more is stalling
-/// against the others' motions, and the fallback multi-start takes over when neither converges.
+/// against the others' motions; the better of the two is then continued once.
 const GUESS_ITERATIONS: usize = 300;
 
 /// The better of the solves of `problem` from each of `guesses`, side by side, each of at most
@@ -402,11 +402,10 @@ fn clear_of_goal(spec: &ProblemSpec, others: &[MovingObstacle]) -> Option<f64> {
 
 /// Robot `i`'s plan among the robots planned before it (`planned`, with their motions and
 /// paths): its plan alone when that keeps the separation, otherwise the plan of its problem with
-/// the robots it comes near as moving obstacles, from its plan alone slowed down, adding the
-/// robots that plan comes near until it comes near no other. The plan is reported as a plan of
-/// the problem with every robot planned before it (an obstacle it keeps clear of is an inactive
-/// constraint there). `None` when no plan converges.
-#[allow(clippy::too_many_arguments)]
+/// the robots it comes near as moving obstacles, from [`guesses`], adding the robots that plan
+/// comes near until it comes near no other. The plan is reported as a plan of the problem with
+/// every robot planned before it (an obstacle it keeps clear of is an inactive constraint
+/// there), with the robots it was planned among; a plan that did not converge says so.
 fn plan_among(
     member: &Member,
     alone: &Plan,
