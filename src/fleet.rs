@@ -84,7 +84,8 @@ pub struct FleetPlan {
     /// The least distance between two robots' centres on the check (m); `None` with fewer than
     /// two plans.
     pub min_separation: Option<f64>,
-    /// With [`FleetStatus::Conflict`], the pair behind it (see [`conclude`]).
+    /// With [`FleetStatus::Conflict`], the pair behind it: the closest pair when it is too close,
+    /// or the robot that found no plan and the robot its best attempt came closest to.
     pub conflict: Option<Conflict>,
 }
 

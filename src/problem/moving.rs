@@ -42,7 +42,7 @@ impl Problem {
         !self.spec.moving_obstacles.is_empty() || self.spec.arrive_after.is_some()
     }
 
-    /// The least duration of a plan, from [`ProblemSpec::arrive_after`] (−∞ without one).
+    /// The least duration of a plan, from [`super::ProblemSpec::arrive_after`] (−∞ without one).
     pub fn least_duration(&self) -> f64 {
         self.spec
             .arrive_after
