@@ -4,15 +4,14 @@
 use super::error::{ApiError, FieldProblem, WorkErrors};
 use super::extract::ApiJson;
 use super::solve::{Goal, Robot, SolveRequest, SolveResponse, Start, ValidationError};
-use super::state::{AppState, CancelOnDrop, record, take_slot};
+use super::state::{AppState, CancelOnDrop, record, streamed, take_slot};
 use crate::config::Config;
 use crate::fleet::{FleetPlan, Member, Progress, plan_fleet};
 use crate::problem::{MAX_MOVING_OBSTACLES, MAX_OBSTACLE_STEPS};
 use crate::search::Strategy;
 use crate::solver::Settings;
-use axum::body::{Body, Bytes};
 use axum::extract::State;
-use axum::http::{HeaderMap, HeaderValue, header};
+use axum::http::HeaderMap;
 use axum::response::Response;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -505,30 +504,5 @@ pub async fn fleet(
             send(serde_json::to_vec(&resp));
         }
     });
-    let stream = futures_util::stream::unfold(
-        (rx, guard),
-        |(mut rx, mut guard): (mpsc::Receiver<Vec<u8>>, CancelOnDrop)| async move {
-            match rx.recv().await {
-                Some(chunk) => Some((
-                    Ok::<_, std::convert::Infallible>(Bytes::from(chunk)),
-                    (rx, guard),
-                )),
-                None => {
-                    guard.disarm();
-                    None
-                }
-            }
-        },
-    );
-    let mut resp = Response::new(Body::from_stream(stream));
-    let kind = if ndjson {
-        "application/x-ndjson"
-    } else {
-        "application/json"
-    };
-    resp.headers_mut()
-        .insert(header::CONTENT_TYPE, HeaderValue::from_static(kind));
-    resp.headers_mut()
-        .insert(header::CACHE_CONTROL, HeaderValue::from_static("no-cache"));
-    Ok(resp)
+    Ok(streamed(rx, guard, ndjson))
 }

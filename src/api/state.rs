@@ -40,6 +40,40 @@ impl AppState {
     }
 }
 
+/// The response whose body is the chunks `rx` receives, as JSON or NDJSON: the `guard` travels
+/// with the body, so that dropping it (the client gone) cancels the work; it is disarmed once
+/// the work has sent everything.
+pub(crate) fn streamed(
+    rx: tokio::sync::mpsc::Receiver<Vec<u8>>,
+    guard: CancelOnDrop,
+    ndjson: bool,
+) -> axum::response::Response {
+    use axum::http::{HeaderValue, header};
+    let stream = futures_util::stream::unfold((rx, guard), |(mut rx, mut guard)| async move {
+        match rx.recv().await {
+            Some(chunk) => Some((
+                Ok::<_, std::convert::Infallible>(axum::body::Bytes::from(chunk)),
+                (rx, guard),
+            )),
+            None => {
+                guard.disarm();
+                None
+            }
+        }
+    });
+    let mut resp = axum::response::Response::new(axum::body::Body::from_stream(stream));
+    let kind = if ndjson {
+        "application/x-ndjson"
+    } else {
+        "application/json"
+    };
+    let headers = resp.headers_mut();
+    headers.insert(header::CONTENT_TYPE, HeaderValue::from_static(kind));
+    headers.insert(header::CACHE_CONTROL, HeaderValue::from_static("no-cache"));
+    headers.insert("x-accel-buffering", HeaderValue::from_static("no"));
+    resp
+}
+
 /// Sets a solve's cancellation flag when the request future is dropped before the solve is done
 /// (the client went away), and counts that.
 pub(crate) struct CancelOnDrop {

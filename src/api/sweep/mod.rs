@@ -9,16 +9,14 @@ use super::error::{ApiError, WorkErrors};
 use super::extract::ApiJson;
 use super::metrics::Metrics;
 use super::solve::{SolveResponse, Status, ValidationError};
-use super::state::{AppState, CancelOnDrop, record, take_slot};
+use super::state::{AppState, CancelOnDrop, record, streamed, take_slot};
 use super::status::Reason;
 use crate::config::Config;
 use crate::plan::Plan;
 use crate::solver::Settings;
 use crate::sweep::{Continuation, SweepTask};
-use axum::body::Body;
-use axum::body::Bytes;
 use axum::extract::State;
-use axum::http::{HeaderMap, HeaderValue, header};
+use axum::http::{HeaderMap, header};
 use axum::response::Response;
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -424,33 +422,5 @@ pub async fn sweep(
             out.finish(summary);
         }
     });
-    // The guard travels with the body: dropping the stream (client gone) cancels the sweep.
-    let stream = futures_util::stream::unfold(
-        (rx, guard),
-        |(mut rx, mut guard): (mpsc::Receiver<Vec<u8>>, CancelOnDrop)| async move {
-            match rx.recv().await {
-                Some(chunk) => Some((
-                    Ok::<_, std::convert::Infallible>(Bytes::from(chunk)),
-                    (rx, guard),
-                )),
-                None => {
-                    guard.disarm();
-                    None
-                }
-            }
-        },
-    );
-    let mut resp = Response::new(Body::from_stream(stream));
-    let kind = if ndjson {
-        "application/x-ndjson"
-    } else {
-        "application/json"
-    };
-    resp.headers_mut()
-        .insert(header::CONTENT_TYPE, HeaderValue::from_static(kind));
-    resp.headers_mut()
-        .insert(header::CACHE_CONTROL, HeaderValue::from_static("no-cache"));
-    resp.headers_mut()
-        .insert("x-accel-buffering", HeaderValue::from_static("no"));
-    Ok(resp)
+    Ok(streamed(rx, guard, ndjson))
 }
