@@ -402,14 +402,14 @@ fn clear_of_goal(spec: &ProblemSpec, others: &[MovingObstacle]) -> Option<f64> {
 }
 
 /// Robot `i`'s plan among the robots planned before it (`planned`, with their motions and
-/// paths): its plan alone when that keeps the separation, otherwise the plan of its problem with
+/// paths), from its plan alone and that plan's motion: its plan alone when that keeps the separation, otherwise the plan of its problem with
 /// the robots it comes near as moving obstacles, from [`guesses`], adding the robots that plan
 /// comes near until it comes near no other. The plan is reported as a plan of the problem with
 /// every robot planned before it (an obstacle it keeps clear of is an inactive constraint
 /// there), with the robots it was planned among; a plan that did not converge says so.
 fn plan_among(
     member: &Member,
-    alone: &Plan,
+    (alone, mine): (&Plan, &[[f64; 3]]),
     motions: &[Option<Vec<[f64; 3]>>],
     paths: &[Option<MovingObstacle>],
     planned: &[usize],
@@ -417,8 +417,6 @@ fn plan_among(
     settings: &Settings,
 ) -> Result<(Problem, Plan, Vec<usize>), ProblemError> {
     let full = Problem::new(among(&member.spec, paths, planned))?;
-    let own = Problem::new(member.spec.clone())?;
-    let mine = motion(&own, alone);
     let others = |js: &[usize]| -> Vec<&[[f64; 3]]> {
         js.iter().filter_map(|&j| motions[j].as_deref()).collect()
     };
@@ -432,7 +430,7 @@ fn plan_among(
             })
             .collect()
     };
-    let mut near = too_near(&mine, planned);
+    let mut near = too_near(mine, planned);
     if near.is_empty() {
         return Ok((full.clone(), settle(&full, alone, settings), near));
     }
@@ -501,6 +499,7 @@ struct Fleet<'a> {
     members: &'a [Member],
     problems: Vec<Problem>,
     alone: Vec<Plan>,
+    alone_motions: Vec<Vec<[f64; 3]>>,
     separation: f64,
     settings: &'a Settings,
     started: Instant,
@@ -549,7 +548,7 @@ fn attempt(
         } else if plan::converged(&f.problems[i], f.alone[i].status) {
             let (full, plan, near) = plan_among(
                 &f.members[i],
-                &f.alone[i],
+                (&f.alone[i], &f.alone_motions[i]),
                 &motions,
                 &paths,
                 &planned,
@@ -666,6 +665,7 @@ pub fn plan_fleet(
         members,
         problems,
         alone,
+        alone_motions,
         separation,
         settings,
         started,

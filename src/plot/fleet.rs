@@ -1,6 +1,8 @@
 //! A fleet's figure: every robot's path in one top view, its start and goal, and where each
 //! robot is at common time marks, labelled with the time.
-use super::{Chart, Figure, PALETTE, PlotError, WIDTH, circle, err, padded};
+use super::{
+    Chart, Figure, GREY, PALETTE, PlotError, WIDTH, circle, equal_scale, err, map_chart, padded,
+};
 use crate::plan::Plan;
 use crate::problem::Problem;
 use plotters::prelude::*;
@@ -43,13 +45,7 @@ pub fn fleet_figure(
         .flat_map(|p| [p.spec().start.y, p.spec().goal.y])
         .chain(motions.iter().flatten().flatten().map(|m| m[2]))
         .flat_map(|v| [v - reach, v + reach]);
-    let (mut x0, mut x1) = padded(xs, 1.0);
-    let (mut y0, mut y1) = padded(ys, 1.0);
-    let (pw, ph) = (690.0, 690.0);
-    let scale = ((x1 - x0) / pw).max((y1 - y0) / ph);
-    let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
-    (x0, x1) = (cx - 0.5 * scale * pw, cx + 0.5 * scale * pw);
-    (y0, y1) = (cy - 0.5 * scale * ph, cy + 0.5 * scale * ph);
+    let (x, y) = equal_scale(padded(xs, 1.0), padded(ys, 1.0), (690.0, 690.0));
     let (t0, t1) = motions
         .iter()
         .flatten()
@@ -68,31 +64,15 @@ pub fn fleet_figure(
             "Fleet of {}: paths, and positions every {spacing} s; separation {separation} m",
             ids.len()
         );
-        let mut chart = ChartBuilder::on(&root)
-            .caption(caption, ("sans-serif", 15))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(56)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(err)?;
-        chart
-            .configure_mesh()
-            .axis_desc_style(("sans-serif", 15))
-            .label_style(("sans-serif", 13))
-            .x_desc("x (m)")
-            .y_desc("y (m)")
-            .light_line_style(WHITE.mix(0.0))
-            .draw()
-            .map_err(err)?;
+        let mut chart = map_chart(&root, caption, x, y)?;
         if let Some(first) = problems.first() {
-            let grey = RGBColor(120, 120, 120);
             chart
                 .draw_series(
                     first
                         .spec()
                         .obstacles
                         .iter()
-                        .map(|o| Polygon::new(circle(o.x, o.y, o.radius), grey.mix(0.5).filled())),
+                        .map(|o| Polygon::new(circle(o.x, o.y, o.radius), GREY.mix(0.5).filled())),
                 )
                 .map_err(err)?;
         }

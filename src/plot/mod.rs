@@ -168,22 +168,7 @@ fn top_view(
         e.y,
         e.heading
     );
-    let mut chart = ChartBuilder::on(area)
-        .caption(caption, ("sans-serif", 15))
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(56)
-        .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(err)?;
-    chart
-        .configure_mesh()
-        .axis_desc_style(("sans-serif", 15))
-        .label_style(("sans-serif", 13))
-        .x_desc("x (m)")
-        .y_desc("y (m)")
-        .light_line_style(WHITE.mix(0.0))
-        .draw()
-        .map_err(err)?;
+    let mut chart = map_chart(area, caption, (x0, x1), (y0, y1))?;
     draw_obstacles(&mut chart, problem)?;
     draw_moving(&mut chart, problem, plan)?;
     draw_path(&mut chart, problem, plan)?;
@@ -213,25 +198,58 @@ fn top_view_extent(problem: &Problem, plan: &Plan) -> ((f64, f64), (f64, f64)) {
         let r = problem.inflated_radius(o);
         [o.y - r, o.y + r]
     });
-    let (mut x0, mut x1) = padded(
+    let (x0, x1) = padded(
         xs.chain([spec.start.x, spec.goal.x])
             .flat_map(|v| [v - reach, v + reach])
             .chain(ox),
         1.0,
     );
-    let (mut y0, mut y1) = padded(
+    let (y0, y1) = padded(
         ys.chain([spec.start.y, spec.goal.y])
             .flat_map(|v| [v - reach, v + reach])
             .chain(oy),
         1.0,
     );
-    // Equal scale on both axes: the plotting area is about 690 × 540 px.
-    let (pw, ph) = (690.0, 540.0);
-    let scale = ((x1 - x0) / pw).max((y1 - y0) / ph);
-    let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
-    (x0, x1) = (cx - 0.5 * scale * pw, cx + 0.5 * scale * pw);
-    (y0, y1) = (cy - 0.5 * scale * ph, cy + 0.5 * scale * ph);
-    ((x0, x1), (y0, y1))
+    // The plotting area is about 690 × 540 px.
+    equal_scale((x0, x1), (y0, y1), (690.0, 540.0))
+}
+
+/// The ranges `x` and `y` widened about their middles to the same scale on a plotting area of
+/// `area` px.
+fn equal_scale(x: (f64, f64), y: (f64, f64), area: (f64, f64)) -> ((f64, f64), (f64, f64)) {
+    let (pw, ph) = area;
+    let scale = ((x.1 - x.0) / pw).max((y.1 - y.0) / ph);
+    let (cx, cy) = (0.5 * (x.0 + x.1), 0.5 * (y.0 + y.1));
+    (
+        (cx - 0.5 * scale * pw, cx + 0.5 * scale * pw),
+        (cy - 0.5 * scale * ph, cy + 0.5 * scale * ph),
+    )
+}
+
+/// A top view's chart on `area`: x and y in metres over `x` and `y`, with `caption`.
+fn map_chart<'a, 'b>(
+    area: &'a DrawingArea<SVGBackend<'b>, Shift>,
+    caption: String,
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+) -> Result<Chart<'a, 'b>, PlotError> {
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", 15))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(56)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .axis_desc_style(("sans-serif", 15))
+        .label_style(("sans-serif", 13))
+        .x_desc("x (m)")
+        .y_desc("y (m)")
+        .light_line_style(WHITE.mix(0.0))
+        .draw()
+        .map_err(err)?;
+    Ok(chart)
 }
 
 /// Obstacles (filled) and their radius plus clearance (outline).

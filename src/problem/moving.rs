@@ -74,6 +74,8 @@ pub struct Timed<'a> {
     problem: &'a Problem,
     /// The five-state problem's evaluation, reused across calls.
     inner: RefCell<five::StageEval>,
+    /// The five-state problem's terminal evaluation, reused across calls.
+    terminal: RefCell<five::TerminalEval>,
     /// Each stage's checkpoints at the point they were last computed at: the Hessian is asked
     /// for at the point the derivatives were.
     checks: RefCell<Vec<Option<Cached>>>,
@@ -90,6 +92,7 @@ impl<'a> Timed<'a> {
         Self {
             problem,
             inner: RefCell::new(five::StageEval::new(0)),
+            terminal: RefCell::new(five::TerminalEval::default()),
             checks: RefCell::new(Vec::new()),
             hints: RefCell::new(vec![0; problem.moving.len()]),
         }
@@ -327,7 +330,7 @@ impl Ocp for Timed<'_> {
     fn eval_terminal(&self, x: &VecX, out: &mut TerminalEval) {
         let p = self.problem;
         let n = p.terminal_constraint_count();
-        let mut inner = five::TerminalEval::default();
+        let mut inner = self.terminal.borrow_mut();
         inner.reset(n);
         p.eval_terminal(&narrow(x), &mut inner);
         let mut hints = self.hints.borrow_mut();

@@ -17,6 +17,27 @@ impl TestApp {
         format!("http://{}{}", self.addr, path)
     }
 
+    /// Posts each request of `cases` to `path` and asserts a 422 whose errors name its field.
+    pub async fn assert_422_names(&self, path: &str, cases: Vec<(serde_json::Value, &str)>) {
+        for (req, field) in cases {
+            let resp = self
+                .client
+                .post(self.url(path))
+                .json(&req)
+                .send()
+                .await
+                .unwrap();
+            assert_eq!(resp.status(), 422, "{field}");
+            let body: serde_json::Value = resp.json().await.unwrap();
+            let named = body["errors"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .any(|e| e["field"] == field);
+            assert!(named, "{field} not named in {body}");
+        }
+    }
+
     pub async fn metrics(&self) -> String {
         self.client
             .get(self.url("/metrics"))

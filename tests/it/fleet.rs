@@ -128,7 +128,6 @@ async fn an_ndjson_fleet_streams_each_plan_then_its_summary() {
 #[tokio::test]
 async fn bad_fleets_get_422_naming_the_field() {
     let app = spawn_app(Config::default()).await;
-    let client = reqwest::Client::new();
     let base = swap(2, 4.0);
     let with = |f: &dyn Fn(&mut Value)| {
         let mut r = base.clone();
@@ -180,22 +179,7 @@ async fn bad_fleets_get_422_naming_the_field() {
             "robots[0].robot.wheel_radius",
         ),
     ];
-    for (req, field) in cases {
-        let resp = client
-            .post(app.url("/fleet"))
-            .json(&req)
-            .send()
-            .await
-            .unwrap();
-        assert_eq!(resp.status(), 422, "{field}");
-        let body: Value = resp.json().await.unwrap();
-        let named = body["errors"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .any(|e| e["field"] == field);
-        assert!(named, "{field} not named in {body}");
-    }
+    app.assert_422_names("/fleet", cases).await;
 }
 
 #[tokio::test]

@@ -173,7 +173,6 @@ fn another_robots_plan_is_accepted_as_a_moving_obstacle() {
 #[tokio::test]
 async fn bad_moving_obstacles_get_422_naming_the_field() {
     let app = spawn_app(Config::default()).await;
-    let client = reqwest::Client::new();
     let base = crossed(json!([{"t": 0.0, "x": 10.0, "y": 0.0}]));
     let with = |f: &dyn Fn(&mut Value)| {
         let mut r = base.clone();
@@ -217,22 +216,7 @@ async fn bad_moving_obstacles_get_422_naming_the_field() {
             "moving_obstacles",
         ),
     ];
-    for (req, field) in cases {
-        let resp = client
-            .post(app.url("/solve"))
-            .json(&req)
-            .send()
-            .await
-            .unwrap();
-        assert_eq!(resp.status(), 422, "{field}");
-        let body: Value = resp.json().await.unwrap();
-        let named = body["errors"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .any(|e| e["field"] == field);
-        assert!(named, "{field} not named in {body}");
-    }
+    app.assert_422_names("/solve", cases).await;
 }
 
 #[test]
