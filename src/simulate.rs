@@ -105,12 +105,13 @@ fn part_margin(
     t: f64,
     to: &State,
     budget: &mut usize,
+    hints: &mut [usize],
 ) -> f64 {
     let robot = problem.robot();
-    let at_end = problem.margin_at(to[0], to[1], at + t);
+    let at_start = problem.margin_from(from[0], from[1], at, hints);
+    let at_end = problem.margin_from(to[0], to[1], at + t, hints);
     let speed = |s: &State| robot.body_velocity(s[5], s[6])[0].abs();
     let length = t * (speed(from).max(speed(to)) + problem.fastest_obstacle());
-    let at_start = problem.margin_at(from[0], from[1], at);
     let near = at_start.min(at_end) <= length && at_start.max(at_end) >= -length;
     let samples = (length / MARGIN_STEP).ceil();
     if !near || samples.is_nan() || samples <= 1.0 || *budget == 0 {
@@ -130,7 +131,7 @@ fn part_margin(
         let d = robot.integrate_exact(&x, u, t / n as f64, 1);
         (next[0], next[1]) = (d[0], d[1]);
         x = next;
-        worst = worst.min(problem.margin_at(x[0], x[1], at + t * i as f64 / n as f64));
+        worst = worst.min(problem.margin_from(x[0], x[1], at + t * i as f64 / n as f64, hints));
     }
     worst
 }
@@ -163,6 +164,7 @@ pub fn fidelity(
     let mut x = *x0;
     let mut margin = problem.has_obstacles().then_some(f64::INFINITY);
     let mut budget = MAX_PLAN_MARGIN_SAMPLES;
+    let mut hints = problem.margin_hints();
     let mut at = 0.0;
     for (uk, &tk) in u.iter().zip(ts) {
         let parts = fidelity_parts(problem, &x, *uk, tk);
@@ -188,7 +190,16 @@ pub fn fidelity(
             x = robot.evolve(&start, *uk, t1);
             (x[0], x[1]) = (end[0], end[1]);
             if let Some(m) = margin.as_mut() {
-                let part = part_margin(problem, &from, *uk, at + t0, t1 - t0, &x, &mut budget);
+                let part = part_margin(
+                    problem,
+                    &from,
+                    *uk,
+                    at + t0,
+                    t1 - t0,
+                    &x,
+                    &mut budget,
+                    &mut hints,
+                );
                 *m = m.min(part);
             }
         }
@@ -258,6 +269,7 @@ pub fn evaluate(problem: &Problem, u: &[[f64; 2]], ts: &[f64]) -> Evaluation {
     let (alpha, beta) = (spec.energy_weight, spec.time_weight);
     let (mut objective, mut energy, mut effort) = (0.0, 0.0, 0.0);
     let mut viol = 0.0_f64;
+    let mut hints = problem.margin_hints();
     let over = |v: f64, lo: f64, hi: f64| (lo - v).max(v - hi).max(0.0);
     for (uk, &tk) in u.iter().zip(ts) {
         let tau = robot.torque(x[5], x[6], uk[0], uk[1]);
@@ -296,7 +308,7 @@ pub fn evaluate(problem: &Problem, u: &[[f64; 2]], ts: &[f64]) -> Evaluation {
             let first = usize::from(trajectory.len() == 1);
             for (j, c) in checks.iter().enumerate().skip(first) {
                 let when = t + tk * j as f64 / CHECKS_PER_STEP as f64;
-                viol = viol.max(-problem.margin_at(x[0] + c[0], x[1] + c[1], when));
+                viol = viol.max(-problem.margin_from(x[0] + c[0], x[1] + c[1], when, &mut hints));
             }
         }
         x = robot.advance(&x, *uk, tk, spec.discretization);
@@ -320,7 +332,7 @@ pub fn evaluate(problem: &Problem, u: &[[f64; 2]], ts: &[f64]) -> Evaluation {
         omega: w,
     };
     if problem.has_obstacles() {
-        viol = viol.max(-problem.margin_at(x[0], x[1], t));
+        viol = viol.max(-problem.margin_from(x[0], x[1], t, &mut hints));
     }
     viol = viol
         .max(problem.least_duration() - t)

@@ -52,10 +52,22 @@ impl Problem {
     /// The smallest margin of position (x, y) at time `t` after the start (s) over every
     /// obstacle, fixed and moving: distance to the centre less radius and clearance (m).
     pub fn margin_at(&self, x: f64, y: f64, t: f64) -> f64 {
+        self.margin_from(x, y, t, &mut self.margin_hints())
+    }
+
+    /// Where [`Problem::margin_from`] starts looking up each moving obstacle's path.
+    pub fn margin_hints(&self) -> Vec<usize> {
+        vec![0; self.moving.len()]
+    }
+
+    /// [`Problem::margin_at`] with each moving obstacle's path looked up from `hints` (one per
+    /// moving obstacle, see [`MovingObstacle::at_from`]): for times asked in increasing order.
+    pub fn margin_from(&self, x: f64, y: f64, t: f64, hints: &mut [usize]) -> f64 {
         self.moving
             .iter()
-            .map(|o| {
-                let (c, _) = o.at(t);
+            .zip(hints)
+            .map(|(o, h)| {
+                let (c, _) = o.at_from(t, h);
                 let (dx, dy) = (x - c[0], y - c[1]);
                 (dx * dx + dy * dy).sqrt() - o.radius - self.spec.clearance
             })
@@ -76,15 +88,21 @@ pub struct Timed<'a> {
     inner: RefCell<five::StageEval>,
     /// The five-state problem's terminal evaluation, reused across calls.
     terminal: RefCell<five::TerminalEval>,
-    /// Each stage's checkpoints at the point they were last computed at: the Hessian is asked
-    /// for at the point the derivatives were.
+    /// Each stage's checkpoints and the moving obstacles there, at the point they were last
+    /// computed at: the Hessian is asked for at the point the derivatives were.
     checks: RefCell<Vec<Option<Cached>>>,
     /// Per moving obstacle, where its path was last looked up ([`MovingObstacle::at_from`]).
     hints: RefCell<Vec<usize>>,
 }
 
-/// A stage's point and its checkpoints there.
-type Cached = (VecX, VecU, [Checkpoint; CHECKS_PER_STEP]);
+/// A stage's point, its checkpoints there, and where each moving obstacle is at each
+/// constrained checkpoint's time, with its velocity (`obstacles[jj * moving + o]`).
+struct Cached {
+    x: VecX,
+    u: VecU,
+    checks: [Checkpoint; CHECKS_PER_STEP],
+    obstacles: Vec<([f64; 2], [f64; 2])>,
+}
 
 impl<'a> Timed<'a> {
     /// `problem` with its moving obstacles.
@@ -152,55 +170,68 @@ impl<'a> Timed<'a> {
     /// has) and obstacle o, row `first + o * mk + jj`.
     fn moving_rows(&self, k: usize, x: &VecX, u: &VecU, out: &mut StageEval) {
         let p = self.problem;
-        let (checks, first, mk) = self.layout(k, x, u);
         let base = self.rows(k);
-        let mut hints = self.hints.borrow_mut();
-        for (jj, j) in (first..CHECKS_PER_STEP).enumerate() {
-            let s = j as f64 / CHECKS_PER_STEP as f64;
-            let (c, g) = checks[j];
-            let at = x[T] + s * u[2];
-            for (oi, o) in p.moving.iter().enumerate() {
-                let (q, v) = o.at_from(at, &mut hints[oi]);
-                let r2 = (o.radius + p.spec.clearance).powi(2);
-                let d = [x[0] + c[0] - q[0], x[1] + c[1] - q[1]];
-                let row = base + oi * mk + jj;
-                out.g[row] = (d[0] * d[0] + d[1] * d[1]) / r2;
-                let jg = &mut out.jg[row];
-                *jg = VecZ::zeros();
-                jg[0] = 2.0 * d[0] / r2;
-                jg[1] = 2.0 * d[1] / r2;
-                for i in 0..NV {
-                    jg[var(i)] = 2.0 * (d[0] * g[0][i] + d[1] * g[1][i]) / r2;
+        self.with_layout(k, x, u, |c, first, mk| {
+            for (jj, j) in (first..CHECKS_PER_STEP).enumerate() {
+                let s = j as f64 / CHECKS_PER_STEP as f64;
+                let (off, g) = c.checks[j];
+                for (oi, o) in p.moving.iter().enumerate() {
+                    let (q, v) = c.obstacles[jj * p.moving.len() + oi];
+                    let r2 = (o.radius + p.spec.clearance).powi(2);
+                    let d = [x[0] + off[0] - q[0], x[1] + off[1] - q[1]];
+                    let row = base + oi * mk + jj;
+                    out.g[row] = (d[0] * d[0] + d[1] * d[1]) / r2;
+                    let jg = &mut out.jg[row];
+                    *jg = VecZ::zeros();
+                    jg[0] = 2.0 * d[0] / r2;
+                    jg[1] = 2.0 * d[1] / r2;
+                    for i in 0..NV {
+                        jg[var(i)] = 2.0 * (d[0] * g[0][i] + d[1] * g[1][i]) / r2;
+                    }
+                    let dv = 2.0 * (d[0] * v[0] + d[1] * v[1]) / r2;
+                    jg[T] = -dv;
+                    jg[var(5)] -= dv * s;
                 }
-                let dv = 2.0 * (d[0] * v[0] + d[1] * v[1]) / r2;
-                jg[T] = -dv;
-                jg[var(5)] -= dv * s;
             }
-        }
+        });
     }
 
-    /// The checkpoints of stage k, the first that is constrained and how many are.
-    fn layout(
+    /// Calls `f` with stage k's checkpoints and obstacles at (x, u) (computed unless cached),
+    /// the first checkpoint that is constrained and how many are.
+    fn with_layout<R>(
         &self,
         k: usize,
         x: &VecX,
         u: &VecU,
-    ) -> ([Checkpoint; CHECKS_PER_STEP], usize, usize) {
+        f: impl FnOnce(&Cached, usize, usize) -> R,
+    ) -> R {
         let p = self.problem;
         let mk = p.checks_at(k);
+        let first = CHECKS_PER_STEP - mk;
         let mut cache = self.checks.borrow_mut();
         if cache.len() <= k {
-            cache.resize(k + 1, None);
+            cache.resize_with(k + 1, || None);
         }
-        let checks = match &cache[k] {
-            Some((cx, cu, c)) if cx == x && cu == u => *c,
-            _ => {
-                let c = p.checkpoints(&narrow(x), u);
-                cache[k] = Some((*x, *u, c));
-                c
+        let fresh = cache[k].as_ref().is_none_or(|c| c.x != *x || c.u != *u);
+        if fresh {
+            let mut obstacles = cache[k].take().map(|c| c.obstacles).unwrap_or_default();
+            obstacles.clear();
+            let mut hints = self.hints.borrow_mut();
+            for j in first..CHECKS_PER_STEP {
+                let at = x[T] + j as f64 / CHECKS_PER_STEP as f64 * u[2];
+                for (o, h) in p.moving.iter().zip(hints.iter_mut()) {
+                    obstacles.push(o.at_from(at, h));
+                }
             }
-        };
-        (checks, CHECKS_PER_STEP - mk, mk)
+            cache[k] = Some(Cached {
+                x: *x,
+                u: *u,
+                checks: p.checkpoints(&narrow(x), u),
+                obstacles,
+            });
+        }
+        let c = cache[k].as_ref().expect("stage layout just cached");
+        f(c, first, mk)
     }
 }
 
@@ -368,54 +399,60 @@ impl Ocp for Timed<'_> {
         p.stage_hessian(k, &x5, u, &e, sigma, &narrow(lambda), &y[..m], &mut inner);
         // The moving rows: per checkpoint, with d = p − q(t + s T_s) and w = 2 y / r²,
         // Σ w (∂d)ᵀ ∂d and the position change's curvature weighted by Σ w d.
-        let (checks, first, mk) = self.layout(k, x, u);
         let mut curvature = [[0.0; 2]; CHECKS_PER_STEP];
         let mut gn = [[0.0; NZ]; NZ];
-        let mut hints = self.hints.borrow_mut();
-        for (jj, j) in (first..CHECKS_PER_STEP).enumerate() {
-            let s = j as f64 / CHECKS_PER_STEP as f64;
-            let (c, g) = checks[j];
-            let at = x[T] + s * u[2];
-            // ∂d_x = a_x − v_x b and ∂d_y = a_y − v_y b, with b = ∂(t + s T_s).
-            let (mut a, mut b) = ([[0.0; NZ]; 2], [0.0; NZ]);
-            for (axis, ax) in a.iter_mut().enumerate() {
-                ax[axis] = 1.0;
-                for i in 0..NV {
-                    ax[var(i)] = g[axis][i];
-                }
-            }
-            b[T] = 1.0;
-            b[var(5)] = s;
-            // Σ w, Σ w v and Σ w v² per axis (the axes' terms add, without cross terms).
-            let (mut w0, mut wv, mut wvv) = (0.0, [0.0; 2], [0.0; 2]);
-            for (oi, o) in p.moving.iter().enumerate() {
-                let (q, v) = o.at_from(at, &mut hints[oi]);
-                let r2 = (o.radius + p.spec.clearance).powi(2);
-                let w = 2.0 * y[m + oi * mk + jj] / r2;
-                let d = [x[0] + c[0] - q[0], x[1] + c[1] - q[1]];
-                w0 += w;
-                for axis in 0..2 {
-                    wv[axis] += w * v[axis];
-                    wvv[axis] += w * v[axis] * v[axis];
-                    curvature[j][axis] += w * d[axis];
-                }
-            }
-            if w0 == 0.0 && wvv == [0.0; 2] {
-                continue;
-            }
-            for r in 0..NZ {
-                for q in r..NZ {
-                    let mut h = 0.0;
-                    for axis in 0..2 {
-                        let ar = a[axis][r];
-                        let aq = a[axis][q];
-                        h += w0 * ar * aq - wv[axis] * (ar * b[q] + b[r] * aq)
-                            + wvv[axis] * b[r] * b[q];
+        self.with_layout(k, x, u, |cached, first, mk| {
+            for (jj, j) in (first..CHECKS_PER_STEP).enumerate() {
+                let s = j as f64 / CHECKS_PER_STEP as f64;
+                let (c, g) = cached.checks[j];
+                // ∂d_x = a_x − v_x b and ∂d_y = a_y − v_y b, with b = ∂(t + s T_s).
+                let (mut a, mut b) = ([[0.0; NZ]; 2], [0.0; NZ]);
+                for (axis, ax) in a.iter_mut().enumerate() {
+                    ax[axis] = 1.0;
+                    for i in 0..NV {
+                        ax[var(i)] = g[axis][i];
                     }
-                    gn[r][q] += h;
+                }
+                b[T] = 1.0;
+                b[var(5)] = s;
+                // Σ w, Σ w v and Σ w v² per axis (the axes' terms add, without cross terms).
+                let (mut w0, mut wv, mut wvv) = (0.0, [0.0; 2], [0.0; 2]);
+                for (oi, o) in p.moving.iter().enumerate() {
+                    let (q, v) = cached.obstacles[jj * p.moving.len() + oi];
+                    let r2 = (o.radius + p.spec.clearance).powi(2);
+                    let w = 2.0 * y[m + oi * mk + jj] / r2;
+                    let d = [x[0] + c[0] - q[0], x[1] + c[1] - q[1]];
+                    w0 += w;
+                    for axis in 0..2 {
+                        wv[axis] += w * v[axis];
+                        wvv[axis] += w * v[axis] * v[axis];
+                        curvature[j][axis] += w * d[axis];
+                    }
+                }
+                if w0 == 0.0 && wvv == [0.0; 2] {
+                    continue;
+                }
+                // Per axis, (a b) [[w0, −wv], [−wv, wvv]] (a b)ᵀ = a paᵀ + b pbᵀ.
+                for axis in 0..2 {
+                    let ax = &a[axis];
+                    let mut pa = [0.0; NZ];
+                    let mut pb = [0.0; NZ];
+                    for q in 0..NZ {
+                        pa[q] = w0 * ax[q] - wv[axis] * b[q];
+                        pb[q] = wvv[axis] * b[q] - wv[axis] * ax[q];
+                    }
+                    for r in 0..NZ {
+                        let (ar, br) = (ax[r], b[r]);
+                        if ar == 0.0 && br == 0.0 {
+                            continue;
+                        }
+                        for q in r..NZ {
+                            gn[r][q] += ar * pa[q] + br * pb[q];
+                        }
+                    }
                 }
             }
-        }
+        });
         let mut upper = Upper([[0.0; 8]; 8]);
         p.add_checkpoint_curvature(&x5, u, &curvature, &mut upper);
         let mut bent = five::HessZ::zeros();

@@ -193,3 +193,31 @@ fn guesses_get_the_times_their_periods_give() {
         assert_eq!(x.fixed_rows::<5>(0), g.x[k]);
     }
 }
+
+#[test]
+fn a_path_looked_up_from_any_hint_gives_what_bisection_gives() {
+    let path: Vec<Waypoint> = (0..37)
+        .map(|i| Waypoint {
+            t: 0.25 * i as f64 + 0.01 * (i % 3) as f64,
+            x: (i as f64).sin(),
+            y: (i as f64).cos(),
+        })
+        .collect();
+    let o = MovingObstacle { radius: 1.0, path };
+    let mut seed = 7;
+    let mut hint = 0;
+    for _ in 0..2000 {
+        let t = 10.0 * lcg(&mut seed) - 0.5;
+        let want = o.path.partition_point(|w| w.t <= t);
+        if lcg(&mut seed) < 0.3 {
+            hint = (lcg(&mut seed) * 40.0) as usize;
+        }
+        let got = o.at_from(t, &mut hint);
+        assert_eq!(hint, want, "t = {t}");
+        assert_eq!(got, o.at_from(t, &mut want.clone()));
+    }
+    // Exactly at a point's time the next segment holds.
+    let mut h = 30;
+    o.at_from(o.path[5].t, &mut h);
+    assert_eq!(h, 6);
+}

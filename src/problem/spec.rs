@@ -93,23 +93,15 @@ impl MovingObstacle {
         self.at_from(t, &mut 0)
     }
 
-    /// [`MovingObstacle::at`], looking first at the segment after `hint` (the index of the first
-    /// point later than the time asked before, which it is updated to): times asked in
-    /// increasing order find their segment in a step or two.
+    /// [`MovingObstacle::at`], searching from `hint` (the index of the first point later than
+    /// the time asked before, which it is updated to) outwards in growing steps: times asked in
+    /// increasing order find their segment in a step or two, and a jump costs its logarithm.
     pub fn at_from(&self, t: f64, hint: &mut usize) -> ([f64; 2], [f64; 2]) {
         let p = &self.path;
         let Some(first) = p.first() else {
             return ([0.0; 2], [0.0; 2]);
         };
-        // The first point later than t.
-        let h = (*hint).min(p.len());
-        let i = if (h == 0 || p[h - 1].t <= t) && p[h..].first().is_none_or(|w| w.t > t) {
-            h
-        } else if h < p.len() && p[h].t <= t && p[h + 1..].first().is_none_or(|w| w.t > t) {
-            h + 1
-        } else {
-            p.partition_point(|w| w.t <= t)
-        };
+        let i = first_after(p, t, (*hint).min(p.len()));
         *hint = i;
         if i == 0 {
             return ([first.x, first.y], [0.0; 2]);
@@ -122,6 +114,31 @@ impl MovingObstacle {
         let v = [(b.x - a.x) / (b.t - a.t), (b.y - a.y) / (b.t - a.t)];
         let dt = t - a.t;
         ([v[0].mul_add(dt, a.x), v[1].mul_add(dt, a.y)], v)
+    }
+}
+
+/// The index of the first point of `p` later than `t`, searched from `h` outwards in doubling
+/// steps, then by bisection within the last step.
+fn first_after(p: &[Waypoint], t: f64, h: usize) -> usize {
+    let later = |i: usize| p[i].t > t;
+    if h < p.len() && !later(h) {
+        // Forward: the answer lies in (h, p.len()].
+        let (mut lo, mut step) = (h, 1);
+        while lo + step < p.len() && !later(lo + step) {
+            lo += step;
+            step *= 2;
+        }
+        let hi = (lo + step).min(p.len());
+        lo + 1 + p[lo + 1..hi].partition_point(|w| w.t <= t)
+    } else {
+        // Backward: the answer lies in [0, h].
+        let (mut hi, mut step) = (h, 1);
+        while hi >= step && later(hi - step) {
+            hi -= step;
+            step *= 2;
+        }
+        let lo = hi.saturating_sub(step);
+        lo + p[lo..hi].partition_point(|w| w.t <= t)
     }
 }
 
