@@ -10,10 +10,12 @@ use crate::plan::{self, Plan};
 use crate::problem::{MovingObstacle, Problem, ProblemError, ProblemSpec, Waypoint};
 use crate::reference::reference;
 use crate::search::{self, Strategy};
-use crate::solver::ipm::NEIGHBOUR_MU_INIT;
-use crate::solver::{Guess, Settings, Status};
+use crate::solver::{Settings, Status};
+use guesses::{guesses, solve_from};
 use rayon::prelude::*;
 use std::time::Instant;
+
+mod guesses;
 
 /// Most robots in one fleet by default.
 pub const DEFAULT_MAX_ROBOTS: usize = 32;
@@ -243,133 +245,8 @@ fn closest_pair(motions: &[Option<Vec<[f64; 3]>>]) -> Option<Conflict> {
     best
 }
 
-/// Factors by which a guess may be slowed down: the same path, later at every point.
-const STRETCHES: [f64; 7] = [1.0, 1.25, 1.5, 2.0, 2.5, 3.0, 4.0];
-
 /// Rounds of adding the robots a plan turns out to come near to the robots it keeps clear of.
 const NEAR_ROUNDS: usize = 4;
-
-/// The least distance of `mine` from the motions of `others` (∞ without any).
-fn least_distance(mine: &[[f64; 3]], others: &[&[[f64; 3]]]) -> f64 {
-    others
-        .iter()
-        .map(|o| closest(mine, o).1)
-        .fold(f64::INFINITY, f64::min)
-}
-
-/// Lateral offsets of the via points of the detour guesses, in separations from the midpoint
-/// of the start–goal segment, each to either side.
-const DETOURS: [f64; 2] = [1.0, 2.0];
-
-/// The positions of guess `g` of `problem` at its samples, on the plans' clock.
-fn guess_motion(problem: &Problem, g: &Guess) -> Vec<[f64; 3]> {
-    let mut t = problem.spec().start_time;
-    let mut out = Vec::with_capacity(g.x.len());
-    for (k, x) in g.x.iter().enumerate() {
-        out.push([t, x[0], x[1]]);
-        t += g.u.get(k).map_or(0.0, |u| u[2]);
-    }
-    out
-}
-
-/// Guesses for robot `problem` among `others`, in order of preference: its plan alone, then
-/// detours through a via point beside the midpoint of its start–goal segment, each as it is and
-/// slowed down by [`STRETCHES`] within the longest period; the first two that keep `separation`
-/// from the others at their samples (or, short of two, those that come nearest to it).
-fn guesses(problem: &Problem, alone: &Plan, others: &[&[[f64; 3]]], separation: f64) -> Vec<Guess> {
-    let spec = problem.spec();
-    let states: Vec<[f64; 5]> = alone
-        .trajectory
-        .iter()
-        .map(|p| [p.state[0], p.state[1], p.state[2], p.state[5], p.state[6]])
-        .collect();
-    let mut shapes = vec![crate::guess::warm_at(
-        problem,
-        &alone.u,
-        &alone.ts,
-        &states,
-        Some(NEIGHBOUR_MU_INIT),
-    )];
-    let (dx, dy) = (spec.goal.x - spec.start.x, spec.goal.y - spec.start.y);
-    let len = dx.hypot(dy);
-    if len > 0.0 {
-        let mid = [
-            (spec.start.x + spec.goal.x) / 2.0,
-            (spec.start.y + spec.goal.y) / 2.0,
-        ];
-        for b in DETOURS {
-            for side in [1.0, -1.0] {
-                let off = side * b * separation / len;
-                let point = [mid[0] - off * dy, mid[1] + off * dx];
-                shapes.push(crate::guess::via(problem, point, 0.5));
-            }
-        }
-    }
-    let tmax = spec.sampling_period.max;
-    let mut scored: Vec<(f64, Guess)> = Vec::new();
-    for shape in &shapes {
-        let longest = shape.u.iter().map(|u| u[2]).fold(0.0, f64::max);
-        for s in STRETCHES {
-            if s > 1.0 && s * longest > tmax {
-                break;
-            }
-            let g = crate::guess::stretch(shape, s);
-            let d = least_distance(&guess_motion(problem, &g), others);
-            let clear = d >= separation;
-            scored.push((d, g));
-            if clear {
-                // A slower copy of a shape that clears is not needed.
-                break;
-            }
-        }
-    }
-    let clear: Vec<Guess> = scored
-        .iter()
-        .filter(|(d, _)| *d >= separation)
-        .take(2)
-        .map(|(_, g)| g.clone())
-        .collect();
-    if clear.len() == 2 {
-        return clear;
-    }
-    scored.sort_by(|a, b| b.0.total_cmp(&a.0));
-    clear
-        .into_iter()
-        .chain(scored.into_iter().map(|(_, g)| g))
-        .take(2)
-        .collect()
-}
-
-/// Most iterations of each solve from [`guesses`]: a solve that needs more is stalling
-/// against the others' motions; the better of the two is then continued once.
-const GUESS_ITERATIONS: usize = 300;
-
-/// The better of the solves of `problem` from each of `guesses`, side by side, each of at most
-/// [`GUESS_ITERATIONS`] (ties: the first).
-fn solve_from(problem: &Problem, guesses: Vec<Guess>, settings: &Settings) -> Option<Plan> {
-    let settings = Settings {
-        max_iterations: settings.max_iterations.min(GUESS_ITERATIONS),
-        ..settings.clone()
-    };
-    let plans: Vec<Option<Plan>> = guesses
-        .into_par_iter()
-        .map(|g| {
-            let quick = Strategy {
-                starts: 0,
-                warm: Some(g),
-                polish_rounds: Some(1),
-            };
-            search::solve(problem, &settings, &quick).ok()
-        })
-        .collect();
-    plans.into_iter().flatten().reduce(|best, p| {
-        if search::compare(&p, &best).is_lt() {
-            p
-        } else {
-            best
-        }
-    })
-}
 
 /// `spec` with the robots `near` (indices into `paths`) as moving obstacles besides its own,
 /// arriving only once none of them comes near its goal again ([`clear_of_goal`]).
@@ -438,19 +315,7 @@ fn plan_among(
     for _ in 0..NEAR_ROUNDS {
         let problem = Problem::new(among(&member.spec, paths, &near))?;
         let tries = guesses(&problem, alone, &others(&near), separation);
-        let mut p = solve_from(&problem, tries, settings);
-        let done = |p: &Option<Plan>| {
-            p.as_ref()
-                .is_some_and(|p| plan::converged(&problem, p.status))
-        };
-        if !done(&p)
-            && let Some(best) = &p
-        {
-            // The better of the two, further from where it stopped.
-            let warm = search::warm_from(&problem, best, NEIGHBOUR_MU_INIT);
-            p = solve_from(&problem, vec![warm], settings).or(p);
-        }
-
+        let p = solve_from(&problem, tries, settings);
         let Some(p) = p else { break };
         let converged = plan::converged(&problem, p.status);
         plan = p;

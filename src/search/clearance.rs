@@ -21,17 +21,26 @@ pub const CLEARANCE_ROUNDS: usize = 4;
 /// the raised clearance keeps the real one.
 const SHORTFALL_FACTOR: f64 = 1.25;
 
-/// `plan` (with its fidelity and margin computed) or, when its motion enters an inflated obstacle
+/// How a plan was solved: with the clearance raised by `by` (m) beyond its problem's, at the pace
+/// and from the start of its search.
+pub(super) struct Raised<'a> {
+    pub pace: &'a Pace,
+    pub started: Instant,
+    pub by: f64,
+}
+
+/// `plan` (with its fidelity and margin computed, solved with the clearance raised by
+/// `raised.by`) or, when its motion enters an inflated obstacle
 /// by more than [`MARGIN_TOLERANCE`] between samples, the plan of the problem with the clearance
 /// raised until it does not, as far as the rounds and the deadline allow.
 pub(super) fn keep_clear(
     problem: &Problem,
     settings: &Settings,
-    pace: &Pace,
-    started: Instant,
+    raised: Raised,
     mut plan: Plan,
 ) -> Plan {
-    let mut raised = 0.0;
+    let Raised { pace, started, by } = raised;
+    let mut raised = by;
     for _ in 0..CLEARANCE_ROUNDS {
         let short = match plan.obstacle_margin {
             Some(m) if m < -MARGIN_TOLERANCE && plan::converged(problem, plan.status) => -m,

@@ -274,7 +274,9 @@ pub fn solve(
     }
 }
 
-/// [`solve`] for the goal heading as given (the settings checked by [`solve`]).
+/// [`solve`] for the goal heading as given (the settings checked by [`solve`]). Among moving
+/// obstacles the starts keep [`MOVING_ALLOWANCE`] more clearance than asked, so that the motion
+/// between checkpoints seldom cuts into one; the plan is then judged by the clearance asked.
 fn solve_fixed(
     problem: &Problem,
     settings: &Settings,
@@ -282,14 +284,16 @@ fn solve_fixed(
 ) -> Result<Plan, SettingsError> {
     let started = Instant::now();
     let pace = Pace::new();
-    let (plan, report, checked) = match refine::solve(problem, settings, strategy, started) {
+    let raised = with_allowance(problem);
+    let solved = raised.as_ref().unwrap_or(problem);
+    let (plan, report, checked) = match refine::solve(solved, settings, strategy, started) {
         Some(refined) => {
             let mut plan = refined?;
             let mut report = plan.solver.starts.clone();
             if strategy.family_count() > 1 {
                 // A multi-start polishes the refined plan as it would its winner.
                 plan = polish_winner(
-                    problem,
+                    solved,
                     settings,
                     strategy,
                     &pace,
@@ -300,11 +304,33 @@ fn solve_fixed(
             }
             (plan, report, false)
         }
-        None => winner(problem, settings, strategy, &pace, started)?,
+        None => winner(solved, settings, strategy, &pace, started)?,
     };
-    Ok(conclude(
-        problem, settings, &pace, started, plan, report, checked,
-    ))
+    let (plan, checked, allowance) = match &raised {
+        Some(_) => (plan::re_evaluated(problem, &plan), false, MOVING_ALLOWANCE),
+        None => (plan, checked, 0.0),
+    };
+    let clear = clearance::Raised {
+        pace: &pace,
+        started,
+        by: allowance,
+    };
+    Ok(conclude(problem, settings, clear, plan, report, checked))
+}
+
+/// How much more clearance than asked plans among moving obstacles are solved with at first
+/// (m): about the depth the motion between checkpoints cuts into an obstacle that moves.
+pub const MOVING_ALLOWANCE: f64 = 0.01;
+
+/// `problem` with [`MOVING_ALLOWANCE`] more clearance, when it has moving obstacles and is not
+/// blocked so.
+fn with_allowance(problem: &Problem) -> Option<Problem> {
+    if problem.spec().moving_obstacles.is_empty() {
+        return None;
+    }
+    let mut spec = problem.spec().clone();
+    spec.clearance += MOVING_ALLOWANCE;
+    Problem::new(spec).ok().filter(|p| !p.is_blocked())
 }
 
 /// The best plan of the starts, polished, with their report, and whether its fidelity is known
@@ -363,8 +389,7 @@ fn winner(
 fn conclude(
     problem: &Problem,
     settings: &Settings,
-    pace: &Pace,
-    started: Instant,
+    raised: clearance::Raised,
     mut plan: Plan,
     report: StartsReport,
     checked: bool,
@@ -374,7 +399,8 @@ fn conclude(
     if !checked {
         plan = plan::with_fidelity(problem, plan);
     }
-    let plan = clearance::keep_clear(problem, settings, pace, started, plan);
+    let (pace, started) = (raised.pace, raised.started);
+    let plan = clearance::keep_clear(problem, settings, raised, plan);
     let mut plan = verdict::after_failure(problem, settings, pace, started, plan);
     plan.solver.solve_time = started.elapsed();
     plan
