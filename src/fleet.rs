@@ -108,7 +108,7 @@ pub fn order(members: &[Member], alone: &[Vec<[f64; 3]>], separation: f64) -> Ve
     let n = members.len();
     let near = |p: [f64; 2], m: &[[f64; 3]]| {
         m.iter()
-            .any(|s| (s[1] - p[0]).hypot(s[2] - p[1]) < separation)
+            .any(|s| (s[1] - p[0]).powi(2) + (s[2] - p[1]).powi(2) < separation * separation)
     };
     let start = |i: usize| [members[i].spec.start.x, members[i].spec.start.y];
     let goal = |i: usize| [members[i].spec.goal.x, members[i].spec.goal.y];
@@ -203,12 +203,14 @@ fn closest(a: &[[f64; 3]], b: &[[f64; 3]]) -> (f64, f64) {
     for k in 0..=steps {
         let t = (t0 + k as f64 * CHECK_PERIOD).min(end);
         let (pa, pb) = (at(a, &mut ia, t), at(b, &mut ib, t));
-        let d = (pa.0 - pb.0).hypot(pa.1 - pb.1);
-        if d < best.1 {
-            best = (t, d);
+        // Squared distances compared, the root taken of the least.
+        let (dx, dy) = (pa.0 - pb.0, pa.1 - pb.1);
+        let d2 = dx * dx + dy * dy;
+        if d2 < best.1 {
+            best = (t, d2);
         }
     }
-    best
+    (best.0, best.1.sqrt())
 }
 
 /// The robot whose motion comes closest to robot `i`'s, as a pair.
