@@ -109,7 +109,7 @@ pub(super) fn guesses(
 /// Most iterations of each solve from [`guesses`]: a solve that needs more is stalling or
 /// still far off; it is continued once when it is the best there is, or when it leads the
 /// converged plan by more than [`CONTINUE_GAIN`].
-const GUESS_ITERATIONS: usize = 150;
+const GUESS_ITERATIONS: usize = 100;
 
 /// Most iterations of a continued solve.
 const CONTINUE_ITERATIONS: usize = 300;
