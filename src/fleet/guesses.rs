@@ -166,8 +166,15 @@ pub(super) fn solve_from(
     guesses: Vec<Guess>,
     settings: &Settings,
 ) -> Option<Plan> {
-    let plans = solve_each(problem, guesses, settings, GUESS_ITERATIONS);
-    let best = best_of(plans.iter().cloned())?;
+    let mut plans = solve_each(problem, guesses, settings, GUESS_ITERATIONS);
+    let at = (0..plans.len()).reduce(|b, i| {
+        if search::compare(&plans[i], &plans[b]).is_lt() {
+            i
+        } else {
+            b
+        }
+    })?;
+    let best = plans.swap_remove(at);
     let converged = |p: &Plan| plan::converged(problem, p.status);
     let go_on = |p: &Plan| {
         solve_each(

@@ -306,14 +306,14 @@ fn solve_fixed(
         }
         None => winner(solved, settings, strategy, &pace, started)?,
     };
-    let (plan, checked, allowance) = match &raised {
+    let (plan, checked, by) = match raised {
         Some(_) => (plan::re_evaluated(problem, &plan), false, MOVING_ALLOWANCE),
         None => (plan, checked, 0.0),
     };
     let clear = clearance::Raised {
         pace: &pace,
         started,
-        by: allowance,
+        by,
     };
     Ok(conclude(problem, settings, clear, plan, report, checked))
 }
