@@ -21,6 +21,9 @@ fn main() -> ExitCode {
     let command = args.command.unwrap_or(Command::Serve {
         config: args.config,
     });
+    if !matches!(command, Command::Serve { .. }) {
+        cli::log_from_env();
+    }
     let result = match command {
         Command::Openapi => {
             print!("{}", wheelopt::api::openapi::document());

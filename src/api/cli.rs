@@ -379,6 +379,14 @@ pub fn bench(
     })
 }
 
+/// For the one-shot commands: logs to stderr only where `RUST_LOG` asks for it (for instance
+/// `RUST_LOG=wheelopt=trace`, one line per interior-point iteration), so stdout stays the answer.
+pub fn log_from_env() {
+    if std::env::var_os("RUST_LOG").is_some() {
+        init_tracing(LogFormat::Text);
+    }
+}
+
 fn init_tracing(format: LogFormat) {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,tower_http=info"));
