@@ -3,8 +3,14 @@ use std::io::Write;
 use std::process::{Command, Stdio};
 
 fn run(args: &[&str], stdin: &str) -> (i32, String, String) {
+    run_with(args, stdin, &[])
+}
+
+fn run_with(args: &[&str], stdin: &str, env: &[(&str, &str)]) -> (i32, String, String) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_wheelopt"))
         .args(args)
+        .env_remove("RUST_LOG")
+        .envs(env.iter().copied())
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
@@ -42,6 +48,32 @@ fn every_example_file_solves() {
             assert_eq!(v["summary"]["points"], 25, "{name}");
         }
     }
+}
+
+#[test]
+fn rust_log_traces_the_iterations_on_stderr_and_leaves_stdout_the_answer() {
+    let file = "examples/example1-time.json";
+    let (code, quiet, err) = run(&["solve", file], "");
+    assert_eq!(code, 0, "{err}");
+    assert!(err.is_empty(), "{err}");
+    let trace = [("RUST_LOG", "wheelopt=trace"), ("NO_COLOR", "1")];
+    let (code, out, err) = run_with(&["solve", file], "", &trace);
+    assert_eq!(code, 0, "{err}");
+    // The same answer, but for the wall time.
+    let plan = |text: &str| {
+        let mut v: serde_json::Value = serde_json::from_str(text).unwrap();
+        v["solver"]["solve_time_ms"] = 0.into();
+        v
+    };
+    let (plan, quiet) = (plan(&out), plan(&quiet));
+    assert!(plan == quiet, "the traced solve answered differently");
+    let lines = err
+        .lines()
+        .filter(|l| l.contains("interior-point iteration"));
+    assert_eq!(
+        lines.count() as u64,
+        plan["solver"]["starts"]["total_iterations"]
+    );
 }
 
 #[test]
