@@ -35,6 +35,9 @@ pub struct BenchRow {
     pub min_ms: f64,
     /// Interior-point iterations of the winning start.
     pub iterations: usize,
+    /// The median wall time over the iterations of every start and polishing leg (µs): with
+    /// one start, what an iteration costs, whatever the number of iterations.
+    pub us_per_iteration: f64,
     /// Starts run and the winner's name.
     pub starts: usize,
     /// Name of the winning start.
@@ -80,12 +83,14 @@ pub fn run(
         }
         let p = last.ok_or("no run")?;
         times.sort_by(f64::total_cmp);
+        let median_ms = times[times.len() / 2];
         rows.push(BenchRow {
             case: (*name).into(),
             status: super::status::Status::from(p.status).name().into(),
-            median_ms: times[times.len() / 2],
+            median_ms,
             min_ms: times[0],
             iterations: p.solver.iterations,
+            us_per_iteration: median_ms * 1e3 / p.solver.starts.total_iterations.max(1) as f64,
             starts: p.solver.starts.ran,
             winner: p.solver.starts.provenance.to_string(),
             objective: p.objective,
@@ -99,12 +104,13 @@ pub fn run(
 /// The rows as a plain-text table.
 pub fn table(rows: &[BenchRow]) -> String {
     let mut out = format!(
-        "{:<14} {:<10} {:>10} {:>9} {:>6} {:>12} {:>9} {:>9} {:>6}  {}\n",
+        "{:<14} {:<10} {:>10} {:>9} {:>6} {:>7} {:>12} {:>9} {:>9} {:>6}  {}\n",
         "case",
         "status",
         "median_ms",
         "min_ms",
         "iters",
+        "us/it",
         "objective",
         "t_f",
         "E",
@@ -113,12 +119,13 @@ pub fn table(rows: &[BenchRow]) -> String {
     );
     for r in rows {
         out += &format!(
-            "{:<14} {:<10} {:>10.3} {:>9.3} {:>6} {:>12.4} {:>9.4} {:>9.4} {:>6}  {}\n",
+            "{:<14} {:<10} {:>10.3} {:>9.3} {:>6} {:>7.2} {:>12.4} {:>9.4} {:>9.4} {:>6}  {}\n",
             r.case,
             r.status,
             r.median_ms,
             r.min_ms,
             r.iterations,
+            r.us_per_iteration,
             r.objective,
             r.t_f,
             r.e_optimal,

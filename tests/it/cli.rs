@@ -77,6 +77,26 @@ fn rust_log_traces_the_iterations_on_stderr_and_leaves_stdout_the_answer() {
 }
 
 #[test]
+fn bench_gives_the_time_per_iteration_of_one_start() {
+    let (code, out, err) = run(&["bench", "--starts", "1", "--repeat", "1", "--json"], "");
+    assert_eq!(code, 0, "{err}");
+    let rows: Vec<serde_json::Value> = serde_json::from_str(&out).unwrap();
+    assert_eq!(rows.len(), 7);
+    for r in &rows {
+        let (median, its) = (
+            r["median_ms"].as_f64().unwrap(),
+            r["iterations"].as_f64().unwrap(),
+        );
+        let per = r["us_per_iteration"].as_f64().unwrap();
+        assert!(its > 0.0 && per > 0.0, "{r}");
+        assert!(
+            (per * its - median * 1e3).abs() <= 1e-9 * median * 1e3,
+            "{r}"
+        );
+    }
+}
+
+#[test]
 fn bad_input_names_the_field_and_exits_nonzero() {
     let base = r#""start": {"x": 7, "y": 1, "heading": 1.57}, "goal": {"x": -7, "y": -1, "heading": -1.57}"#;
     let cases = [
