@@ -1,6 +1,7 @@
 """Fleets by prioritised planning: the antipodal swap on a circle and 4 x 4 grids sent to
 permutations of their cells, each planned by `wheelopt fleet`; prints one Markdown row per case
-(status, least separation, orders tried, wall time). Run from the repository root after
+(status, least separation, orders tried, wall time, the plans not optimal). Run from the
+repository root after
 `cargo build --release`."""
 import json
 import math
@@ -44,16 +45,22 @@ def cases():
 
 
 def main():
-    print("| case | status | optimal plans | min separation (m) | orders | wall time (ms) |")
-    print("|---|---|---:|---:|---:|---:|")
+    print("| case | status | optimal plans | min separation (m) | orders | wall time (ms) "
+          "| plans not optimal |")
+    print("|---|---|---:|---:|---:|---:|---|")
     for name, req in cases():
         out = subprocess.run([WHEELOPT, "fleet", "-"], input=json.dumps(req), text=True,
                              capture_output=True, check=True).stdout
         r = json.loads(out)
         optimal = sum(1 for p in r["plans"] if p and p["status"] == "optimal")
         sep = r["min_separation"]
+        # The robots of the last order whose plans are not optimal: status and iterations.
+        failed = ", ".join(
+            f"{robot['id']} {p['status']} ({p['solver']['iterations']} it.)"
+            for robot, p in zip(req["robots"], r["plans"])
+            if p and p["status"] != "optimal") or "none"
         print(f"| {name} | {r['status']} | {optimal} of {len(r['plans'])} | "
-              f"{sep:.4f} | {r['attempts']} | {r['wall_time_ms']:.0f} |")
+              f"{sep:.4f} | {r['attempts']} | {r['wall_time_ms']:.0f} | {failed} |")
         sys.stdout.flush()
 
 
