@@ -1,8 +1,7 @@
 """Fleets by prioritised planning: the antipodal swap on a circle and 4 x 4 grids sent to
 permutations of their cells, each planned by `wheelopt fleet`; prints one Markdown row per case
 (status, least separation, orders tried, wall time, the plans not optimal). Run from the
-repository root after
-`cargo build --release`."""
+repository root after `cargo build --release`."""
 import json
 import math
 import random
