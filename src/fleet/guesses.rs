@@ -121,8 +121,8 @@ const CONTINUE_GAIN: f64 = 0.02;
 /// The most constraint violation an unfinished solve may have to be continued.
 const CONTINUE_VIOLATION: f64 = 1e-2;
 
-/// The solves of `problem` from each of `guesses`, side by side, each of at most
-/// [`GUESS_ITERATIONS`].
+/// The solves of `problem` from each of `guesses`, side by side, each of at most `iterations`
+/// ([`GUESS_ITERATIONS`] for the guesses, [`CONTINUE_ITERATIONS`] for a continued solve).
 fn solve_each(
     problem: &Problem,
     guesses: Vec<Guess>,
