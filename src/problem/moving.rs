@@ -61,7 +61,7 @@ impl Problem {
     }
 
     /// [`Problem::margin_at`] with each moving obstacle's path looked up from `hints` (one per
-    /// moving obstacle, see [`MovingObstacle::at_from`]): for times asked in increasing order.
+    /// moving obstacle, see [`super::MovingObstacle::at_from`]): for times asked in increasing order.
     pub fn margin_from(&self, x: f64, y: f64, t: f64, hints: &mut [usize]) -> f64 {
         self.moving
             .iter()
