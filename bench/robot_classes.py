@@ -16,9 +16,9 @@ The best converged objective of those twelve starts is the reference; CasADi get
 default bounds, the shortest period included (`least_period`). `--write FILE` computes the
 references and stores them with the scenarios (`tests/it/data/robot-classes-seed{2,3}.json` are
 read by the test `robots::`); `--compare FILE...` solves each stored scenario with wheelopt's
-defaults and prints one row per scenario and a table by robot mass and weighting (seed 1 was used
-for tuning, seeds 2 and 3 were not); `--refresh FILE` recomputes the references whose default
-shortest period has changed.
+defaults (with `--starts K`, K starts) and prints one row per scenario and a table by robot mass
+and weighting (seed 1 was used for tuning, seeds 2 and 3 were not); `--refresh FILE` recomputes
+the references whose default shortest period has changed.
 
     python3 -m venv /tmp/cas && /tmp/cas/bin/pip install casadi numpy
     cargo build --release
@@ -116,30 +116,33 @@ def reference(case):
     return (min(refs) if refs else None), sum(r["converged"] for r in runs)
 
 
-def compare(paths, wheelopt):
-    """wheelopt's default solve of every stored scenario against its CasADi reference: one row
-    per scenario, then a Markdown table by robot mass and by weighting."""
+def compare(paths, wheelopt, starts=None):
+    """wheelopt's default solve (or one of `starts` starts) of every stored scenario against its
+    CasADi reference: one row per scenario, then a Markdown table by robot mass and by weighting."""
     cases = [c for path in paths for c in json.loads(pathlib.Path(path).read_text())["cases"]]
     rows = []
     print(f"{'#':>3} {'N':>3} {'kg':>7} {'a':>3} {'b':>3} | {'wheelopt z':>12} {'status':>9} "
           f"{'it':>5} {'ms':>7} | {'CasADi best':>12} | {'ratio':>8}")
     for i, case in enumerate(cases):
         req, best = case["request"], case["casadi_best"]
-        ours = json.loads(subprocess.run([wheelopt, "solve", "-"], input=json.dumps(req),
+        sent = dict(req, solver={"starts": starts}) if starts else req
+        ours = json.loads(subprocess.run([wheelopt, "solve", "-"], input=json.dumps(sent),
                                          capture_output=True, text=True, check=True).stdout)
         ok = ours["status"] == "optimal"
         z = ours["objective"] if ok else float("nan")
         ratio = z / best if best and ok else float("nan")
         w, m = req["weights"], req["robot"]["body_mass"]
         rows.append({"ok": ok, "ratio": ratio, "it": ours["solver"]["iterations"],
+                     "ms": ours["solver"]["solve_time_ms"],
                      "class": "1-10 kg" if m < 10 else "10-100 kg" if m < 100 else "100-500 kg",
                      "weights": f"{w['energy']}/{w['time']}"})
         print(f"{i:>3} {req['steps']:>3} {m:>7.2f} {w['energy']:>3} {w['time']:>3} | {z:>12.6g} "
               f"{ours['status']:>9} {ours['solver']['iterations']:>5} "
               f"{ours['solver']['solve_time_ms']:>7.2f} | {best or float('nan'):>12.6g} | "
               f"{ratio:>8.5f}", flush=True)
-    print("\n| robots | scenarios | within 0.1% | above +0.3% | worst | not optimal | median iterations |")
-    print("|---|---:|---:|---:|---:|---:|---:|")
+    print("\n| robots | scenarios | within 0.1% | above +0.3% | worst | not optimal | median iterations "
+          "| median ms |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
     groups = [("all", rows)]
     for key in ("class", "weights"):
         for name in sorted({r[key] for r in rows}, key=lambda n: [float(v) for v in n.replace(" kg", "").replace("-", "/").split("/")]):
@@ -150,7 +153,8 @@ def compare(paths, wheelopt):
         its = sorted(r["it"] for r in g)
         print(f"| {name} | {len(g)} | {sum(q <= 1.001 for q in ratios)} | "
               f"{sum(q > 1.003 for q in ratios)} | {max(ratios):.4f} | "
-              f"{sum(not r['ok'] for r in g)} | {statistics.median(its):g} |")
+              f"{sum(not r['ok'] for r in g)} | {statistics.median(its):g} | "
+              f"{statistics.median(r['ms'] for r in g):.1f} |")
 
 
 def refresh(seed, robots, path):
@@ -175,10 +179,12 @@ def main():
     ap.add_argument("--refresh", metavar="FILE",
                     help="recompute the references of the stored scenarios whose default "
                          "shortest period differs from the one they were computed with")
+    ap.add_argument("--starts", type=int,
+                    help="with --compare: solve with this many starts (default: the service's)")
     ap.add_argument("--wheelopt", default=str(ROOT / "target/release/wheelopt"))
     args = ap.parse_args()
     if args.compare:
-        return compare(args.compare, args.wheelopt)
+        return compare(args.compare, args.wheelopt, args.starts)
     if args.refresh:
         return refresh(args.seed, args.robots, args.refresh)
     stored = []
