@@ -5,8 +5,8 @@
 //!
 //! Everything reported is computed from `u` and `ts` alone, so the numbers describe the plan a
 //! robot would execute, not the solver's multiple-shooting iterate.
-use crate::model::{Discretization, State};
-use crate::problem::{CHECKS_PER_STEP, KineticEnergy, Problem};
+use crate::model::{Discretization, Robot, State};
+use crate::problem::{CHECKS_PER_STEP, Interval, KineticEnergy, Problem};
 
 /// One sample of the trajectory: time stamp and full state.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -33,13 +33,40 @@ pub struct TerminalError {
 }
 
 /// How far the continuous dynamics (eq. 3, integrated accurately under the same piecewise-constant
-/// inputs) end from the plan's final pose, which the discrete model f_D predicts.
+/// inputs) end from the plan's final pose, which the discrete model f_D predicts, and how far
+/// their torques leave the bounds between the step starts where the plan checks them.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Fidelity {
     /// Distance between the two final positions (m).
     pub position_error: f64,
     /// |φ_continuous(t_f) − φ_plan(N)| (rad).
     pub heading_error: f64,
+    /// The most either wheel's torque exceeds its bounds at any instant of the motion (N m, 0
+    /// when it never does).
+    pub torque_excess: f64,
+}
+
+/// The most the torques of a period of `t` from wheel speeds `v` under accelerations `u` exceed
+/// `bounds`: τ = M u + V(ν) ν is quadratic in ν and ν linear in time, so each torque is a
+/// parabola in time, largest at an end of the period or at its vertex.
+pub fn torque_excess(robot: &Robot, v: [f64; 2], u: [f64; 2], t: f64, bounds: Interval) -> f64 {
+    let at = |s: f64| robot.torque(v[0] + u[0] * s, v[1] + u[1] * s, u[0], u[1]);
+    let (a, m, b) = (at(0.0), at(0.5 * t), at(t));
+    let over = |x: f64| (x - bounds.max).max(bounds.min - x).max(0.0);
+    let mut most = 0.0_f64;
+    for i in 0..2 {
+        most = most.max(over(a[i])).max(over(b[i]));
+        // τ(s) = c2 s² + c1 s + a from the three samples; the vertex where it lies inside.
+        let c2 = 2.0 * (a[i] - 2.0 * m[i] + b[i]) / (t * t);
+        let c1 = (b[i] - a[i]) / t - c2 * t;
+        if c2 != 0.0 {
+            let s = -c1 / (2.0 * c2);
+            if s > 0.0 && s < t {
+                most = most.max(over(at(s)[i]));
+            }
+        }
+    }
+    most
 }
 
 /// Gauss–Legendre panels per part of a period (see [`FIDELITY_PART_TURN`]) in the fidelity
@@ -166,7 +193,10 @@ pub fn fidelity(
     let mut budget = MAX_PLAN_MARGIN_SAMPLES;
     let mut hints = problem.margin_hints();
     let mut at = 0.0;
+    let mut excess = 0.0_f64;
+    let bounds = problem.spec().torque;
     for (uk, &tk) in u.iter().zip(ts) {
+        excess = excess.max(torque_excess(robot, [x[5], x[6]], *uk, tk, bounds));
         let parts = fidelity_parts(problem, &x, *uk, tk);
         // Panels enough that none turns by more than FIDELITY_PART_TURN, whatever the parts.
         let turn = period_turn(problem, &x, *uk, tk) / parts as f64;
@@ -208,6 +238,7 @@ pub fn fidelity(
     let f = Fidelity {
         position_error: (x[0] - planned[0]).hypot(x[1] - planned[1]),
         heading_error: (x[2] - planned[2]).abs(),
+        torque_excess: excess,
     };
     let margin = margin.map(|m| if m.is_nan() { f64::NEG_INFINITY } else { m });
     if f.position_error.is_finite() && f.heading_error.is_finite() {
@@ -217,6 +248,11 @@ pub fn fidelity(
             Fidelity {
                 position_error: f64::INFINITY,
                 heading_error: f64::INFINITY,
+                torque_excess: if excess.is_nan() {
+                    f64::INFINITY
+                } else {
+                    excess
+                },
             },
             margin,
         )
@@ -432,5 +468,45 @@ mod tests {
             fidelity_parts(&problem, &x, [0.0, 0.0], 0.05),
             CHECKS_PER_STEP
         );
+    }
+
+    #[test]
+    fn the_torque_excess_of_a_period_is_the_peak_of_a_dense_sampling_past_the_bounds() {
+        let problem = Problem::new(example1()).unwrap();
+        let robot = problem.robot();
+        let bounds = Interval {
+            min: -0.3,
+            max: 0.4,
+        };
+        let mut seed = 7u64;
+        let mut unit = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut interior = 0;
+        for _ in 0..500 {
+            let v = [8.0 * unit() - 4.0, 8.0 * unit() - 4.0];
+            let u = [6.0 * unit() - 3.0, 6.0 * unit() - 3.0];
+            let t = 3.0 * unit() + 1e-3;
+            let over = |x: f64| (x - bounds.max).max(bounds.min - x).max(0.0);
+            let at = |s: f64| robot.torque(v[0] + u[0] * s, v[1] + u[1] * s, u[0], u[1]);
+            let n = 20_000;
+            let dense = (0..=n)
+                .map(|j| at(t * j as f64 / n as f64))
+                .map(|q| over(q[0]).max(over(q[1])))
+                .fold(0.0, f64::max);
+            let ends = over(at(0.0)[0]).max(over(at(0.0)[1]));
+            let ends = ends.max(over(at(t)[0])).max(over(at(t)[1]));
+            interior += usize::from(dense > ends + 1e-6);
+            let x = torque_excess(robot, v, u, t, bounds);
+            assert!(
+                x >= dense - 1e-12 && x <= dense + 1e-6,
+                "{x} against {dense} ({v:?}, {u:?}, {t})"
+            );
+        }
+        // Peaks inside the periods, where the ends alone would miss them, are met.
+        assert!(interior > 10, "{interior}");
     }
 }

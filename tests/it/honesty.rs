@@ -273,6 +273,9 @@ fn falsehood(req: &Value, resp: &Value) -> Option<String> {
             return Some(format!("{status} without a reason or message"));
         }
     }
+    if let Some(wrong) = torque_excess_falsehood(req, resp) {
+        return Some(wrong);
+    }
     let starts = &resp["solver"]["starts"];
     if starts["converged"] == 0 && starts.get("winner_name").is_some() {
         return Some("a winner named though no start converged".into());
@@ -284,6 +287,49 @@ fn falsehood(req: &Value, resp: &Value) -> Option<String> {
         "infeasible" => infeasible_falsehood(req, resp, path, terminal, tol),
         _ => None,
     }
+}
+
+/// Samples per period of the torque check below.
+const TORQUE_SAMPLES: usize = 400;
+
+/// What is wrong with `fidelity.torque_excess`, if anything: it must be the most the torques of
+/// this test's robot leave their bounds in a dense sampling of every period, to the sampling's
+/// error (a parabola a s² + … sampled h/n apart misses its peak by at most |a| (h/2n)²).
+fn torque_excess_falsehood(req: &Value, resp: &Value) -> Option<String> {
+    let reported = resp["fidelity"]["torque_excess"].as_f64()?;
+    if reported >= f64::MAX {
+        return None;
+    }
+    let robot = Robot::of(req);
+    let f = |v: &Value| v.as_f64().unwrap();
+    let (lo, hi) = (f(&req["torque"]["min"]), f(&req["torque"]["max"]));
+    let over = |t: f64| (lo - t).max(t - hi).max(0.0);
+    let (mut vr, mut vl) = (
+        req["start"]["v_r"].as_f64().unwrap_or(0.0),
+        req["start"]["v_l"].as_f64().unwrap_or(0.0),
+    );
+    let (mut found, mut error) = (0.0_f64, 1e-9 * (hi - lo).abs().max(1.0));
+    let us = resp["u"].as_array().unwrap();
+    for (u, h) in us.iter().zip(resp["ts"].as_array().unwrap()) {
+        let (u, h) = ([f(&u[0]), f(&u[1])], f(h));
+        let at = |s: f64| robot.torque(vr + u[0] * s, vl + u[1] * s, u);
+        let (a, m, b) = (at(0.0), at(h / 2.0), at(h));
+        for i in 0..2 {
+            let square = 2.0 * (a[i] - 2.0 * m[i] + b[i]) / (h * h);
+            let gap = h / (2 * TORQUE_SAMPLES) as f64;
+            error = error.max(square.abs() * gap * gap);
+        }
+        for j in 0..=TORQUE_SAMPLES {
+            let tau = at(h * j as f64 / TORQUE_SAMPLES as f64);
+            found = found.max(over(tau[0])).max(over(tau[1]));
+        }
+        (vr, vl) = (vr + u[0] * h, vl + u[1] * h);
+    }
+    (!(reported >= found - error && reported <= found + error)).then(|| {
+        format!(
+            "fidelity.torque_excess {reported:e}, but the torques exceed their bounds by {found:e}"
+        )
+    })
 }
 
 /// What is wrong with the evidence of an `infeasible` answer, if anything.
@@ -344,6 +390,7 @@ fn every_status_of_thousands_of_random_answers_is_true() {
     let mut rng = Rng(0x005E_ED0F_7E57);
     let mut histogram: BTreeMap<String, usize> = BTreeMap::new();
     let mut falsehoods = Vec::new();
+    let mut exceeding = 0;
     let started = std::time::Instant::now();
     for i in 0..REQUESTS {
         let req = random_request(&mut rng);
@@ -359,11 +406,15 @@ fn every_status_of_thousands_of_random_answers_is_true() {
             resp["reason"].as_str().unwrap_or("-")
         );
         *histogram.entry(key).or_default() += 1;
+        exceeding += usize::from(resp["fidelity"]["torque_excess"].as_f64() > Some(0.0));
         if let Some(wrong) = falsehood(&req, &resp).or_else(|| counter_example(&req, &resp)) {
             falsehoods.push(format!("request {i}: {wrong}\n{req}"));
         }
     }
-    println!("{REQUESTS} requests in {:?}", started.elapsed());
+    println!(
+        "{REQUESTS} requests in {:?}; {exceeding} plans whose torques leave their bounds between steps",
+        started.elapsed()
+    );
     for (k, n) in &histogram {
         println!("{n:6}  {k}");
     }
@@ -372,6 +423,11 @@ fn every_status_of_thousands_of_random_answers_is_true() {
         "{} false answers:\n{}",
         falsehoods.len(),
         falsehoods.join("\n")
+    );
+    // The torque check between the step starts meets plans it has something to report on.
+    assert!(
+        exceeding > 0,
+        "no plan's torques leave their bounds between steps"
     );
     // The generator reaches every kind of answer it is meant to.
     for kind in ["optimal / -", "iteration_limit / iteration_limit"] {

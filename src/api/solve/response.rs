@@ -143,6 +143,9 @@ pub struct Fidelity {
     pub position_error: f64,
     /// Difference of the final headings (rad).
     pub heading_error: f64,
+    /// The most either wheel's torque leaves its bounds at any instant of the motion (N m; 0
+    /// when it never does). The plan bounds the torques at the start of each step only.
+    pub torque_excess: f64,
 }
 
 /// Solver report.
@@ -253,6 +256,7 @@ impl From<&Plan> for SolveResponse {
             fidelity: Fidelity {
                 position_error: finite(p.fidelity.position_error),
                 heading_error: finite(p.fidelity.heading_error),
+                torque_excess: finite(p.fidelity.torque_excess),
             },
             obstacle_margin: p.obstacle_margin.map(finite),
             reference: None,
