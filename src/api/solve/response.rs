@@ -135,8 +135,8 @@ pub struct Starts {
 }
 
 /// How far the continuous dynamics (eq. 3) under the same piecewise-constant inputs end from the
-/// plan's final pose predicted by the discrete model: the heading and speeds in closed form, the
-/// position by 3-point Gauss–Legendre panels that each turn the robot by at most 0.002 rad.
+/// plan's final pose (heading and speeds in closed form, the position by Gauss–Legendre panels),
+/// and how far their torques leave the bounds between the step starts where the plan keeps them.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct Fidelity {
     /// Distance between the final positions (m).
