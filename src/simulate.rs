@@ -248,11 +248,7 @@ pub fn fidelity(
             Fidelity {
                 position_error: f64::INFINITY,
                 heading_error: f64::INFINITY,
-                torque_excess: if excess.is_nan() {
-                    f64::INFINITY
-                } else {
-                    excess
-                },
+                ..f
             },
             margin,
         )
