@@ -197,31 +197,35 @@ impl Robot {
             c,
             k,
         };
+        if panels == 1 {
+            // One panel: the nodes' turns first, then their sines and cosines side by side in
+            // wide registers (the same polynomials, lane by lane), then the sums in node order.
+            let (mut sigma, mut v, mut psi) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
+            for (j, &(at, _)) in rule.iter().enumerate() {
+                sigma[j] = at * inv;
+                let t = tau * sigma[j];
+                v[j] = c * (sum + t * us);
+                psi[j] = k * t * (d + 0.5 * t * e);
+            }
+            if psi.iter().all(|x| x.abs() <= SMALL) {
+                let (sn, co) = small_sin_cos_lanes(&psi);
+                for (j, &(_, weight)) in rule.iter().enumerate() {
+                    m.add::<ORDER>(sigma[j], v[j], (sn[j], co[j]), weight * inv);
+                }
+            } else {
+                for (j, &(_, weight)) in rule.iter().enumerate() {
+                    m.add::<ORDER>(sigma[j], v[j], small_sin_cos(psi[j]), weight * inv);
+                }
+            }
+            return m;
+        }
         for p in 0..panels {
             for &(at, weight) in rule {
                 let sigma = (p as f64 + at) * inv;
                 let t = tau * sigma;
                 let v = c * (sum + t * us);
                 let psi = k * t * (d + 0.5 * t * e);
-                let (sn, co) = if panels == 1 {
-                    small_sin_cos(psi)
-                } else {
-                    psi.sin_cos()
-                };
-                let ew = C(co, sn).scale(weight * inv);
-                let (np, nq) = match ORDER {
-                    0 => (0, 1),
-                    1 => (2, 3),
-                    _ => (4, 5),
-                };
-                let mut sp = 1.0;
-                for j in 0..nq {
-                    if j < np {
-                        m.p[j] = m.p[j].add(ew.scale(sp));
-                    }
-                    m.q[j] = m.q[j].add(ew.scale(v * sp));
-                    sp *= sigma;
-                }
+                m.add::<ORDER>(sigma, v, psi.sin_cos(), weight * inv);
             }
         }
         m
@@ -239,6 +243,25 @@ struct Moments {
 }
 
 impl Moments {
+    /// Adds a node at fraction `sigma` with speed `v`, (sin ψ, cos ψ) and weight `weight`.
+    #[inline(always)]
+    fn add<const ORDER: u8>(&mut self, sigma: f64, v: f64, (sn, co): (f64, f64), weight: f64) {
+        let (np, nq) = match ORDER {
+            0 => (0, 1),
+            1 => (2, 3),
+            _ => (4, 5),
+        };
+        let ew = C(co, sn).scale(weight);
+        let mut sp = 1.0;
+        for j in 0..nq {
+            if j < np {
+                self.p[j] = self.p[j].add(ew.scale(sp));
+            }
+            self.q[j] = self.q[j].add(ew.scale(v * sp));
+            sp *= sigma;
+        }
+    }
+
     /// ∇A over (S, D, U, E, τ).
     #[inline(always)]
     fn gradient(&self, q: &Stretch) -> [C; 5] {
@@ -359,11 +382,17 @@ fn unprime(g: &[C; 5]) -> [C; 5] {
     ]
 }
 
-/// (sin x, cos x) for |x| ≤ 1.2 by their Taylor polynomials to degree 19 and 18, within 2e-17;
-/// larger arguments go to the library.
+/// Largest argument of the sine and cosine polynomials ([`small_sin_cos`]).
+const SMALL: f64 = 1.2;
+
+/// The most nodes of one panel.
+const LANES: usize = 8;
+
+/// (sin x, cos x) for |x| ≤ [`SMALL`] by their Taylor polynomials to degree 19 and 18, within
+/// 2e-17; larger arguments go to the library.
 #[inline(always)]
 fn small_sin_cos(x: f64) -> (f64, f64) {
-    if x.abs() > 1.2 {
+    if x.abs() > SMALL {
         return x.sin_cos();
     }
     let x2 = x * x;
@@ -374,6 +403,31 @@ fn small_sin_cos(x: f64) -> (f64, f64) {
         c = COS_TERMS[n] - x2 * c;
     }
     (x * s, c)
+}
+
+/// [`small_sin_cos`] of every lane, all within [`SMALL`]: the same operations lane by lane, so
+/// the same values bit for bit, in loops the compiler widens.
+#[inline(always)]
+fn small_sin_cos_lanes(x: &[f64; LANES]) -> ([f64; LANES], [f64; LANES]) {
+    let mut x2 = [0.0; LANES];
+    for j in 0..LANES {
+        x2[j] = x[j] * x[j];
+    }
+    let mut s = [SIN_TERMS[9]; LANES];
+    let mut c = [COS_TERMS[9]; LANES];
+    for n in (0..9).rev() {
+        let (a, b) = (SIN_TERMS[n], COS_TERMS[n]);
+        for j in 0..LANES {
+            s[j] = a - x2[j] * s[j];
+        }
+        for j in 0..LANES {
+            c[j] = b - x2[j] * c[j];
+        }
+    }
+    for j in 0..LANES {
+        s[j] *= x[j];
+    }
+    (s, c)
 }
 
 /// 1/(2n+1)! and 1/(2n)! for n = 0..9: the sine's and cosine's Taylor coefficients in size.
@@ -522,6 +576,22 @@ mod tests {
                 (s - x.sin()).abs() <= 4e-16 && (c - x.cos()).abs() <= 4e-16,
                 "{x}"
             );
+        }
+    }
+
+    #[test]
+    fn the_sines_and_cosines_of_a_panel_equal_those_node_by_node() {
+        let mut seed = 7;
+        for _ in 0..500 {
+            let x: [f64; LANES] = std::array::from_fn(|_| SMALL * (2.0 * lcg(&mut seed) - 1.0));
+            let (s, c) = small_sin_cos_lanes(&x);
+            for j in 0..LANES {
+                let (sj, cj) = small_sin_cos(x[j]);
+                assert_eq!(
+                    (s[j].to_bits(), c[j].to_bits()),
+                    (sj.to_bits(), cj.to_bits())
+                );
+            }
         }
     }
 }
