@@ -395,36 +395,30 @@ fn small_sin_cos(x: f64) -> (f64, f64) {
     if x.abs() > SMALL {
         return x.sin_cos();
     }
-    let x2 = x * x;
-    let mut s = SIN_TERMS[9];
-    let mut c = COS_TERMS[9];
-    for n in (0..9).rev() {
-        s = SIN_TERMS[n] - x2 * s;
-        c = COS_TERMS[n] - x2 * c;
-    }
-    (x * s, c)
+    let ([s], [c]) = small_sin_cos_lanes(&[x]);
+    (s, c)
 }
 
-/// [`small_sin_cos`] of every lane, all within [`SMALL`]: the same operations lane by lane, so
-/// the same values bit for bit, in loops the compiler widens.
+/// The polynomials of [`small_sin_cos`] for every lane, all within [`SMALL`]: the same
+/// operations lane by lane, so the same values bit for bit, in loops the compiler widens.
 #[inline(always)]
-fn small_sin_cos_lanes(x: &[f64; LANES]) -> ([f64; LANES], [f64; LANES]) {
-    let mut x2 = [0.0; LANES];
-    for j in 0..LANES {
+fn small_sin_cos_lanes<const L: usize>(x: &[f64; L]) -> ([f64; L], [f64; L]) {
+    let mut x2 = [0.0; L];
+    for j in 0..L {
         x2[j] = x[j] * x[j];
     }
-    let mut s = [SIN_TERMS[9]; LANES];
-    let mut c = [COS_TERMS[9]; LANES];
+    let mut s = [SIN_TERMS[9]; L];
+    let mut c = [COS_TERMS[9]; L];
     for n in (0..9).rev() {
         let (a, b) = (SIN_TERMS[n], COS_TERMS[n]);
-        for j in 0..LANES {
+        for j in 0..L {
             s[j] = a - x2[j] * s[j];
         }
-        for j in 0..LANES {
+        for j in 0..L {
             c[j] = b - x2[j] * c[j];
         }
     }
-    for j in 0..LANES {
+    for j in 0..L {
         s[j] *= x[j];
     }
     (s, c)
