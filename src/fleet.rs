@@ -2,7 +2,9 @@
 //! planning. The robots are planned one at a time in their order ([`order`]); each treats the
 //! plans already made as moving obstacles ([`crate::problem::MovingObstacle`]) of radius
 //! separation − clearance, so that its centre keeps `separation` from theirs, and arrives only
-//! once none of them passes its goal again. A robot whose solve does not converge is moved to
+//! once none of them passes its goal again. A robot boxed in by them, whose solves from its
+//! straight and detour guesses do not converge, starts again from a way found by a search in
+//! space and time among them ([`lattice`]). A robot whose solve does not converge is moved to
 //! the front and the fleet planned again in that order, up to
 //! [`MAX_ORDERS`] orders. The plans are then checked pair by pair on their accurately integrated
 //! motions every [`CHECK_PERIOD`].
@@ -16,6 +18,11 @@ use rayon::prelude::*;
 use std::time::Instant;
 
 mod guesses;
+mod lattice;
+
+/// Robots within this many separations of a way found in space and time are obstacles of the
+/// solve that starts from it.
+const WAY_NEAR: f64 = 1.5;
 
 /// Most robots in one fleet by default.
 pub const DEFAULT_MAX_ROBOTS: usize = 32;
@@ -131,6 +138,28 @@ pub fn order(members: &[Member], alone: &[Vec<[f64; 3]>], separation: f64) -> Ve
         order.push(waiting.remove(pick));
     }
     order
+}
+
+/// The pace of the ways found in space and time: this fraction of the robots' median average
+/// speed alone.
+const WAY_PACE: f64 = 0.8;
+
+/// [`WAY_PACE`] times the median of the robots' average speeds alone (motions as (t, x, y)),
+/// over those that move.
+fn way_speed(alone: &[Vec<[f64; 3]>]) -> f64 {
+    let mut speeds: Vec<f64> = alone
+        .iter()
+        .filter_map(|m| {
+            let length: f64 = m
+                .windows(2)
+                .map(|w| (w[1][1] - w[0][1]).hypot(w[1][2] - w[0][2]))
+                .sum();
+            let time = m.last()?[0] - m.first()?[0];
+            (length > 0.0 && time > 0.0).then(|| length / time)
+        })
+        .collect();
+    speeds.sort_by(f64::total_cmp);
+    speeds.get(speeds.len() / 2).map_or(0.0, |v| WAY_PACE * v)
 }
 
 /// The continuous motion of `plan` every [`CHECK_PERIOD`], on its clock: (t, x, y).
@@ -292,7 +321,7 @@ fn plan_among(
     motions: &[Option<Vec<[f64; 3]>>],
     paths: &[Option<MovingObstacle>],
     planned: &[usize],
-    separation: f64,
+    (separation, speed): (f64, f64),
     settings: &Settings,
 ) -> Result<(Problem, Plan, Vec<usize>), ProblemError> {
     let full = Problem::new(among(&member.spec, paths, planned))?;
@@ -314,10 +343,38 @@ fn plan_among(
         return Ok((full.clone(), settle(&full, alone, settings), near));
     }
     let mut plan = alone.clone();
+    let mut way: Option<Option<Vec<[f64; 3]>>> = None;
     for _ in 0..NEAR_ROUNDS {
-        let problem = Problem::new(among(&member.spec, paths, &near))?;
+        let mut problem = Problem::new(among(&member.spec, paths, &near))?;
         let tries = guesses(&problem, alone, &others(&near), separation);
-        let p = solve_from(&problem, tries, settings);
+        let mut p = solve_from(&problem, tries, settings, false);
+        if !p
+            .as_ref()
+            .is_some_and(|p| plan::converged(&problem, p.status))
+        {
+            // Boxed in: a way found in space and time among all the robots planned before,
+            // with every robot it passes near as an obstacle.
+            let w =
+                way.get_or_insert_with(|| lattice::way(&full, &others(planned), separation, speed));
+            if let Some(w) = w {
+                let close: Vec<usize> = planned
+                    .iter()
+                    .copied()
+                    .filter(|&j| {
+                        !near.contains(&j)
+                            && motions[j]
+                                .as_deref()
+                                .is_some_and(|o| closest(w, o).1 < WAY_NEAR * separation)
+                    })
+                    .collect();
+                near.extend(close);
+                let wide = Problem::new(among(&member.spec, paths, &near))?;
+                let q = solve_from(&wide, vec![crate::guess::timed(&wide, w)], settings, true);
+                if q.as_ref().is_some_and(|q| plan::converged(&wide, q.status)) || p.is_none() {
+                    (problem, p) = (wide, q);
+                }
+            }
+        }
         let Some(p) = p else { break };
         let converged = plan::converged(&problem, p.status);
         plan = p;
@@ -368,6 +425,7 @@ struct Fleet<'a> {
     alone: Vec<Plan>,
     alone_motions: Vec<Vec<[f64; 3]>>,
     separation: f64,
+    speed: f64,
     settings: &'a Settings,
     started: Instant,
 }
@@ -419,7 +477,7 @@ fn attempt(
                 &motions,
                 &paths,
                 &planned,
-                f.separation,
+                (f.separation, f.speed),
                 f.settings,
             )?;
             *version += 1;
@@ -528,12 +586,14 @@ pub fn plan_fleet(
         .map(|(p, a)| motion(p, a))
         .collect();
     let mut order = order(members, &alone_motions, separation);
+    let speed = way_speed(&alone_motions);
     let fleet = Fleet {
         members,
         problems,
         alone,
         alone_motions,
         separation,
+        speed,
         settings,
         started,
     };

@@ -576,3 +576,77 @@ pub fn warm_at(
         .collect();
     Guess { x, u, mu_init }
 }
+
+/// A guess that follows the timed way `way` ((t, x, y) points from the start, at its start
+/// time, to the goal) with uniform periods: the heading along the motion (kept while the robot
+/// waits), corrected linearly to end at φ_F, and the wheel speeds and accelerations of the
+/// samples' differences.
+pub fn timed(problem: &Problem, way: &[[f64; 3]]) -> Guess {
+    let s = problem.spec();
+    let n = s.steps;
+    let robot = problem.robot();
+    let (r, b) = (robot.r(), robot.b());
+    let (t0, t1) = (way[0][0], way[way.len() - 1][0]);
+    let (tmin, tmax) = (s.sampling_period.min, s.sampling_period.max);
+    let ts = ((t1 - t0) / n as f64).clamp(tmin, tmax);
+    let at = |t: f64| {
+        let i = way.partition_point(|w| w[0] <= t);
+        if i == 0 {
+            return [way[0][1], way[0][2]];
+        }
+        if i == way.len() {
+            return [way[i - 1][1], way[i - 1][2]];
+        }
+        let (p, q) = (way[i - 1], way[i]);
+        let f = (t - p[0]) / (q[0] - p[0]);
+        [p[1] + f * (q[1] - p[1]), p[2] + f * (q[2] - p[2])]
+    };
+    let pts: Vec<[f64; 2]> = (0..=n).map(|k| at(t0 + k as f64 * ts)).collect();
+    let mut heading = vec![s.start.heading; n + 1];
+    for k in 1..=n {
+        let (dx, dy) = (pts[k][0] - pts[k - 1][0], pts[k][1] - pts[k - 1][1]);
+        heading[k] = if dx.hypot(dy) > 1e-9 {
+            let a = dy.atan2(dx);
+            let prev = heading[k - 1];
+            prev + (a - prev + PI).rem_euclid(2.0 * PI) - PI
+        } else {
+            heading[k - 1]
+        };
+    }
+    let fix = s.goal.heading - heading[n];
+    for (k, h) in heading.iter_mut().enumerate() {
+        *h += fix * k as f64 / n as f64;
+    }
+    let mut x: Vec<VecX> = (0..=n)
+        .map(|k| {
+            let (a, c) = (k.saturating_sub(1), (k + 1).min(n));
+            let dt = (c - a) as f64 * ts;
+            let (dx, dy) = (pts[c][0] - pts[a][0], pts[c][1] - pts[a][1]);
+            let along = (dx * heading[k].cos() + dy * heading[k].sin()) / dt;
+            let turn = (heading[c] - heading[a]) / dt;
+            VecX::new(
+                pts[k][0],
+                pts[k][1],
+                heading[k],
+                (along + b * turn) / r,
+                (along - b * turn) / r,
+            )
+        })
+        .collect();
+    x[0] = problem.initial_state();
+    x[n] = VecX::new(s.goal.x, s.goal.y, s.goal.heading, 0.0, 0.0);
+    let u = (0..n)
+        .map(|k| {
+            VecU::new(
+                (x[k + 1][3] - x[k][3]) / ts,
+                (x[k + 1][4] - x[k][4]) / ts,
+                ts,
+            )
+        })
+        .collect();
+    Guess {
+        x,
+        u,
+        mu_init: None,
+    }
+}

@@ -160,13 +160,21 @@ fn best_of(plans: impl IntoIterator<Item = Plan>) -> Option<Plan> {
 
 /// The best plan of `problem` from `guesses` ([`solve_each`]): the best solve, or, when none
 /// converged, the best continued from where it stopped; an unfinished solve that leads a
-/// converged one by [`CONTINUE_GAIN`] is continued too, and wins if it converges lower.
+/// converged one by [`CONTINUE_GAIN`] is continued too, and wins if it converges lower. A `long`
+/// solve (from a way found in space and time, far from the others' plans) has
+/// [`CONTINUE_ITERATIONS`] from the start: restarted, it would lose its multipliers.
 pub(super) fn solve_from(
     problem: &Problem,
     guesses: Vec<Guess>,
     settings: &Settings,
+    long: bool,
 ) -> Option<Plan> {
-    let mut plans = solve_each(problem, guesses, settings, GUESS_ITERATIONS);
+    let first = if long {
+        CONTINUE_ITERATIONS
+    } else {
+        GUESS_ITERATIONS
+    };
+    let mut plans = solve_each(problem, guesses, settings, first);
     let at = (0..plans.len()).reduce(|b, i| {
         if search::compare(&plans[i], &plans[b]).is_lt() {
             i

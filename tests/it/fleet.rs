@@ -89,6 +89,34 @@ fn eight_robots_swapping_across_a_circle_keep_two_metres_apart() {
     assert!(resp["attempts"].as_u64().unwrap() >= 1);
 }
 
+/// Sixteen robots on a 4 × 4 grid 3 m apart, robot i sent to cell `perm[i]`, two metres apart.
+fn grid(perm: &[usize; 16]) -> Value {
+    let cell = |i: usize| (3.0 * (i % 4) as f64, 3.0 * (i / 4) as f64);
+    let robots: Vec<Value> = perm
+        .iter()
+        .enumerate()
+        .map(|(i, &j)| {
+            let (a, b) = (cell(i), cell(j));
+            json!({"id": format!("g{i}"), "start": {"x": a.0, "y": a.1, "heading": 0.0},
+                   "goal": {"x": b.0, "y": b.1, "heading": 0.0}})
+        })
+        .collect();
+    json!({"robots": robots, "separation": 2.0, "problem": {"robot": preset_robot()}})
+}
+
+#[test]
+fn a_grid_sent_to_a_shuffle_of_its_cells_keeps_two_metres_apart() {
+    // Robots planned late are boxed in by the plans before them: their ways are searched for.
+    let req = grid(&[2, 3, 4, 13, 9, 1, 6, 7, 0, 15, 10, 14, 12, 5, 11, 8]);
+    let resp = crate::golden::wheelopt(&["fleet", "-"], &req.to_string());
+    assert_eq!(resp["status"], "optimal", "{}", resp["summary"]);
+    for (i, p) in resp["plans"].as_array().unwrap().iter().enumerate() {
+        assert_eq!(p["status"], "optimal", "robot {i}");
+    }
+    let least = least_distance(&req, &resp);
+    assert!(least >= 2.0, "two robots come within {least} m");
+}
+
 #[tokio::test]
 async fn an_ndjson_fleet_streams_each_plan_then_its_summary() {
     let app = spawn_app(Config::default()).await;
