@@ -22,7 +22,7 @@ mod lattice;
 
 /// Robots within this many separations of a way found in space and time are obstacles of the
 /// solve that starts from it.
-const WAY_NEAR: f64 = 1.5;
+const WAY_NEAR: f64 = 1.2;
 
 /// Most robots in one fleet by default.
 pub const DEFAULT_MAX_ROBOTS: usize = 32;
