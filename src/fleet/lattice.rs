@@ -16,8 +16,8 @@ const MAX_SIDE: usize = 160;
 /// Most time steps of a way.
 const MAX_STEPS: usize = 600;
 
-/// Most states the search takes from its queue before it gives up.
-const MAX_POPS: usize = 200_000;
+/// Most states the search reaches (each a few bytes) before it gives up.
+const MAX_STATES: usize = 400_000;
 
 /// How much farther than the separation the way keeps from the others (a fraction of it), for
 /// what the robot's motion may stray from the lattice's corners.
@@ -27,6 +27,7 @@ const MARGIN: f64 = 0.02;
 struct Occupancy<'a> {
     others: &'a [&'a [[f64; 3]]],
     statics: Vec<[f64; 3]>,
+    fixed: Vec<u64>,
     origin: [f64; 2],
     low: [i64; 2],
     side: [usize; 2],
@@ -70,8 +71,10 @@ impl Occupancy<'_> {
         let n = (reach / self.cell).ceil() as i64;
         let ci = ((x - self.origin[0]) / self.cell).round() as i64;
         let cj = ((y - self.origin[1]) / self.cell).round() as i64;
-        for i in ci - n..=ci + n {
-            for j in cj - n..=cj + n {
+        let (i0, j0) = (self.low[0], self.low[1]);
+        let (i1, j1) = (i0 + self.side[0] as i64 - 1, j0 + self.side[1] as i64 - 1);
+        for i in (ci - n).max(i0)..=(ci + n).min(i1) {
+            for j in (cj - n).max(j0)..=(cj + n).min(j1) {
                 let p = self.at([i, j]);
                 if (p[0] - x).hypot(p[1] - y) < reach
                     && let Some(k) = self.index([i, j])
@@ -91,14 +94,11 @@ impl Occupancy<'_> {
             self.halves.resize(half + 1, None);
         }
         if self.halves[half].is_none() {
-            let mut bits = vec![0u64; (self.side[0] * self.side[1]).div_ceil(64)];
+            let mut bits = self.fixed.clone();
             let t = self.t0 + half as f64 * 0.5 * self.dt;
             for m in self.others {
                 let p = position(m, t);
                 self.mark(&mut bits, p[0], p[1], self.reach);
-            }
-            for o in &self.statics {
-                self.mark(&mut bits, o[0], o[1], o[2]);
             }
             self.halves[half] = Some(bits);
         }
@@ -167,8 +167,14 @@ pub(super) fn way(
         t0: spec.start_time,
         dt,
         reach,
+        fixed: Vec::new(),
         halves: Vec::new(),
     };
+    let mut fixed = vec![0u64; (side[0] * side[1]).div_ceil(64)];
+    for o in &occ.statics {
+        occ.mark(&mut fixed, o[0], o[1], o[2]);
+    }
+    occ.fixed = fixed;
     let target = [
         ((goal[0] - start[0]) / cell).round() as i64,
         ((goal[1] - start[1]) / cell).round() as i64,
@@ -189,37 +195,37 @@ pub(super) fn way(
             .max((c[1] - target[1]).unsigned_abs());
         (d as usize).max(arrive.saturating_sub(k))
     };
-    let mut parent: HashMap<([i64; 2], usize), [i64; 2]> = HashMap::new();
+    // Each state reached, by step and cell index, with the move that reached it.
+    let cells = (side[0] * side[1]) as u64;
+    let key =
+        |c: [i64; 2], k: usize, occ: &Occupancy| occ.index(c).map(|i| k as u64 * cells + i as u64);
+    let mut parent: HashMap<u64, u8> = HashMap::new();
     let mut queue = BinaryHeap::new();
     let origin = [0i64, 0i64];
     queue.push(Reverse((h(origin, 0), 0usize, origin)));
-    parent.insert((origin, 0), origin);
-    let mut pops = 0;
+    parent.insert(key(origin, 0, &occ)?, 4);
     while let Some(Reverse((_, k, c))) = queue.pop() {
-        pops += 1;
-        if pops > MAX_POPS {
-            return None;
-        }
         if c == target && k >= arrive {
-            let w = trace(&parent, c, k, &occ, goal);
+            let w = trace(&parent, c, k, &occ, goal, cells);
             return Some(shortcut(&w, &occ));
         }
-        if k >= steps {
+        if k >= steps || parent.len() > MAX_STATES {
             continue;
         }
-        for di in -1..=1 {
-            for dj in -1..=1 {
-                let n = [c[0] + di, c[1] + dj];
-                if parent.contains_key(&(n, k + 1)) {
-                    continue;
-                }
-                let mid = 2 * k + 1;
-                if !(occ.free(n, 2 * k + 2) && occ.free(n, mid) && occ.free(c, mid)) {
-                    continue;
-                }
-                parent.insert((n, k + 1), c);
-                queue.push(Reverse((k + 1 + h(n, k + 1), k + 1, n)));
+        for m in 0..9u8 {
+            let n = [c[0] + m as i64 / 3 - 1, c[1] + m as i64 % 3 - 1];
+            let Some(kn) = key(n, k + 1, &occ) else {
+                continue;
+            };
+            if parent.contains_key(&kn) {
+                continue;
             }
+            let mid = 2 * k + 1;
+            if !(occ.free(n, 2 * k + 2) && occ.free(n, mid) && occ.free(c, mid)) {
+                continue;
+            }
+            parent.insert(kn, m);
+            queue.push(Reverse((k + 1 + h(n, k + 1), k + 1, n)));
         }
     }
     None
@@ -227,11 +233,12 @@ pub(super) fn way(
 
 /// The way to cell `c` at step `k` as (t, x, y) points, the last moved onto the goal itself.
 fn trace(
-    parent: &HashMap<([i64; 2], usize), [i64; 2]>,
+    parent: &HashMap<u64, u8>,
     mut c: [i64; 2],
     mut k: usize,
     occ: &Occupancy,
     goal: [f64; 2],
+    cells: u64,
 ) -> Vec<[f64; 3]> {
     let mut out = Vec::with_capacity(k + 1);
     loop {
@@ -240,7 +247,9 @@ fn trace(
         if k == 0 {
             break;
         }
-        c = parent[&(c, k)];
+        let i = occ.index(c).map_or(0, |i| i as u64);
+        let m = parent.get(&(k as u64 * cells + i)).copied().unwrap_or(4);
+        c = [c[0] - (m as i64 / 3 - 1), c[1] - (m as i64 % 3 - 1)];
         k -= 1;
     }
     out.reverse();
@@ -251,10 +260,15 @@ fn trace(
 }
 
 /// Whether the robot moving at constant velocity from `a` to `b` ((t, x, y) each) keeps the
-/// occupancy's reach from every other robot and obstacle, checked at quarter steps.
-fn clear(a: [f64; 3], b: [f64; 3], occ: &Occupancy) -> bool {
+/// occupancy's reach from every other robot and obstacle, checked at quarter steps, each check
+/// taken from `budget`; `false` once that is spent.
+fn clear(a: [f64; 3], b: [f64; 3], occ: &Occupancy, budget: &mut usize) -> bool {
     let quarters = (((b[0] - a[0]) / occ.dt) * 4.0).ceil().max(1.0) as usize;
     (1..=quarters).all(|q| {
+        let Some(left) = budget.checked_sub(1) else {
+            return false;
+        };
+        *budget = left;
         let f = q as f64 / quarters as f64;
         let t = a[0] + f * (b[0] - a[0]);
         let (x, y) = (a[1] + f * (b[1] - a[1]), a[2] + f * (b[2] - a[2]));
@@ -268,15 +282,19 @@ fn clear(a: [f64; 3], b: [f64; 3], occ: &Occupancy) -> bool {
     })
 }
 
+/// Most instants [`shortcut`] checks, each against every other robot and obstacle.
+const SHORTCUT_CHECKS: usize = 200_000;
+
 /// `way` with as many of its points left out as keep it clear ([`clear`]): from each point kept,
-/// straight on to the farthest point it can reach.
+/// straight on to the farthest point it can reach, within [`SHORTCUT_CHECKS`].
 fn shortcut(way: &[[f64; 3]], occ: &Occupancy) -> Vec<[f64; 3]> {
+    let mut budget = SHORTCUT_CHECKS;
     let mut out = vec![way[0]];
     let mut i = 0;
     while i + 1 < way.len() {
         let j = (i + 2..way.len())
             .rev()
-            .find(|&j| clear(way[i], way[j], occ))
+            .find(|&j| clear(way[i], way[j], occ, &mut budget))
             .unwrap_or(i + 1);
         out.push(way[j]);
         i = j;
@@ -336,6 +354,26 @@ mod tests {
             })
             .fold(f64::INFINITY, f64::min);
         assert!(least >= 1.98, "the way comes within {least} m");
+    }
+
+    #[test]
+    fn a_way_goes_round_a_fixed_obstacle_on_its_line() {
+        let mut spec = problem([8.0, 0.0]).spec().clone();
+        spec.obstacles = vec![crate::problem::Obstacle {
+            x: 4.0,
+            y: 0.0,
+            radius: 1.0,
+        }];
+        let p = Problem::new(spec).unwrap();
+        let other = driven([20.0, 20.0], [20.0, 21.0], 1.0);
+        let w = way(&p, &[&other], 2.0, 1.0).expect("a way round the obstacle");
+        let reach = 1.0 + p.spec().clearance;
+        let end = w[w.len() - 1][0];
+        for k in 0..=(end / 0.01).ceil() as usize {
+            let a = position(&w, k as f64 * 0.01);
+            let d = (a[0] - 4.0).hypot(a[1]);
+            assert!(d >= reach - 0.02, "{d} m from the obstacle's centre");
+        }
     }
 
     #[test]
