@@ -328,17 +328,18 @@ fn plan_among(
     let others = |js: &[usize]| -> Vec<&[[f64; 3]]> {
         js.iter().filter_map(|&j| motions[j].as_deref()).collect()
     };
-    let too_near = |m: &[[f64; 3]], js: &[usize]| -> Vec<usize> {
+    // The robots of `js` that motion `m` comes within `within` of.
+    let within_of = |m: &[[f64; 3]], js: &[usize], within: f64| -> Vec<usize> {
         js.iter()
             .copied()
             .filter(|&j| {
                 motions[j]
                     .as_deref()
-                    .is_some_and(|o| closest(m, o).1 < separation)
+                    .is_some_and(|o| closest(m, o).1 < within)
             })
             .collect()
     };
-    let mut near = too_near(mine, planned);
+    let mut near = within_of(mine, planned, separation);
     if near.is_empty() {
         return Ok((full.clone(), settle(&full, alone, settings), near));
     }
@@ -357,16 +358,8 @@ fn plan_among(
             let w =
                 way.get_or_insert_with(|| lattice::way(&full, &others(planned), separation, speed));
             if let Some(w) = w {
-                let close: Vec<usize> = planned
-                    .iter()
-                    .copied()
-                    .filter(|&j| {
-                        !near.contains(&j)
-                            && motions[j]
-                                .as_deref()
-                                .is_some_and(|o| closest(w, o).1 < WAY_NEAR * separation)
-                    })
-                    .collect();
+                let mut close = within_of(w, planned, WAY_NEAR * separation);
+                close.retain(|j| !near.contains(j));
                 near.extend(close);
                 let wide = Problem::new(among(&member.spec, paths, &near))?;
                 let q = solve_from(&wide, vec![crate::guess::timed(&wide, w)], settings, true);
@@ -381,7 +374,7 @@ fn plan_among(
         if !converged {
             break;
         }
-        let more: Vec<usize> = too_near(&motion(&problem, &plan), planned)
+        let more: Vec<usize> = within_of(&motion(&problem, &plan), planned, separation)
             .into_iter()
             .filter(|j| !near.contains(j))
             .collect();

@@ -508,6 +508,13 @@ fn guess_along(problem: &Problem, path: &Path, pace: f64) -> Guess {
         let (vr, vl) = ((along + b * dheading) / r, (along - b * dheading) / r);
         x.push(VecX::new(p[0], p[1], p[2], vr, vl));
     }
+    rest_to_rest(problem, x, ts)
+}
+
+/// The guess of states `x` (N + 1 of them) at uniform periods `ts`, pinned to the start and to
+/// the goal at rest, with the wheel accelerations of their speeds' differences.
+fn rest_to_rest(problem: &Problem, mut x: Vec<VecX>, ts: f64) -> Guess {
+    let (s, n) = (problem.spec(), x.len() - 1);
     x[0] = problem.initial_state();
     x[n] = VecX::new(s.goal.x, s.goal.y, s.goal.heading, 0.0, 0.0);
     let u = (0..n)
@@ -524,6 +531,21 @@ fn guess_along(problem: &Problem, path: &Path, pace: f64) -> Guess {
         u,
         mu_init: None,
     }
+}
+
+/// The position at time `t` on `way`, (t, x, y) points in time order, linear between them
+/// and held at its ends.
+pub fn position_on(way: &[[f64; 3]], t: f64) -> [f64; 2] {
+    let i = way.partition_point(|w| w[0] <= t);
+    if i == 0 {
+        return [way[0][1], way[0][2]];
+    }
+    if i == way.len() {
+        return [way[i - 1][1], way[i - 1][2]];
+    }
+    let (p, q) = (way[i - 1], way[i]);
+    let f = (t - p[0]) / (q[0] - p[0]);
+    [p[1] + f * (q[1] - p[1]), p[2] + f * (q[2] - p[2])]
 }
 
 /// Largest constraint violation of a warm start's re-simulated controls for which it starts
@@ -589,19 +611,9 @@ pub fn timed(problem: &Problem, way: &[[f64; 3]]) -> Guess {
     let (t0, t1) = (way[0][0], way[way.len() - 1][0]);
     let (tmin, tmax) = (s.sampling_period.min, s.sampling_period.max);
     let ts = ((t1 - t0) / n as f64).clamp(tmin, tmax);
-    let at = |t: f64| {
-        let i = way.partition_point(|w| w[0] <= t);
-        if i == 0 {
-            return [way[0][1], way[0][2]];
-        }
-        if i == way.len() {
-            return [way[i - 1][1], way[i - 1][2]];
-        }
-        let (p, q) = (way[i - 1], way[i]);
-        let f = (t - p[0]) / (q[0] - p[0]);
-        [p[1] + f * (q[1] - p[1]), p[2] + f * (q[2] - p[2])]
-    };
-    let pts: Vec<[f64; 2]> = (0..=n).map(|k| at(t0 + k as f64 * ts)).collect();
+    let pts: Vec<[f64; 2]> = (0..=n)
+        .map(|k| position_on(way, t0 + k as f64 * ts))
+        .collect();
     let mut heading = vec![s.start.heading; n + 1];
     for k in 1..=n {
         let (dx, dy) = (pts[k][0] - pts[k - 1][0], pts[k][1] - pts[k - 1][1]);
@@ -617,7 +629,7 @@ pub fn timed(problem: &Problem, way: &[[f64; 3]]) -> Guess {
     for (k, h) in heading.iter_mut().enumerate() {
         *h += fix * k as f64 / n as f64;
     }
-    let mut x: Vec<VecX> = (0..=n)
+    let x: Vec<VecX> = (0..=n)
         .map(|k| {
             let (a, c) = (k.saturating_sub(1), (k + 1).min(n));
             let dt = (c - a) as f64 * ts;
@@ -633,20 +645,5 @@ pub fn timed(problem: &Problem, way: &[[f64; 3]]) -> Guess {
             )
         })
         .collect();
-    x[0] = problem.initial_state();
-    x[n] = VecX::new(s.goal.x, s.goal.y, s.goal.heading, 0.0, 0.0);
-    let u = (0..n)
-        .map(|k| {
-            VecU::new(
-                (x[k + 1][3] - x[k][3]) / ts,
-                (x[k + 1][4] - x[k][4]) / ts,
-                ts,
-            )
-        })
-        .collect();
-    Guess {
-        x,
-        u,
-        mu_init: None,
-    }
+    rest_to_rest(problem, x, ts)
 }

@@ -3,6 +3,7 @@
 //! moves on a square lattice through its start, one cell (or one diagonal) per time step or
 //! waits, and keeps the separation from every other robot at each half step; the earliest
 //! arrival at its goal that no other robot passes again wins (A* on cells and steps).
+use crate::guess::position_on as position;
 use crate::problem::Problem;
 use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashMap};
@@ -36,20 +37,6 @@ struct Occupancy<'a> {
     dt: f64,
     reach: f64,
     halves: Vec<Option<Vec<u64>>>,
-}
-
-/// The position of a motion sampled as (t, x, y), held at its ends, at time `t`.
-fn position(m: &[[f64; 3]], t: f64) -> [f64; 2] {
-    let i = m.partition_point(|s| s[0] <= t);
-    if i == 0 {
-        return [m[0][1], m[0][2]];
-    }
-    if i == m.len() {
-        return [m[i - 1][1], m[i - 1][2]];
-    }
-    let (p, q) = (m[i - 1], m[i]);
-    let f = (t - p[0]) / (q[0] - p[0]);
-    [p[1] + f * (q[1] - p[1]), p[2] + f * (q[2] - p[2])]
 }
 
 impl Occupancy<'_> {
