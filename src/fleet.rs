@@ -310,9 +310,10 @@ fn clear_of_goal(spec: &ProblemSpec, others: &[MovingObstacle]) -> Option<f64> {
 }
 
 /// Robot `i`'s plan among the robots planned before it (`planned`, with their motions and
-/// paths), from its plan alone and that plan's motion: its plan alone when that keeps the separation, otherwise the plan of its problem with
-/// the robots it comes near as moving obstacles, from [`guesses`], adding the robots that plan
-/// comes near until it comes near no other. The plan is reported as a plan of the problem with
+/// paths), from its plan alone and that plan's motion: its plan alone when that keeps the
+/// separation, otherwise the plan of its problem with the robots it comes near as moving
+/// obstacles, from [`guesses`] about its last plan, adding the robots that plan comes near
+/// until it comes near no other. The plan is reported as a plan of the problem with
 /// every robot planned before it (an obstacle it keeps clear of is an inactive constraint
 /// there), with the robots it was planned among; a plan that did not converge says so.
 fn plan_among(
@@ -347,7 +348,7 @@ fn plan_among(
     let mut way: Option<Option<Vec<[f64; 3]>>> = None;
     for _ in 0..NEAR_ROUNDS {
         let mut problem = Problem::new(among(&member.spec, paths, &near))?;
-        let tries = guesses(&problem, alone, &others(&near), separation);
+        let tries = guesses(&problem, &plan, &others(&near), separation);
         let mut p = solve_from(&problem, tries, settings, false);
         if !p
             .as_ref()

@@ -33,26 +33,26 @@ fn guess_motion(problem: &Problem, g: &Guess) -> Vec<[f64; 3]> {
     out
 }
 
-/// Guesses for robot `problem` among `others`, in order of preference: its plan alone, then
-/// detours through a via point beside the midpoint of its start–goal segment, each as it is and
+/// Guesses for robot `problem` among `others`, in order of preference: `base` (its plan alone,
+/// or among fewer of the others), then detours through a via point beside the midpoint of its start–goal segment, each as it is and
 /// slowed down by [`STRETCHES`] within the longest period; the first two that keep `separation`
 /// from the others at their samples (or, short of two, those that come nearest to it).
 pub(super) fn guesses(
     problem: &Problem,
-    alone: &Plan,
+    base: &Plan,
     others: &[&[[f64; 3]]],
     separation: f64,
 ) -> Vec<Guess> {
     let spec = problem.spec();
-    let states: Vec<[f64; 5]> = alone
+    let states: Vec<[f64; 5]> = base
         .trajectory
         .iter()
         .map(|p| [p.state[0], p.state[1], p.state[2], p.state[5], p.state[6]])
         .collect();
     let mut shapes = vec![crate::guess::warm_at(
         problem,
-        &alone.u,
-        &alone.ts,
+        &base.u,
+        &base.ts,
         &states,
         Some(NEIGHBOUR_MU_INIT),
     )];
@@ -159,7 +159,7 @@ fn best_of(plans: impl IntoIterator<Item = Plan>) -> Option<Plan> {
 }
 
 /// The best plan of `problem` from `guesses` ([`solve_each`]): the best solve, or, when none
-/// converged, the best continued from where it stopped; an unfinished solve that leads a
+/// converged, the best continued from where it stopped (unless it broke down); an unfinished solve that leads a
 /// converged one by [`CONTINUE_GAIN`] is continued too, and wins if it converges lower. A `long`
 /// solve (from a way found in space and time, far from the others' plans) has
 /// [`CONTINUE_ITERATIONS`] from the start: restarted, it would lose its multipliers.
@@ -193,6 +193,11 @@ pub(super) fn solve_from(
         )
     };
     if !converged(&best) {
+        // A solve that broke down (a failed line search, a local infeasibility) breaks down
+        // again when continued from where it stopped.
+        if best.status == crate::solver::Status::NumericalError {
+            return Some(best);
+        }
         return go_on(&best).into_iter().next().or(Some(best));
     }
     let ahead = plans
