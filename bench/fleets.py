@@ -9,6 +9,8 @@ import subprocess
 import sys
 
 WHEELOPT = "./target/release/wheelopt"
+# Random permutations of the grid, seeds 1 to SEEDS (seeds 6 and up were not used for tuning).
+SEEDS = 12
 
 
 def swap(n, radius):
@@ -36,7 +38,7 @@ def cases():
     yield "16 on a grid, quarter turn", grid([(3 - i // 4) + 4 * (i % 4) for i in range(16)])
     yield "16 on a grid, transposed", grid([(i % 4) * 4 + i // 4 for i in range(16)])
     yield "16 on a grid, reversed", grid([15 - i for i in range(16)])
-    for seed in range(1, 6):
+    for seed in range(1, 1 + SEEDS):
         rng = random.Random(seed)
         perm = list(range(16))
         rng.shuffle(perm)

@@ -5,8 +5,8 @@
 //! once none of them passes its goal again. A robot boxed in by them, whose solves from its
 //! straight and detour guesses do not converge, starts again from a way found by a search in
 //! space and time among them ([`lattice`]). A robot whose solve does not converge is moved to
-//! the front and the fleet planned again in that order, up to
-//! [`MAX_ORDERS`] orders. The plans are then checked pair by pair on their accurately integrated
+//! the front and the fleet planned again in that order, up to [`MAX_ORDERS`] orders; when every
+//! order fails, the answer is the one that planned the most robots. The plans are then checked pair by pair on their accurately integrated
 //! motions every [`CHECK_PERIOD`].
 use crate::plan::{self, Plan};
 use crate::problem::{MovingObstacle, Problem, ProblemError, ProblemSpec, Waypoint};
@@ -28,7 +28,7 @@ const WAY_NEAR: f64 = 1.2;
 pub const DEFAULT_MAX_ROBOTS: usize = 32;
 
 /// Orders tried at most: the priority order, then each time with the robot that failed first.
-pub const MAX_ORDERS: usize = 3;
+pub const MAX_ORDERS: usize = 5;
 
 /// The resolution of the separation check on the accurately integrated motions (s).
 pub const CHECK_PERIOD: f64 = 0.01;
@@ -86,7 +86,8 @@ pub struct FleetPlan {
     pub status: FleetStatus,
     /// The plans, in the fleet's order (`None` for a robot not planned).
     pub plans: Vec<Option<Plan>>,
-    /// The order of the last attempt, by index.
+    /// The order of the attempt answered (the last, or the one that planned the most robots when
+    /// every order failed), by index.
     pub order: Vec<usize>,
     /// Orders tried.
     pub attempts: usize,
@@ -424,11 +425,12 @@ struct Fleet<'a> {
     started: Instant,
 }
 
-/// One attempt's plans and motions (`None` for robots it did not reach), and the robot that
-/// failed it, with whether it failed alone.
+/// One attempt's plans and motions (`None` for robots it did not reach), the robots it
+/// planned in their order, and the robot that failed it, with whether it failed alone.
 struct Attempt {
     plans: Vec<Option<Plan>>,
     motions: Vec<Option<Vec<[f64; 3]>>>,
+    planned: Vec<usize>,
     failed: Option<(usize, bool)>,
 }
 
@@ -511,6 +513,7 @@ fn attempt(
             return Ok(Attempt {
                 plans,
                 motions,
+                planned,
                 failed: Some((i, alone)),
             });
         }
@@ -518,11 +521,12 @@ fn attempt(
     Ok(Attempt {
         plans,
         motions,
+        planned,
         failed: None,
     })
 }
 
-/// The fleet's status, least separation and conflict after its last attempt. The conflict is
+/// The fleet's status, least separation and conflict after the attempt answered. The conflict is
 /// the closest pair when it is too close, or, for a robot that found no plan among the others,
 /// the robot its best attempt comes closest to.
 fn conclude(a: &Attempt, separation: f64) -> (FleetStatus, Option<f64>, Option<Conflict>) {
@@ -596,26 +600,44 @@ pub fn plan_fleet(
     let mut made: Vec<Option<Made>> = vec![None; members.len()];
     let mut version = 0u64;
     let mut attempts = 0;
-    loop {
+    // The failed attempt that planned the most robots, with its order.
+    let mut furthest: Option<(Attempt, Vec<usize>)> = None;
+    let (a, order) = loop {
         attempts += 1;
         let a = attempt(&fleet, &order, &mut made, &mut version, &mut progress)?;
-        if let Some((i, _)) = a.failed {
-            let time_left = !settings.limit_from(started).is_zero() && !settings.cancelled();
-            if attempts < MAX_ORDERS && order[0] != i && time_left {
-                order.retain(|&j| j != i);
-                order.insert(0, i);
-                progress(Progress::Restart(&order));
-                continue;
+        let Some((i, _)) = a.failed else {
+            break (a, order);
+        };
+        let time_left = !settings.limit_from(started).is_zero() && !settings.cancelled();
+        let retry = attempts < MAX_ORDERS && order[0] != i && time_left;
+        let best = match furthest.take() {
+            Some(f) if f.0.planned.len() > a.planned.len() => f,
+            _ => (a, order.clone()),
+        };
+        if !retry {
+            break best;
+        }
+        furthest = Some(best);
+        order.retain(|&j| j != i);
+        order.insert(0, i);
+        progress(Progress::Restart(&order));
+    };
+    if attempts > 1 && a.failed.is_some() {
+        // The answer is an earlier attempt's: its plans are sent again after a restart.
+        progress(Progress::Restart(&order));
+        for &i in &a.planned {
+            if let Some(p) = &a.plans[i] {
+                progress(Progress::Planned(i, p));
             }
         }
-        let (status, min_separation, conflict) = conclude(&a, separation);
-        return Ok(FleetPlan {
-            status,
-            plans: a.plans,
-            order,
-            attempts,
-            min_separation,
-            conflict,
-        });
     }
+    let (status, min_separation, conflict) = conclude(&a, separation);
+    Ok(FleetPlan {
+        status,
+        plans: a.plans,
+        order,
+        attempts,
+        min_separation,
+        conflict,
+    })
 }

@@ -122,7 +122,8 @@ pub struct FleetSummary {
     /// With status `conflict`, the pair behind it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub conflict: Option<FleetConflict>,
-    /// The order of the last attempt, by id.
+    /// The order of the attempt answered (the last, or the one that planned the most robots when
+    /// every order failed), by id.
     pub order: Vec<String>,
     /// Orders tried.
     pub attempts: u64,
@@ -143,7 +144,8 @@ pub struct FleetResponse {
     /// With status `conflict`, the pair behind it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub conflict: Option<FleetConflict>,
-    /// The order of the last attempt, by id.
+    /// The order of the attempt answered (the last, or the one that planned the most robots when
+    /// every order failed), by id.
     pub order: Vec<String>,
     /// Orders tried.
     pub attempts: u64,
@@ -198,7 +200,8 @@ pub struct FleetPlanLine {
 }
 
 /// An NDJSON line: the plans sent so far are dropped, and the fleet planned again in `restart`'s
-/// order (by id).
+/// order (by id), or, when every order failed, the plans of the order that planned the most
+/// robots sent again as the answer.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct FleetRestartLine {
     /// The new order.
@@ -456,7 +459,7 @@ const QUEUED_LINES: usize = 2;
     post, path = "/fleet", tag = "planning",
     request_body(content = FleetRequest, content_type = "application/json"),
     responses(
-        (status = 200, description = "The fleet's plans in the request's order and its summary; with `Accept: application/x-ndjson`, a FleetPlanLine per plan as soon as it is made (a FleetRestartLine drops the lines before it: the fleet is planned again in another order), then a FleetSummaryLine",
+        (status = 200, description = "The fleet's plans in the request's order and its summary; with `Accept: application/x-ndjson`, a FleetPlanLine per plan as soon as it is made (a FleetRestartLine drops the lines before it: the fleet is planned again in another order, or an earlier order's plans are sent again as the answer), then a FleetSummaryLine",
             content((FleetResponse = "application/json"), (FleetPlanLine = "application/x-ndjson"))),
         WorkErrors,
     )

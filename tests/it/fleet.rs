@@ -154,6 +154,56 @@ async fn an_ndjson_fleet_streams_each_plan_then_its_summary() {
 }
 
 #[tokio::test]
+async fn a_fleet_whose_every_order_fails_answers_with_the_order_that_planned_most() {
+    // Robot b's goal is out of reach: it fails after a in the first order and at once when
+    // moved to the front, so the first order, with a's plan, is the answer.
+    let req = json!({
+        "robots": [
+            {"id": "a", "start": {"x": 0.0, "y": 0.0, "heading": 0.0},
+             "goal": {"x": 4.0, "y": 0.0, "heading": 0.0}},
+            {"id": "b", "start": {"x": 0.0, "y": 10.0, "heading": 0.0},
+             "goal": {"x": 1000.0, "y": 10.0, "heading": 0.0}},
+        ],
+        "separation": 2.0,
+        "problem": {"robot": preset_robot()},
+    });
+    let resp = crate::golden::wheelopt(&["fleet", "-"], &req.to_string());
+    assert_eq!(resp["status"], "failed", "{resp}");
+    assert_eq!(resp["attempts"], 2);
+    assert_eq!(resp["order"], json!(["a", "b"]));
+    assert_eq!(resp["plans"][0]["status"], "optimal");
+    assert_eq!(resp["plans"][1]["reason"], "out_of_reach");
+    // The stream ends with the same answer: after its last restart, a's plan, then the summary.
+    let app = spawn_app(Config::default()).await;
+    let text = reqwest::Client::new()
+        .post(app.url("/fleet"))
+        .header("accept", "application/x-ndjson")
+        .json(&req)
+        .send()
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap();
+    let lines: Vec<Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let last_restart = lines.iter().rposition(|l| l.get("restart").is_some());
+    let from = last_restart.expect("the answer's order is sent again") + 1;
+    assert_eq!(lines[from - 1]["restart"], json!(["a", "b"]));
+    assert_eq!(lines.len() - from, 2, "{text}");
+    assert_eq!(lines[from]["id"], "a");
+    for field in ["status", "objective", "u", "ts"] {
+        assert_eq!(
+            lines[from]["plan"][field], resp["plans"][0][field],
+            "{field}"
+        );
+    }
+    assert_eq!(lines[from + 1]["summary"]["status"], "failed");
+}
+
+#[tokio::test]
 async fn bad_fleets_get_422_naming_the_field() {
     let app = spawn_app(Config::default()).await;
     let base = swap(2, 4.0);
