@@ -602,27 +602,27 @@ pub fn plan_fleet(
     let mut attempts = 0;
     // The failed attempt that planned the most robots, with its order.
     let mut furthest: Option<(Attempt, Vec<usize>)> = None;
-    let (a, order) = loop {
+    let (a, order, earlier) = loop {
         attempts += 1;
         let a = attempt(&fleet, &order, &mut made, &mut version, &mut progress)?;
         let Some((i, _)) = a.failed else {
-            break (a, order);
+            break (a, order, false);
         };
         let time_left = !settings.limit_from(started).is_zero() && !settings.cancelled();
         let retry = attempts < MAX_ORDERS && order[0] != i && time_left;
-        let best = match furthest.take() {
-            Some(f) if f.0.planned.len() > a.planned.len() => f,
-            _ => (a, order.clone()),
+        let (best, earlier) = match furthest.take() {
+            Some(f) if f.0.planned.len() > a.planned.len() => (f, true),
+            _ => ((a, order.clone()), false),
         };
         if !retry {
-            break best;
+            break (best.0, best.1, earlier);
         }
         furthest = Some(best);
         order.retain(|&j| j != i);
         order.insert(0, i);
         progress(Progress::Restart(&order));
     };
-    if attempts > 1 && a.failed.is_some() {
+    if earlier {
         // The answer is an earlier attempt's: its plans are sent again after a restart.
         progress(Progress::Restart(&order));
         for &i in &a.planned {
