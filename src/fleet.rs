@@ -6,8 +6,8 @@
 //! straight and detour guesses do not converge, starts again from a way found by a search in
 //! space and time among them ([`lattice`]). A robot whose solve does not converge is moved to
 //! the front and the fleet planned again in that order, up to [`MAX_ORDERS`] orders; when every
-//! order fails, the answer is the one that planned the most robots. The plans are then checked pair by pair on their accurately integrated
-//! motions every [`CHECK_PERIOD`].
+//! order fails, the answer is the one that planned the most robots. The plans are then checked
+//! pair by pair on their accurately integrated motions every [`CHECK_PERIOD`].
 use crate::plan::{self, Plan};
 use crate::problem::{MovingObstacle, Problem, ProblemError, ProblemSpec, Waypoint};
 use crate::reference::reference;

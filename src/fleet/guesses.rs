@@ -34,9 +34,10 @@ fn guess_motion(problem: &Problem, g: &Guess) -> Vec<[f64; 3]> {
 }
 
 /// Guesses for robot `problem` among `others`, in order of preference: `base` (its plan alone,
-/// or among fewer of the others), then detours through a via point beside the midpoint of its start–goal segment, each as it is and
-/// slowed down by [`STRETCHES`] within the longest period; the first two that keep `separation`
-/// from the others at their samples (or, short of two, those that come nearest to it).
+/// or among fewer of the others), then detours through a via point beside the midpoint of its
+/// start–goal segment, each as it is and slowed down by [`STRETCHES`] within the longest period;
+/// the first two that keep `separation` from the others at their samples (or, short of two,
+/// those that come nearest to it).
 pub(super) fn guesses(
     problem: &Problem,
     base: &Plan,
@@ -159,10 +160,10 @@ fn best_of(plans: impl IntoIterator<Item = Plan>) -> Option<Plan> {
 }
 
 /// The best plan of `problem` from `guesses` ([`solve_each`]): the best solve, or, when none
-/// converged, the best continued from where it stopped (unless it broke down); an unfinished solve that leads a
-/// converged one by [`CONTINUE_GAIN`] is continued too, and wins if it converges lower. A `long`
-/// solve (from a way found in space and time, far from the others' plans) has
-/// [`CONTINUE_ITERATIONS`] from the start: restarted, it would lose its multipliers.
+/// converged, the best continued from where it stopped (unless it broke down); an unfinished
+/// solve that leads a converged one by [`CONTINUE_GAIN`] is continued too, and wins if it
+/// converges lower. A `long` solve (from a way found in space and time, far from the others'
+/// plans) has [`CONTINUE_ITERATIONS`] from the start: restarted, it would lose its multipliers.
 pub(super) fn solve_from(
     problem: &Problem,
     guesses: Vec<Guess>,

@@ -38,6 +38,24 @@ impl TestApp {
         }
     }
 
+    /// Posts `req` to `path` asking for NDJSON, and parses each line of the answer.
+    pub async fn ndjson(&self, path: &str, req: &serde_json::Value) -> Vec<serde_json::Value> {
+        let text = self
+            .client
+            .post(self.url(path))
+            .header("accept", "application/x-ndjson")
+            .json(req)
+            .send()
+            .await
+            .unwrap()
+            .text()
+            .await
+            .unwrap();
+        text.lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect()
+    }
+
     pub async fn metrics(&self) -> String {
         self.client
             .get(self.url("/metrics"))

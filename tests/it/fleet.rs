@@ -175,24 +175,11 @@ async fn a_fleet_whose_every_order_fails_answers_with_the_order_that_planned_mos
     assert_eq!(resp["plans"][1]["reason"], "out_of_reach");
     // The stream ends with the same answer: after its last restart, a's plan, then the summary.
     let app = spawn_app(Config::default()).await;
-    let text = reqwest::Client::new()
-        .post(app.url("/fleet"))
-        .header("accept", "application/x-ndjson")
-        .json(&req)
-        .send()
-        .await
-        .unwrap()
-        .text()
-        .await
-        .unwrap();
-    let lines: Vec<Value> = text
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
+    let lines = app.ndjson("/fleet", &req).await;
     let last_restart = lines.iter().rposition(|l| l.get("restart").is_some());
     let from = last_restart.expect("the answer's order is sent again") + 1;
     assert_eq!(lines[from - 1]["restart"], json!(["a", "b"]));
-    assert_eq!(lines.len() - from, 2, "{text}");
+    assert_eq!(lines.len() - from, 2, "{lines:?}");
     assert_eq!(lines[from]["id"], "a");
     for field in ["status", "objective", "u", "ts"] {
         assert_eq!(

@@ -210,22 +210,7 @@ async fn a_sweep_past_its_budget_answers_every_point() {
     }
     assert!(unreached > 0, "{body}");
 
-    let text = app
-        .client
-        .post(app.url("/sweep"))
-        .header("content-type", "application/json")
-        .header("accept", "application/x-ndjson")
-        .body(req.to_string())
-        .send()
-        .await
-        .unwrap()
-        .text()
-        .await
-        .unwrap();
-    let lines: Vec<Value> = text
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
+    let lines = app.ndjson("/sweep", &req).await;
     assert_eq!(lines.len(), 26, "25 points and the summary");
     assert!(lines[..25].iter().any(|p| p["status"] == "time_limit"));
 }
