@@ -103,7 +103,7 @@ impl Robot {
     /// A bound on how far a stretch turns the heading: τ max |ψ'| (ψ' is linear in t, so its
     /// largest size is at an end).
     #[inline]
-    fn turn_bound(&self, diff: f64, udiff: f64, tau: f64) -> f64 {
+    pub(super) fn turn_bound(&self, diff: f64, udiff: f64, tau: f64) -> f64 {
         let k = self.r() / (2.0 * self.b());
         tau.abs() * k * diff.abs().max((diff + tau * udiff).abs())
     }
@@ -144,7 +144,14 @@ impl Robot {
     /// [`Robot::swept`] in f64 to [`Accuracy::Value`], the position rows' values.
     #[inline(always)]
     pub fn swept_value(&self, q: &Stretch) -> [f64; 2] {
-        let m = self.moments::<0>(q, Accuracy::Value);
+        self.swept_value_to(q, Accuracy::Value)
+    }
+
+    /// [`Robot::swept`] in f64 to `accuracy`: to [`Accuracy::Gradient`], the same bit for bit as
+    /// the value [`Robot::swept_gradient`] gives.
+    #[inline(always)]
+    pub fn swept_value_to(&self, q: &Stretch, accuracy: Accuracy) -> [f64; 2] {
+        let m = self.moments::<0>(q, accuracy);
         [m.q[0].0 * q[4], m.q[0].1 * q[4]]
     }
 
@@ -235,11 +242,11 @@ impl Robot {
 /// The moments of [`Robot::moments`] (possibly times a weight) with the robot's c = r/2 and
 /// k = r/(2b). The derivatives of A are sums of them over (S, D, U, E, τ), the sums and
 /// differences of the speeds and accelerations: A = τ q₀, ∂A/∂S = c τ p₀, ∂A/∂D = i k τ² q₁, ….
-struct Moments {
-    p: [C; 4],
-    q: [C; 5],
-    c: f64,
-    k: f64,
+pub(super) struct Moments {
+    pub(super) p: [C; 4],
+    pub(super) q: [C; 5],
+    pub(super) c: f64,
+    pub(super) k: f64,
 }
 
 impl Moments {
@@ -264,7 +271,7 @@ impl Moments {
 
     /// ∇A over (S, D, U, E, τ).
     #[inline(always)]
-    fn gradient(&self, q: &Stretch) -> [C; 5] {
+    pub(super) fn gradient(&self, q: &Stretch) -> [C; 5] {
         let (p, m, c, k) = (&self.p, &self.q, self.c, self.k);
         let [vr, vl, ur, ul, tau] = *q;
         let (d, us, e) = (vr - vl, ur + ul, ur - ul);
@@ -347,16 +354,16 @@ pub struct Weighted {
 
 /// A complex number (re, im).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-struct C(f64, f64);
+pub(super) struct C(pub(super) f64, pub(super) f64);
 
 impl C {
-    const ZERO: C = C(0.0, 0.0);
+    pub(super) const ZERO: C = C(0.0, 0.0);
     #[inline(always)]
-    fn add(self, o: C) -> C {
+    pub(super) fn add(self, o: C) -> C {
         C(self.0 + o.0, self.1 + o.1)
     }
     #[inline(always)]
-    fn scale(self, k: f64) -> C {
+    pub(super) fn scale(self, k: f64) -> C {
         C(self.0 * k, self.1 * k)
     }
     #[inline(always)]
@@ -372,7 +379,7 @@ impl C {
 
 /// A gradient over (S, D, U, E, τ) as one over q.
 #[inline(always)]
-fn unprime(g: &[C; 5]) -> [C; 5] {
+pub(super) fn unprime(g: &[C; 5]) -> [C; 5] {
     [
         g[0].add(g[1]),
         g[0].add(g[1].scale(-1.0)),
@@ -391,7 +398,7 @@ const LANES: usize = 8;
 /// (sin x, cos x) for |x| ≤ [`SMALL`] by their Taylor polynomials to degree 19 and 18, within
 /// 2e-17; larger arguments go to the library.
 #[inline(always)]
-fn small_sin_cos(x: f64) -> (f64, f64) {
+pub(super) fn small_sin_cos(x: f64) -> (f64, f64) {
     if x.abs() > SMALL {
         return x.sin_cos();
     }

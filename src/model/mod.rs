@@ -14,7 +14,9 @@
 use crate::jet::Scalar;
 use nalgebra::{Matrix2, SMatrix, Vector2};
 
+mod checks;
 mod exact;
+pub use checks::{CHECKS_PER_PERIOD, Check};
 pub use exact::{Accuracy, Stretch, Weighted};
 
 /// How one sampling period of the dynamics is discretized, in the NLP and in its re-simulation.

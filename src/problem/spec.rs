@@ -33,7 +33,7 @@ pub const MAX_OBSTACLE_STEPS: usize = 4000;
 
 /// Points per step at which the motion must clear every obstacle: the sample itself and the
 /// positions at fractions 1/10, …, 9/10 of the period (the motion between samples).
-pub const CHECKS_PER_STEP: usize = 10;
+pub const CHECKS_PER_STEP: usize = crate::model::CHECKS_PER_PERIOD;
 
 /// A circular obstacle; the robot's centre must stay `radius + clearance` away from its centre.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -53,6 +53,23 @@ impl Problem {
             for (o, d) in out.iter_mut().zip(&duals) {
                 *o = ([d[0].v, d[1].v], [d[0].g, d[1].g]);
             }
+        } else if self.spec.discretization == Discretization::Exact {
+            let q = [x[3], x[4], u[0], u[1], u[2]];
+            let (sn, cs) = x[2].sin_cos();
+            let checks = self.robot.swept_checks::<true>(&q);
+            for (j, (o, (a, da))) in out.iter_mut().skip(1).zip(&checks).enumerate() {
+                let s = (j + 1) as f64 / CHECKS_PER_STEP as f64;
+                let g = &mut o.1;
+                g[0][0] = -a[0] * sn - a[1] * cs;
+                g[1][0] = a[0] * cs - a[1] * sn;
+                for (i, d) in da.iter().enumerate() {
+                    // ∂/∂T_s = s ∂/∂τ.
+                    let f = if i == 4 { s } else { 1.0 };
+                    g[0][i + 1] = (d[0] * cs - d[1] * sn) * f;
+                    g[1][i + 1] = (d[0] * sn + d[1] * cs) * f;
+                }
+                o.0 = [a[0] * cs - a[1] * sn, a[0] * sn + a[1] * cs];
+            }
         } else {
             for (j, o) in out.iter_mut().enumerate().skip(1) {
                 *o = self.taylor2_check(x, u, j as f64 / CHECKS_PER_STEP as f64);
@@ -73,6 +90,14 @@ impl Problem {
         }
         let (sn, cs) = x[2].sin_cos();
         let mut out = [[0.0; 2]; CHECKS_PER_STEP];
+        if self.spec.discretization == Discretization::Exact {
+            let q = [x[3], x[4], u[0], u[1], u[2]];
+            let checks = self.robot.swept_checks::<false>(&q);
+            for (o, (a, _)) in out.iter_mut().skip(1).zip(&checks) {
+                *o = [a[0] * cs - a[1] * sn, a[0] * sn + a[1] * cs];
+            }
+            return Some(out);
+        }
         for (j, o) in out.iter_mut().enumerate().skip(1) {
             let s = j as f64 / CHECKS_PER_STEP as f64;
             let (a1, a2) = self.displacement_value(x, &VecU::new(u[0], u[1], u[2] * s));
@@ -182,12 +207,14 @@ impl Problem {
             };
             let first = CHECKS_PER_STEP - self.checks_at(k);
             let mk = self.checks_at(k);
+            let closed = (!rk4).then(|| self.checkpoints(x, u));
             for (jj, check) in (first..CHECKS_PER_STEP).enumerate() {
-                let (c, g) = if rk4 {
-                    let d = &duals[check];
-                    ([d[0].v, d[1].v], [d[0].g, d[1].g])
-                } else {
-                    self.taylor2_check(x, u, check as f64 / CHECKS_PER_STEP as f64)
+                let (c, g) = match &closed {
+                    Some(checks) => checks[check],
+                    None => {
+                        let d = &duals[check];
+                        ([d[0].v, d[1].v], [d[0].g, d[1].g])
+                    }
                 };
                 for (oi, o) in self.spec.obstacles.iter().enumerate() {
                     let idx = 2 + oi * mk + jj;
@@ -257,13 +284,15 @@ impl Problem {
                 // on the Gauss-Newton part and (Σ w_o d_o) on the position change's curvature.
                 let first = CHECKS_PER_STEP - self.checks_at(k);
                 let mk = self.checks_at(k);
+                let closed = (!rk4).then(|| self.checkpoints(x, u));
                 for (jj, check) in (first..CHECKS_PER_STEP).enumerate() {
                     let frac = check as f64 / CHECKS_PER_STEP as f64;
-                    let (c, g) = if rk4 {
-                        let j = &jets[check];
-                        ([j[0].v, j[1].v], [j[0].g, j[1].g])
-                    } else {
-                        self.taylor2_check(x, u, frac)
+                    let (c, g) = match &closed {
+                        Some(checks) => checks[check],
+                        None => {
+                            let j = &jets[check];
+                            ([j[0].v, j[1].v], [j[0].g, j[1].g])
+                        }
                     };
                     let (mut wsum, mut lx, mut ly) = (0.0, 0.0, 0.0);
                     for (oi, o) in self.spec.obstacles.iter().enumerate() {

@@ -102,11 +102,7 @@ impl Problem {
     /// (x, u), with its gradient over (φ, v_R, v_L, u_R, u_L, T_s).
     pub(super) fn taylor2_check(&self, x: &VecX, u: &VecU, s: f64) -> ([f64; 2], [[f64; NV]; 2]) {
         let part = VecU::new(u[0], u[1], u[2] * s);
-        let (mut a1, mut a2, da1, da2) = self.displacement(x, &part);
-        if self.spec.discretization == Discretization::Exact {
-            // The exact step's gradient comes from a coarser quadrature than its value.
-            (a1, a2) = self.displacement_value(x, &part);
-        }
+        let (a1, a2, da1, da2) = self.displacement(x, &part);
         let (sn, cs) = x[2].sin_cos();
         let mut g = [[0.0; NV]; 2];
         g[0][0] = -a1 * sn - a2 * cs;
