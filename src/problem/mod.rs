@@ -61,6 +61,8 @@ pub struct Problem {
     moving: Vec<MovingObstacle>,
     /// The greatest speed of any moving obstacle (m/s).
     fastest: f64,
+    /// Per moving obstacle, its first time and its points per second: where a lookup starts.
+    paces: Vec<(f64, f64)>,
 }
 
 /// The larger magnitude of a torque interval's ends.
@@ -137,6 +139,13 @@ impl Problem {
             .flat_map(|o| o.path.windows(2))
             .map(|w| (w[1].x - w[0].x).hypot(w[1].y - w[0].y) / (w[1].t - w[0].t))
             .fold(0.0, f64::max);
+        let paces = moving
+            .iter()
+            .map(|o| match (o.path.first(), o.path.last()) {
+                (Some(a), Some(b)) if b.t > a.t => (a.t, (o.path.len() - 1) as f64 / (b.t - a.t)),
+                _ => (0.0, 0.0),
+            })
+            .collect();
         Ok(Self {
             spec,
             robot,
@@ -144,6 +153,7 @@ impl Problem {
             scaling,
             moving,
             fastest,
+            paces,
         })
     }
 

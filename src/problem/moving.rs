@@ -74,6 +74,19 @@ impl Problem {
             .fold(self.obstacle_margin(x, y), f64::min)
     }
 
+    /// Moving obstacle `o`'s centre and velocity at time `t` after the start, looked up from
+    /// where evenly spaced times would put it: a plan's path (sampled at a fixed rate) finds
+    /// its segment at once, any other path by a short search from there.
+    #[inline]
+    fn moving_at(&self, o: usize, t: f64) -> ([f64; 2], [f64; 2]) {
+        let obstacle = &self.moving[o];
+        let (first, rate) = self.paces[o];
+        // The index of the first point later than t, were the times evenly spaced.
+        let mut hint = (((t - first) * rate).max(0.0) as usize).saturating_add(1);
+        hint = hint.min(obstacle.path.len());
+        obstacle.at_from(t, &mut hint)
+    }
+
     /// The greatest speed of any moving obstacle (m/s): how fast a margin can change by their
     /// motion alone.
     pub fn fastest_obstacle(&self) -> f64 {
@@ -91,8 +104,6 @@ pub struct Timed<'a> {
     /// Each stage's checkpoints and the moving obstacles there, at the point they were last
     /// computed at: the Hessian is asked for at the point the derivatives were.
     checks: RefCell<Vec<Option<Cached>>>,
-    /// Per moving obstacle, where its path was last looked up ([`MovingObstacle::at_from`]).
-    hints: RefCell<Vec<usize>>,
 }
 
 /// A stage's point, its checkpoints there, and where each moving obstacle is at each
@@ -112,7 +123,6 @@ impl<'a> Timed<'a> {
             inner: RefCell::new(five::StageEval::new(0)),
             terminal: RefCell::new(five::TerminalEval::default()),
             checks: RefCell::new(Vec::new()),
-            hints: RefCell::new(vec![0; problem.moving.len()]),
         }
     }
 
@@ -216,12 +226,9 @@ impl<'a> Timed<'a> {
         if fresh {
             let mut obstacles = cache[k].take().map(|c| c.obstacles).unwrap_or_default();
             obstacles.clear();
-            let mut hints = self.hints.borrow_mut();
             for j in first..CHECKS_PER_STEP {
                 let at = x[T] + j as f64 / CHECKS_PER_STEP as f64 * u[2];
-                for (o, h) in p.moving.iter().zip(hints.iter_mut()) {
-                    obstacles.push(o.at_from(at, h));
-                }
+                obstacles.extend((0..p.moving.len()).map(|o| p.moving_at(o, at)));
             }
             cache[k] = Some(Cached {
                 x: *x,
@@ -338,14 +345,13 @@ impl Ocp for Timed<'_> {
         out.g[..m].copy_from_slice(&e.g);
         out.aux = e.aux;
         drop(e);
-        let mut hints = self.hints.borrow_mut();
         let mk = p.checks_at(k);
         for (jj, j) in (CHECKS_PER_STEP - mk..CHECKS_PER_STEP).enumerate() {
             let s = j as f64 / CHECKS_PER_STEP as f64;
             let c = checks[j];
             let at = x[T] + s * u[2];
             for (oi, o) in p.moving.iter().enumerate() {
-                let (q, _) = o.at_from(at, &mut hints[oi]);
+                let (q, _) = p.moving_at(oi, at);
                 let r2 = (o.radius + p.spec.clearance).powi(2);
                 let d = [x[0] + c[0] - q[0], x[1] + c[1] - q[1]];
                 out.g[m + oi * mk + jj] = (d[0] * d[0] + d[1] * d[1]) / r2;
@@ -364,13 +370,12 @@ impl Ocp for Timed<'_> {
         let mut inner = self.terminal.borrow_mut();
         inner.reset(n);
         p.eval_terminal(&narrow(x), &mut inner);
-        let mut hints = self.hints.borrow_mut();
         out.g[..n].copy_from_slice(&inner.g);
         for (row, g) in out.jg.iter_mut().zip(&inner.jg) {
             *row = widen(g, 0.0);
         }
         for (oi, o) in p.moving.iter().enumerate() {
-            let (q, v) = o.at_from(x[T], &mut hints[oi]);
+            let (q, v) = p.moving_at(oi, x[T]);
             let r2 = (o.radius + p.spec.clearance).powi(2);
             let d = [x[0] - q[0], x[1] - q[1]];
             out.g[n + oi] = (d[0] * d[0] + d[1] * d[1]) / r2;
@@ -483,9 +488,8 @@ impl Ocp for Timed<'_> {
         p.terminal_hessian(&narrow(x), &y[..n], &mut inner);
         out.fill(0.0);
         out.fixed_view_mut::<5, 5>(0, 0).copy_from(&inner);
-        let mut hints = self.hints.borrow_mut();
         for (oi, o) in p.moving.iter().enumerate() {
-            let (_, v) = o.at_from(x[T], &mut hints[oi]);
+            let (_, v) = p.moving_at(oi, x[T]);
             let w = 2.0 * y[n + oi] / (o.radius + p.spec.clearance).powi(2);
             // ∂d = (e_x − v_x e_t, e_y − v_y e_t).
             out[(0, 0)] += w;
