@@ -278,7 +278,7 @@ fn closest_pair(motions: &[Option<Vec<[f64; 3]>>]) -> Option<Conflict> {
 }
 
 /// Rounds of adding the robots a plan turns out to come near to the robots it keeps clear of.
-const NEAR_ROUNDS: usize = 4;
+const NEAR_ROUNDS: usize = 8;
 
 /// `spec` with the robots `near` (indices into `paths`) as moving obstacles besides its own,
 /// arriving only once none of them comes near its goal again ([`clear_of_goal`]).
@@ -371,9 +371,11 @@ fn plan_among(
             }
         }
         let Some(p) = p else { break };
-        let converged = plan::converged(&problem, p.status);
+        // A feasible plan (stopped at its iteration limit) is kept clear of the robots it
+        // comes near as a converged one is; its round's guesses start from it.
+        let usable = plan::converged(&problem, p.status) || p.status == Status::Feasible;
         plan = p;
-        if !converged {
+        if !usable {
             break;
         }
         let more: Vec<usize> = within_of(&motion(&problem, &plan), planned, separation)
