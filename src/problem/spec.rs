@@ -96,6 +96,7 @@ impl MovingObstacle {
     /// [`MovingObstacle::at`], searching from `hint` (the index of the first point later than
     /// the time asked before, which it is updated to) outwards in growing steps: times asked in
     /// increasing order find their segment in a step or two, and a jump costs its logarithm.
+    #[inline]
     pub fn at_from(&self, t: f64, hint: &mut usize) -> ([f64; 2], [f64; 2]) {
         let p = &self.path;
         let Some(first) = p.first() else {
@@ -119,6 +120,7 @@ impl MovingObstacle {
 
 /// The index of the first point of `p` later than `t`, searched from `h` outwards in doubling
 /// steps, then by bisection within the last step.
+#[inline]
 fn first_after(p: &[Waypoint], t: f64, h: usize) -> usize {
     let later = |i: usize| p[i].t > t;
     if h < p.len() && !later(h) {
