@@ -96,7 +96,7 @@ impl MovingObstacle {
     /// [`MovingObstacle::at`], searching from `hint` (the index of the first point later than
     /// the time asked before, which it is updated to) outwards in growing steps: times asked in
     /// increasing order find their segment in a step or two, and a jump costs its logarithm.
-    #[inline]
+    #[inline(always)]
     pub fn at_from(&self, t: f64, hint: &mut usize) -> ([f64; 2], [f64; 2]) {
         let p = &self.path;
         let Some(first) = p.first() else {
