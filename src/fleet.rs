@@ -28,7 +28,7 @@ const WAY_NEAR: f64 = 1.2;
 pub const DEFAULT_MAX_ROBOTS: usize = 32;
 
 /// Orders tried at most: the priority order, then each time with the robot that failed first.
-pub const MAX_ORDERS: usize = 5;
+pub const MAX_ORDERS: usize = 8;
 
 /// The resolution of the separation check on the accurately integrated motions (s).
 pub const CHECK_PERIOD: f64 = 0.01;
