@@ -139,7 +139,7 @@ impl Robot {
                 return (value, [[0.0; 2]; 5]);
             }
             let all = Moments {
-                p: [p[0], p[1], p[2], p[3]],
+                p,
                 q: [q0, qm(1), qm(2), C::ZERO, C::ZERO],
                 c,
                 k,
@@ -174,7 +174,7 @@ mod tests {
 
     #[test]
     fn the_gauss_legendre_rules_integrate_polynomials_to_their_degree() {
-        for n in 1..=12 {
+        for n in 1..=MAX_NODES {
             let rule = gauss_legendre(n);
             for deg in 0..2 * n {
                 let got: f64 = rule.iter().map(|&(x, w)| w * x.powi(deg as i32)).sum();
@@ -219,7 +219,7 @@ mod tests {
         (part, part[4] * c * speed)
     }
 
-    /// Each node count within its turn bound, and the next count beyond it, against a
+    /// Each node count over the turns it serves (from the bound below it to its own), against a
     /// quadrature to [`Accuracy::Value`] per checkpoint.
     #[test]
     fn every_checkpoint_is_within_1e_11_of_its_length_up_to_each_node_counts_turn() {
@@ -246,8 +246,8 @@ mod tests {
         let robot = Robot::new(RobotParams::default());
         let mut seed = 13;
         for i in 0..400 {
-            // Turns up to past the last bound, where each checkpoint has its own quadrature.
-            let turn = 1e-4 * 1.025f64.powi(i);
+            // Turns up to 13 rad, past the last bound, where each checkpoint has its own quadrature.
+            let turn = 1e-4 * 1.03f64.powi(i);
             let q = stretch_turning(&robot, &mut seed, turn);
             let with = robot.swept_checks::<true>(&q);
             let without = robot.swept_checks::<false>(&q);

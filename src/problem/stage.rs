@@ -3,7 +3,7 @@
 //! and second order) through [`crate::model::Robot::offsets`].
 use super::Problem;
 use super::spec::CHECKS_PER_STEP;
-use super::steps::Upper;
+use super::steps::{Upper, turned};
 use crate::jet::{Dual, Jet, NV, Scalar};
 use crate::model::Discretization;
 use crate::solver::ocp::{HessZ, NZ, StageEval, VecU, VecX};
@@ -55,20 +55,10 @@ impl Problem {
             }
         } else if self.spec.discretization == Discretization::Exact {
             let q = [x[3], x[4], u[0], u[1], u[2]];
-            let (sn, cs) = x[2].sin_cos();
+            let trig = x[2].sin_cos();
             let checks = self.robot.swept_checks::<true>(&q);
             for (j, (o, (a, da))) in out.iter_mut().skip(1).zip(&checks).enumerate() {
-                let s = (j + 1) as f64 / CHECKS_PER_STEP as f64;
-                let g = &mut o.1;
-                g[0][0] = -a[0] * sn - a[1] * cs;
-                g[1][0] = a[0] * cs - a[1] * sn;
-                for (i, d) in da.iter().enumerate() {
-                    // ∂/∂T_s = s ∂/∂τ.
-                    let f = if i == 4 { s } else { 1.0 };
-                    g[0][i + 1] = (d[0] * cs - d[1] * sn) * f;
-                    g[1][i + 1] = (d[0] * sn + d[1] * cs) * f;
-                }
-                o.0 = [a[0] * cs - a[1] * sn, a[0] * sn + a[1] * cs];
+                *o = turned(*a, da, trig, (j + 1) as f64 / CHECKS_PER_STEP as f64);
             }
         } else {
             for (j, o) in out.iter_mut().enumerate().skip(1) {

@@ -98,22 +98,13 @@ impl Problem {
         (a1, a2, da1, da2)
     }
 
-    /// The Taylor or exact change of position over the fraction `s` of the period (τ = s T_s) from
+    /// The Taylor change of position over the fraction `s` of the period (τ = s T_s) from
     /// (x, u), with its gradient over (φ, v_R, v_L, u_R, u_L, T_s).
     pub(super) fn taylor2_check(&self, x: &VecX, u: &VecU, s: f64) -> ([f64; 2], [[f64; NV]; 2]) {
         let part = VecU::new(u[0], u[1], u[2] * s);
         let (a1, a2, da1, da2) = self.displacement(x, &part);
-        let (sn, cs) = x[2].sin_cos();
-        let mut g = [[0.0; NV]; 2];
-        g[0][0] = -a1 * sn - a2 * cs;
-        g[1][0] = a1 * cs - a2 * sn;
-        for j in 3..8 {
-            // ∂/∂T_s = s ∂/∂τ.
-            let f = if j == 7 { s } else { 1.0 };
-            g[0][j - 2] = (da1[j] * cs - da2[j] * sn) * f;
-            g[1][j - 2] = (da1[j] * sn + da2[j] * cs) * f;
-        }
-        ([a1 * cs - a2 * sn, a1 * sn + a2 * cs], g)
+        let da = std::array::from_fn(|i| [da1[3 + i], da2[3 + i]]);
+        turned([a1, a2], &da, x[2].sin_cos(), s)
     }
 
     /// Adds to `h` the Hessian over z of λ_x Δx + λ_y Δy, (Δx, Δy) the Taylor or exact change of
@@ -370,4 +361,24 @@ impl Problem {
         matches!(self.spec.discretization, Discretization::Rk4 { .. })
             || !self.spec.obstacles.is_empty()
     }
+}
+
+/// A checkpoint's change of position A (in the frame of the heading at the period's start) with
+/// its gradient `da` over (v_R, v_L, u_R, u_L, τ), turned by the heading (sin φ, cos φ): the
+/// change and its gradient over (φ, v_R, v_L, u_R, u_L, T_s), where ∂/∂T_s = s ∂/∂τ.
+pub(super) fn turned(
+    a: [f64; 2],
+    da: &[[f64; 2]; 5],
+    (sn, cs): (f64, f64),
+    s: f64,
+) -> ([f64; 2], [[f64; NV]; 2]) {
+    let mut g = [[0.0; NV]; 2];
+    g[0][0] = -a[0] * sn - a[1] * cs;
+    g[1][0] = a[0] * cs - a[1] * sn;
+    for (i, d) in da.iter().enumerate() {
+        let f = if i == 4 { s } else { 1.0 };
+        g[0][i + 1] = (d[0] * cs - d[1] * sn) * f;
+        g[1][i + 1] = (d[0] * sn + d[1] * cs) * f;
+    }
+    ([a[0] * cs - a[1] * sn, a[0] * sn + a[1] * cs], g)
 }
