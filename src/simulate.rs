@@ -280,6 +280,21 @@ pub struct Evaluation {
     pub fidelity: Fidelity,
 }
 
+/// The torques at wheel speeds `v` under wheel accelerations `u`, with the two terms of the
+/// energy weight's integrand there: τᵀτ and the kinetic-energy term E_KE.
+pub fn cost_terms(problem: &Problem, v: [f64; 2], u: [f64; 2]) -> ([f64; 2], f64, f64) {
+    let robot = problem.robot();
+    let tau = robot.torque(v[0], v[1], u[0], u[1]);
+    let ke = match problem.spec().kinetic_energy {
+        KineticEnergy::Body => {
+            let [s, w] = robot.body_velocity(v[0], v[1]);
+            s * s + w * w
+        }
+        KineticEnergy::Wheels => v[0] * v[0] + v[1] * v[1],
+    };
+    (tau, tau[0] * tau[0] + tau[1] * tau[1], ke)
+}
+
 /// Runs f_D from x(0) under `u`, `ts` and evaluates cost, energy and constraints.
 pub fn evaluate(problem: &Problem, u: &[[f64; 2]], ts: &[f64]) -> Evaluation {
     let spec = problem.spec();
@@ -304,13 +319,8 @@ pub fn evaluate(problem: &Problem, u: &[[f64; 2]], ts: &[f64]) -> Evaluation {
     let mut hints = problem.margin_hints();
     let over = |v: f64, lo: f64, hi: f64| (lo - v).max(v - hi).max(0.0);
     for (uk, &tk) in u.iter().zip(ts) {
-        let tau = robot.torque(x[5], x[6], uk[0], uk[1]);
+        let (tau, tt, ke) = cost_terms(problem, [x[5], x[6]], *uk);
         let [v, w] = robot.body_velocity(x[5], x[6]);
-        let ke = match spec.kinetic_energy {
-            KineticEnergy::Body => v * v + w * w,
-            KineticEnergy::Wheels => x[5] * x[5] + x[6] * x[6],
-        };
-        let tt = tau[0] * tau[0] + tau[1] * tau[1];
         objective += tk * (alpha * (tt + ke) + beta);
         effort += tk * (tt + ke);
         energy += tk * (spec.gain_torque * tt + spec.gain_kinetic * (v * v + w * w));

@@ -70,9 +70,21 @@ fn rank(p: &Plan) -> u8 {
 
 /// The order of [`crate::search`]'s module header: `Less` means `a` is better.
 pub fn compare(a: &Plan, b: &Plan) -> Ordering {
+    compare_by(a, b, None)
+}
+
+/// How a plan's objective is judged where it is not its own: a coarse plan by the objective
+/// of the fine motion it stands for.
+type Judge<'a> = Option<&'a (dyn Fn(&Plan) -> f64 + Sync)>;
+
+/// [`compare`] with the objectives as `judge` gives them.
+fn compare_by(a: &Plan, b: &Plan, judge: Judge) -> Ordering {
     rank(a).cmp(&rank(b)).then_with(|| {
         if rank(a) < 2 {
-            a.objective.total_cmp(&b.objective)
+            match judge {
+                Some(j) => j(a).total_cmp(&j(b)),
+                None => a.objective.total_cmp(&b.objective),
+            }
         } else {
             a.solver
                 .constraint_violation
@@ -300,11 +312,12 @@ fn solve_fixed(
                     started,
                     plan,
                     &mut report,
+                    None,
                 );
             }
             (plan, report, false)
         }
-        None => winner(solved, settings, strategy, &pace, started)?,
+        None => winner(solved, settings, strategy, &pace, started, None)?,
     };
     let (plan, checked, by) = match raised {
         Some(_) => (plan::re_evaluated(problem, &plan), false, MOVING_ALLOWANCE),
@@ -342,6 +355,7 @@ fn winner(
     strategy: &Strategy,
     pace: &Pace,
     started: Instant,
+    judge: Judge,
 ) -> Result<(Plan, StartsReport, bool), SettingsError> {
     let (origins, results) = run_starts(problem, settings, strategy, pace, started)?;
     let mut report = StartsReport::default();
@@ -353,7 +367,7 @@ fn winner(
         if plan::converged(problem, p.status) {
             report.converged += 1;
         }
-        if best.is_none_or(|(_, b)| compare(p, b) == Ordering::Less) {
+        if best.is_none_or(|(_, b)| compare_by(p, b, judge) == Ordering::Less) {
             best = Some((i, p));
         }
     }
@@ -378,6 +392,7 @@ fn winner(
         started,
         plan,
         &mut report,
+        judge,
     );
     plan.solver.starts = report.clone();
     Ok((plan, report, checked))
@@ -466,6 +481,7 @@ fn run_starts(
 }
 
 /// Polishes the winner ([`polish`]) for up to the strategy's rounds, while a round improves it.
+#[allow(clippy::too_many_arguments)]
 fn polish_winner(
     problem: &Problem,
     settings: &Settings,
@@ -474,6 +490,7 @@ fn polish_winner(
     started: Instant,
     mut plan: Plan,
     report: &mut StartsReport,
+    judge: Judge,
 ) -> Plan {
     let factors: &[f64] = if problem.weighs_time_and_energy() {
         &POLISH_FACTORS
@@ -499,8 +516,10 @@ fn polish_winner(
         for (f, p) in factors.iter().zip(tries) {
             let Some(mut p) = p else { continue };
             report.total_iterations += p.solver.iterations;
-            if compare(&p, &plan) == Ordering::Less
-                && p.objective < plan.objective - 1e-9 * plan.objective.abs().max(1.0)
+            let objective = |p: &Plan| judge.map_or(p.objective, |j| j(p));
+            let (new, old) = (objective(&p), objective(&plan));
+            if compare_by(&p, &plan, judge) == Ordering::Less
+                && new < old - 1e-9 * old.abs().max(1.0)
             {
                 report.provenance.polished.push(*f);
                 p.solver.starts = report.clone();

@@ -9,6 +9,7 @@ use super::budget::remaining;
 use super::{solve_one, warm_from, winner};
 use crate::plan::{self, Origin, Plan};
 use crate::problem::{Interval, Problem};
+use crate::simulate::cost_terms;
 use crate::solver::ipm::SettingsError;
 use crate::solver::{Settings, Status};
 use std::time::Instant;
@@ -66,6 +67,25 @@ fn split(coarse: &Plan, groups: &[usize]) -> (Vec<[f64; 2]>, Vec<f64>) {
     (u, ts)
 }
 
+/// The objective of `coarse` split into `groups` of fine steps, as `problem` counts it: the
+/// running cost at the start of each fine step (the wheel speeds change at the constant
+/// accelerations in between; the cost does not depend on the position).
+fn fine_objective(problem: &Problem, coarse: &Plan, groups: &[usize]) -> f64 {
+    let spec = problem.spec();
+    let (alpha, beta) = (spec.energy_weight, spec.time_weight);
+    let mut v = spec.start_wheel_speeds;
+    let mut objective = 0.0;
+    for ((u, &t), &m) in coarse.u.iter().zip(&coarse.ts).zip(groups) {
+        let h = t / m as f64;
+        for _ in 0..m {
+            let (_, tt, ke) = cost_terms(problem, v, *u);
+            objective += h * (alpha * (tt + ke) + beta);
+            v = [v[0] + h * u[0], v[1] + h * u[1]];
+        }
+    }
+    objective
+}
+
 /// Solves `problem` coarse first (see the module header), or `None` where that does not apply.
 pub(super) fn solve(
     problem: &Problem,
@@ -85,7 +105,17 @@ pub(super) fn solve(
         ..left
     };
     // The coarse winner alone: its fidelity, clearance and verdict are the fine plan's business.
-    let coarse_plan = match winner(&coarse, &first, strategy, &Pace::new(), Instant::now()) {
+    // Coarse plans are ranked by the fine motion they stand for: the coarse objective samples
+    // each long period's energy at its start alone.
+    let judge = |p: &Plan| fine_objective(problem, p, &groups);
+    let coarse_plan = match winner(
+        &coarse,
+        &first,
+        strategy,
+        &Pace::new(),
+        Instant::now(),
+        Some(&judge),
+    ) {
         Ok((p, _, _)) => p,
         Err(e) => return Some(Err(e)),
     };
@@ -144,6 +174,14 @@ mod tests {
             );
         }
         assert!((guess.t_f - split.t_f).abs() <= 1e-9);
+        // The objective a coarse plan is judged by is the split plan's.
+        let judged = fine_objective(&fine, &guess, &groups);
+        assert!(
+            (judged - split.objective).abs() <= 1e-9 * split.objective.abs(),
+            "{judged} against {}",
+            split.objective
+        );
+        assert!((judged - guess.objective).abs() > 1e-6 * guess.objective.abs());
         // Every split period keeps within the fine problem's bounds.
         let p = fine.spec().sampling_period;
         assert!(
