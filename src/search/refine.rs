@@ -1,9 +1,10 @@
 //! Long horizons, coarse first: a problem of more than [`REFINE_ABOVE`] steps is first solved
-//! (by the whole multi-start) on a coarse horizon of at most [`COARSE_STEPS`] whose periods may be
-//! as long as the groups of fine steps they stand for; each coarse step is then split into its
-//! group of equal fine steps with the same wheel accelerations, which is the same motion, and the
-//! real problem is solved from there. So a finer grid starts where a coarser one ended, and a
-//! long horizon costs the coarse solve plus a few iterations on the fine one.
+//! (by the whole multi-start, its plans ranked by the objective of the fine motion each stands
+//! for) on a coarse horizon of at most [`COARSE_STEPS`] whose periods may be as long as the
+//! groups of fine steps they stand for; each coarse step is then split into its group of equal
+//! fine steps with the same wheel accelerations, which is the same motion, and the real problem
+//! is solved from there. So a finer grid starts where a coarser one ended, and the fine solve,
+//! one start from a near point, replaces the fine multi-start.
 use super::budget::Pace;
 use super::budget::remaining;
 use super::{solve_one, warm_from, winner};
