@@ -299,22 +299,11 @@ fn solve_fixed(
     let raised = with_allowance(problem);
     let solved = raised.as_ref().unwrap_or(problem);
     let (plan, report, checked) = match refine::solve(solved, settings, strategy, started) {
+        // The refined plan is not polished again: its coarse plan was, ranked by the fine
+        // objective, and polishing on the fine horizon costs several fine solves.
         Some(refined) => {
-            let mut plan = refined?;
-            let mut report = plan.solver.starts.clone();
-            if strategy.family_count() > 1 {
-                // A multi-start polishes the refined plan as it would its winner.
-                plan = polish_winner(
-                    solved,
-                    settings,
-                    strategy,
-                    &pace,
-                    started,
-                    plan,
-                    &mut report,
-                    None,
-                );
-            }
+            let plan = refined?;
+            let report = plan.solver.starts.clone();
             (plan, report, false)
         }
         None => winner(solved, settings, strategy, &pace, started, None)?,

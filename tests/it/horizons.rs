@@ -1,6 +1,7 @@
 //! Long horizons are solved coarse first and refined: a finer grid starts where a coarser one
 //! ended, so it ends no worse (the default shortest period leaves it room), and one start's
-//! iterations stay those of a short horizon. Up to a few hundred steps a direct solve does.
+//! iterations stay those of a short horizon, and its default solve costs at most ten short ones.
+//! Up to a few hundred steps a direct solve does.
 use crate::common::example;
 use wheelopt::api::solve::SolveRequest;
 use wheelopt::search;
@@ -81,4 +82,18 @@ fn the_default_shortest_period_shrinks_past_1000_steps_and_never_exceeds_the_lon
         bounds(40, serde_json::json!({"max": 0.004})),
         (0.004, 0.004)
     );
+}
+
+#[test]
+fn the_default_at_2000_steps_takes_at_most_ten_times_the_default_at_200() {
+    // Side by side, the fastest of three runs each, so that a busy machine slows both alike.
+    let (mut short, mut long) = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..3 {
+        let (s, l) = (solve(200, None), solve(2000, None));
+        assert_eq!(l.status, wheelopt::solver::Status::Optimal);
+        short = short.min(s.solver.solve_time.as_secs_f64());
+        long = long.min(l.solver.solve_time.as_secs_f64());
+    }
+    println!("default: {short:.4} s at N = 200, {long:.4} s at N = 2000");
+    assert!(long <= 10.0 * short, "{long} s against {short} s");
 }
