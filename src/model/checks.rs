@@ -3,7 +3,9 @@
 //! nodes and the interpolant's moments ∫₀ˢ σ^m P(σ) dσ are sums with weights computed once, so
 //! all the checkpoints together cost one quadrature's sines and cosines.
 use super::Robot;
-use super::exact::{Accuracy, C, Moments, Stretch, small_sin_cos, unprime};
+use super::exact::{
+    Accuracy, C, Moments, SMALL, Stretch, small_sin_cos, small_sin_cos_lanes, unprime,
+};
 use std::sync::OnceLock;
 
 /// Checkpoints per period, j/M for j = 0..M (j = 0 is the period's start).
@@ -96,6 +98,33 @@ fn tables() -> &'static [Table] {
 /// when asked for, its gradient over the stretch's (v_R, v_L, u_R, u_L, τ) as (Re, Im) pairs.
 pub type Check = ([f64; 2], [[f64; 2]; 5]);
 
+/// e^{iψ} at the first `L` of `nodes` (fractions of the stretch), ψ = k t (D + t E / 2) at
+/// t = τ σ, for `turns` = (τ, k, D, E): the sines and cosines side by side in wide registers
+/// where every turn is small, the same values bit for bit as node by node.
+#[inline(always)]
+fn turned_nodes<const L: usize>(
+    nodes: &[f64],
+    (tau, k, d, e): (f64, f64, f64, f64),
+    exp: &mut [C; MAX_NODES],
+) {
+    let mut psi = [0.0; L];
+    for (p, &sigma) in psi.iter_mut().zip(nodes) {
+        let t = tau * sigma;
+        *p = k * t * (d + 0.5 * t * e);
+    }
+    if psi.iter().all(|x| x.abs() <= SMALL) {
+        let (sn, co) = small_sin_cos_lanes(&psi);
+        for (z, (s, c)) in exp.iter_mut().zip(sn.iter().zip(&co)) {
+            *z = C(*c, *s);
+        }
+    } else {
+        for (z, &p) in exp.iter_mut().zip(&psi) {
+            let (sn, co) = small_sin_cos(p);
+            *z = C(co, sn);
+        }
+    }
+}
+
 impl Robot {
     /// The position change at each checkpoint j/M of the stretch `q`, j = 1..M−1, to
     /// [`Accuracy::Gradient`], with its gradient over the checkpoint's own stretch
@@ -115,10 +144,14 @@ impl Robot {
         let (sum, d, us, e) = (vr + vl, vr - vl, ur + ul, ur - ul);
         let n = table.nodes.len();
         let mut exp = [C::ZERO; MAX_NODES];
-        for (z, &sigma) in exp.iter_mut().zip(&table.nodes) {
-            let t = tau * sigma;
-            let (sn, co) = small_sin_cos(k * t * (d + 0.5 * t * e));
-            *z = C(co, sn);
+        let turns = (tau, k, d, e);
+        match n {
+            5 => turned_nodes::<5>(&table.nodes, turns, &mut exp),
+            7 => turned_nodes::<7>(&table.nodes, turns, &mut exp),
+            9 => turned_nodes::<9>(&table.nodes, turns, &mut exp),
+            11 => turned_nodes::<11>(&table.nodes, turns, &mut exp),
+            13 => turned_nodes::<13>(&table.nodes, turns, &mut exp),
+            _ => turned_nodes::<MAX_NODES>(&table.nodes, turns, &mut exp),
         }
         std::array::from_fn(|j| {
             let s = (j + 1) as f64 / CHECKS_PER_PERIOD as f64;

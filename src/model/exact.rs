@@ -205,24 +205,14 @@ impl Robot {
             k,
         };
         if panels == 1 {
-            // One panel: the nodes' turns first, then their sines and cosines side by side in
-            // wide registers (the same polynomials, lane by lane), then the sums in node order.
-            let (mut sigma, mut v, mut psi) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
-            for (j, &(at, _)) in rule.iter().enumerate() {
-                sigma[j] = at * inv;
-                let t = tau * sigma[j];
-                v[j] = c * (sum + t * us);
-                psi[j] = k * t * (d + 0.5 * t * e);
-            }
-            if psi.iter().all(|x| x.abs() <= SMALL) {
-                let (sn, co) = small_sin_cos_lanes(&psi);
-                for (j, &(_, weight)) in rule.iter().enumerate() {
-                    m.add::<ORDER>(sigma[j], v[j], (sn[j], co[j]), weight * inv);
-                }
-            } else {
-                for (j, &(_, weight)) in rule.iter().enumerate() {
-                    m.add::<ORDER>(sigma[j], v[j], small_sin_cos(psi[j]), weight * inv);
-                }
+            // One panel: as many lanes as nodes, so that no lane computes an unused sine.
+            let stretch = (sum, d, us, e, tau);
+            match rule.len() {
+                3 => m.one_panel::<ORDER, 3>(rule, stretch),
+                4 => m.one_panel::<ORDER, 4>(rule, stretch),
+                5 => m.one_panel::<ORDER, 5>(rule, stretch),
+                6 => m.one_panel::<ORDER, 6>(rule, stretch),
+                _ => m.one_panel::<ORDER, LANES>(rule, stretch),
             }
             return m;
         }
@@ -250,6 +240,35 @@ pub(super) struct Moments {
 }
 
 impl Moments {
+    /// Adds the nodes of a one-panel `rule` of `L` nodes over the stretch (S, D, U, E, τ): the
+    /// nodes' turns first, then their sines and cosines side by side in wide registers (the same
+    /// polynomials, lane by lane), then the sums in node order.
+    #[inline(always)]
+    fn one_panel<const ORDER: u8, const L: usize>(
+        &mut self,
+        rule: Rule,
+        (sum, d, us, e, tau): (f64, f64, f64, f64, f64),
+    ) {
+        let (c, k) = (self.c, self.k);
+        let (mut sigma, mut v, mut psi) = ([0.0; L], [0.0; L], [0.0; L]);
+        for (j, &(at, _)) in rule.iter().take(L).enumerate() {
+            sigma[j] = at;
+            let t = tau * sigma[j];
+            v[j] = c * (sum + t * us);
+            psi[j] = k * t * (d + 0.5 * t * e);
+        }
+        if psi.iter().all(|x| x.abs() <= SMALL) {
+            let (sn, co) = small_sin_cos_lanes(&psi);
+            for (j, &(_, weight)) in rule.iter().take(L).enumerate() {
+                self.add::<ORDER>(sigma[j], v[j], (sn[j], co[j]), weight);
+            }
+        } else {
+            for (j, &(_, weight)) in rule.iter().take(L).enumerate() {
+                self.add::<ORDER>(sigma[j], v[j], small_sin_cos(psi[j]), weight);
+            }
+        }
+    }
+
     /// Adds a node at fraction `sigma` with speed `v`, (sin ψ, cos ψ) and weight `weight`.
     #[inline(always)]
     fn add<const ORDER: u8>(&mut self, sigma: f64, v: f64, (sn, co): (f64, f64), weight: f64) {
@@ -390,7 +409,7 @@ pub(super) fn unprime(g: &[C; 5]) -> [C; 5] {
 }
 
 /// Largest argument of the sine and cosine polynomials ([`small_sin_cos`]).
-const SMALL: f64 = 1.2;
+pub(super) const SMALL: f64 = 1.2;
 
 /// The most nodes of one panel.
 const LANES: usize = 8;
@@ -409,7 +428,7 @@ pub(super) fn small_sin_cos(x: f64) -> (f64, f64) {
 /// The polynomials of [`small_sin_cos`] for every lane, all within [`SMALL`]: the same
 /// operations lane by lane, so the same values bit for bit, in loops the compiler widens.
 #[inline(always)]
-fn small_sin_cos_lanes<const L: usize>(x: &[f64; L]) -> ([f64; L], [f64; L]) {
+pub(super) fn small_sin_cos_lanes<const L: usize>(x: &[f64; L]) -> ([f64; L], [f64; L]) {
     let mut x2 = [0.0; L];
     for j in 0..L {
         x2[j] = x[j] * x[j];
