@@ -75,7 +75,7 @@ pub fn compare(a: &Plan, b: &Plan) -> Ordering {
 
 /// How a plan's objective is judged where it is not its own: a coarse plan by the objective
 /// of the fine motion it stands for.
-type Judge<'a> = Option<&'a (dyn Fn(&Plan) -> f64 + Sync)>;
+type Judge<'a> = Option<&'a dyn Fn(&Plan) -> f64>;
 
 /// [`compare`] with the objectives as `judge` gives them.
 fn compare_by(a: &Plan, b: &Plan, judge: Judge) -> Ordering {

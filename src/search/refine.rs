@@ -107,7 +107,7 @@ pub(super) fn solve(
     };
     // The coarse winner alone: its fidelity, clearance and verdict are the fine plan's business.
     // Coarse plans are ranked by the fine motion they stand for: the coarse objective samples
-    // each long period's energy at its start alone.
+    // each long period's running cost at its start alone.
     let judge = |p: &Plan| fine_objective(problem, p, &groups);
     let coarse_plan = match winner(
         &coarse,

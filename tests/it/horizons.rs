@@ -1,7 +1,7 @@
 //! Long horizons are solved coarse first and refined: a finer grid starts where a coarser one
 //! ended, so it ends no worse (the default shortest period leaves it room), and one start's
-//! iterations stay those of a short horizon, and its default solve costs at most ten short ones.
-//! Up to a few hundred steps a direct solve does.
+//! iterations stay those of a short horizon, and its default solve costs at most ten times that of
+//! a horizon a tenth as long. Up to a few hundred steps a direct solve does.
 use crate::common::example;
 use wheelopt::api::solve::SolveRequest;
 use wheelopt::search;
