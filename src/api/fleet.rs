@@ -54,6 +54,8 @@ pub struct FleetRequest {
     #[serde(deserialize_with = "crate::api::object::objects")]
     pub robots: Vec<FleetRobot>,
     /// The least distance allowed between two robots' centres (m), more than `problem.clearance`.
+    /// No two starts may lie closer, nor two goals closer less 2√2 times the position tolerance
+    /// (each robot may stop that far off its goal on each axis): no plans could keep it.
     #[schema(exclusive_minimum = 0, maximum = 1e6)]
     pub separation: f64,
     /// The fields of a SolveRequest that every robot shares — weights, steps, bounds,
@@ -288,6 +290,49 @@ fn check_shared(req: &FleetRequest, b: &SolveRequest, fail: &mut impl FnMut(Stri
     }
 }
 
+/// Starts and goals far enough apart for any plans to keep the separation: every motion is held
+/// at its start before it and at its end after it, and an end may lie the position tolerance
+/// off its goal on each axis. Each robot too close to an earlier one is named once.
+fn check_spacing(req: &FleetRequest, b: &SolveRequest, fail: &mut impl FnMut(String, String)) {
+    let s = req.separation;
+    if !(s.is_finite() && s > 0.0) {
+        return;
+    }
+    let slack = 2.0 * std::f64::consts::SQRT_2 * b.tolerances.position;
+    let robots = &req.robots;
+    for (j, r) in robots.iter().enumerate() {
+        let near = |at: &dyn Fn(&FleetRobot) -> (f64, f64), least: f64| {
+            let (x, y) = at(r);
+            robots[..j].iter().enumerate().find_map(|(i, o)| {
+                let (ox, oy) = at(o);
+                let d = (x - ox).hypot(y - oy);
+                (d < least).then_some((i, d))
+            })
+        };
+        if let Some((i, d)) = near(&|o| (o.start.x, o.start.y), s) {
+            fail(
+                format!("robots[{j}].start"),
+                format!(
+                    "is {d:.6} m from robots[{i}].start ({:?}): robots that start closer than \
+                     the separation ({s} m) cannot keep it",
+                    robots[i].id
+                ),
+            );
+        }
+        if let Some((i, d)) = near(&|o| (o.goal.x, o.goal.y), s - slack) {
+            fail(
+                format!("robots[{j}].goal"),
+                format!(
+                    "is {d:.6} m from robots[{i}].goal ({:?}): robots that stop closer than the \
+                     separation ({s} m), less the {slack:.3e} m the position tolerance allows, \
+                     cannot keep it",
+                    robots[i].id
+                ),
+            );
+        }
+    }
+}
+
 /// Checks a fleet request against the limits and builds its job.
 pub fn validate_fleet(req: &FleetRequest, config: &Config) -> Result<FleetJob, ValidationError> {
     let mut errors = Vec::new();
@@ -336,6 +381,7 @@ pub fn validate_fleet(req: &FleetRequest, config: &Config) -> Result<FleetJob, V
     };
     if let Some(b) = &base {
         check_shared(req, b, &mut fail);
+        check_spacing(req, b, &mut fail);
     }
     let Some(base) = base.filter(|_| errors.is_empty()) else {
         return Err(ValidationError(errors));

@@ -247,6 +247,47 @@ async fn bad_fleets_get_422_naming_the_field() {
     app.assert_422_names("/fleet", cases).await;
 }
 
+/// Two robots, `a` from (0, 0) to (0, 6) and `b` from `b_start` to `b_goal`, both facing +y.
+fn side_by_side(b_start: f64, b_goal: f64) -> Value {
+    let up = std::f64::consts::FRAC_PI_2;
+    json!({"robots": [
+        {"id": "a", "start": {"x": 0.0, "y": 0.0, "heading": up},
+         "goal": {"x": 0.0, "y": 6.0, "heading": up}},
+        {"id": "b", "start": {"x": b_start, "y": 0.0, "heading": up},
+         "goal": {"x": b_goal, "y": 6.0, "heading": up}},
+    ], "separation": 2.0, "problem": {"robot": preset_robot()}})
+}
+
+#[tokio::test]
+async fn starts_or_goals_closer_than_the_separation_are_refused_and_no_others() {
+    let app = spawn_app(Config::default()).await;
+    let cases = vec![
+        (side_by_side(1.5, 3.0), "robots[1].start"),
+        (side_by_side(3.0, 1.9), "robots[1].goal"),
+    ];
+    app.assert_422_names("/fleet", cases).await;
+    let resp = app
+        .client
+        .post(app.url("/fleet"))
+        .json(&side_by_side(1.5, 3.0))
+        .send()
+        .await
+        .unwrap();
+    let body: Value = resp.json().await.unwrap();
+    let message = body["errors"][0]["message"].as_str().unwrap();
+    assert!(
+        message.contains("1.500000 m") && message.contains("\"a\""),
+        "{message}"
+    );
+    // Goals 1.999 m apart: each robot may stop 1 mm off its goal on each axis, so plans that
+    // keep 2 m exist, and are found.
+    let req = side_by_side(3.0, 1.999);
+    let resp = crate::golden::wheelopt(&["fleet", "-"], &req.to_string());
+    assert_eq!(resp["status"], "optimal", "{resp}");
+    let least = least_distance(&req, &resp);
+    assert!(least >= 2.0, "the robots come within {least} m");
+}
+
 #[tokio::test]
 async fn the_fleet_figure_draws_every_robot() {
     let app = spawn_app(Config::default()).await;
