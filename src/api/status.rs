@@ -73,7 +73,9 @@ pub enum Reason {
     NothingToOptimise,
     /// The start lies inside an obstacle inflated by the clearance.
     StartBlocked,
-    /// Every goal position the tolerance allows lies inside an inflated obstacle.
+    /// Every goal position the tolerance allows lies inside an inflated obstacle, or inside a
+    /// moving one from a time on (it stays where its path ends) before which the reach bound
+    /// (as for `unreachable`) or the least duration shows no plan can arrive.
     GoalBlocked,
     /// The goal is farther than any plan can cover in `steps` × `sampling_period.max` under the
     /// bounds: proven before solving, from the bound on how fast the wheels' speeds can change.
@@ -151,7 +153,8 @@ impl Reason {
             }
             Reason::GoalBlocked => {
                 "Every goal position the tolerance allows lies inside an obstacle inflated by \
-                 the clearance: move the goal, or lower the clearance or that obstacle's radius."
+                 the clearance, or inside a moving one from a time before which no plan can \
+                 arrive: move the goal, or lower the clearance or that obstacle's radius."
             }
             Reason::Unreachable => {
                 "The goal is farther than any plan can cover in steps × sampling_period.max: \

@@ -219,6 +219,7 @@ impl Problem {
             (s.start.x - c[0]).hypot(s.start.y - c[1]) < o.radius + s.clearance
         });
         moving
+            || self.goal_taken()
             || s.obstacles.iter().any(|o| {
                 let r = self.inflated_radius(o);
                 (s.start.x - o.x).hypot(s.start.y - o.y) < r

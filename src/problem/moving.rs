@@ -3,10 +3,10 @@
 //! checkpoint's row can place each obstacle where it is at that checkpoint's time while every
 //! row stays local to its stage. [`Timed`] is the robot problem as [`crate::solver::timed`]'s
 //! solver sees it: the five-state problem's rows, and one row per moving obstacle and checkpoint.
-use super::Problem;
 use super::spec::CHECKS_PER_STEP;
 use super::stage::Checkpoint;
 use super::steps::Upper;
+use super::{Problem, Waypoint};
 use crate::jet::NV;
 use crate::solver::ocp::{self as five, Ocp as _};
 use crate::solver::timed::ocp::{HessZ, NX, NZ, Ocp, StageEval, TerminalEval, VecU, VecX, VecZ};
@@ -85,6 +85,33 @@ impl Problem {
         let mut hint = (((t - first) * rate).max(0.0) as usize).saturating_add(1);
         hint = hint.min(obstacle.path.len());
         obstacle.at_from(t, &mut hint)
+    }
+
+    /// Whether a moving obstacle covers every goal position the tolerance allows from a time on
+    /// (it stays where its path ends) that no plan can arrive before: the plan's least duration,
+    /// or one within which the reach bound falls short of the goal.
+    pub(super) fn goal_taken(&self) -> bool {
+        let s = &self.spec;
+        let (gx, gy) = (s.goal.x, s.goal.y);
+        let slack = s.tol_position * 2f64.sqrt();
+        let earliest = (s.steps as f64 * s.sampling_period.min).max(self.least_duration());
+        let needed = (gx - s.start.x).hypot(gy - s.start.y) - slack;
+        self.moving.iter().any(|o| {
+            let covers = |w: &Waypoint| (w.x - gx).hypot(w.y - gy) + slack < o.radius + s.clearance;
+            // From the first of the last waypoints that all cover the goal: the distance to
+            // the goal is convex along each segment, so it covers the goal between them too.
+            let Some(from) = o
+                .path
+                .iter()
+                .rposition(|w| !covers(w))
+                .map_or(o.path.first().map(|_| f64::NEG_INFINITY), |i| {
+                    o.path.get(i + 1).map(|w| w.t)
+                })
+            else {
+                return false;
+            };
+            from <= earliest || self.reach_within(from).is_some_and(|b| b < needed)
+        })
     }
 
     /// The greatest speed of any moving obstacle (m/s): how fast a margin can change by their

@@ -88,6 +88,12 @@ impl Problem {
 
     /// The proven bound of [`Reach::bound`].
     fn reach_bound(&self) -> Option<f64> {
+        self.reach_within(self.spec.steps as f64 * self.spec.sampling_period.max)
+    }
+
+    /// The most any plan that ends at rest by time `horizon` can cover (m), proven; `None`
+    /// where no finite bound follows. It grows with `horizon`: a later end only loosens it.
+    pub fn reach_within(&self, horizon: f64) -> Option<f64> {
         let s = &self.spec;
         let rule_width = match s.discretization {
             Discretization::Taylor2 => return None,
@@ -100,7 +106,7 @@ impl Problem {
             return None;
         }
         let lipschitz = finite.iter().copied().fold(0.0, f64::max);
-        let horizon = s.steps as f64 * s.sampling_period.max;
+        let horizon = horizon.max(0.0);
         let r = self.robot.r();
         let s0 = s.start_wheel_speeds[0] + s.start_wheel_speeds[1];
         let s_end = 2.0 * s.tol_velocity / r;

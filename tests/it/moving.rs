@@ -170,6 +170,31 @@ fn another_robots_plan_is_accepted_as_a_moving_obstacle() {
     assert!(least_margin(&b_req, &b) >= -1e-6);
 }
 
+#[test]
+fn a_goal_an_obstacle_stops_on_before_the_robot_can_arrive_is_answered_blocked() {
+    // The obstacle comes down onto the goal, 8 m ahead, and stays there from `parks` on.
+    let parked = |parks: f64| {
+        crossed(json!([{"t": 0.0, "x": 8.0, "y": 4.0}, {"t": parks, "x": 8.0, "y": 0.2}]))
+    };
+    let early = solve(&parked(2.0));
+    assert_eq!(early["status"], "infeasible", "{early}");
+    assert_eq!(early["reason"], "goal_blocked");
+    assert_eq!(early["solver"]["iterations"], 0);
+    // The claim holds: without the obstacle, the fastest plan takes longer than 2 s.
+    let mut fastest = crossed(json!([{"t": 0.0, "x": 100.0, "y": 100.0}]));
+    fastest["weights"] = json!({"energy": 0.0, "time": 1.0});
+    let alone = solve(&fastest);
+    assert_eq!(alone["status"], "optimal");
+    assert!(alone["t_f"].as_f64().unwrap() > 2.0, "{}", alone["t_f"]);
+    // Stopping there late leaves the robot time to arrive first, clear of it.
+    let req = parked(30.0);
+    let late = solve(&req);
+    assert_eq!(late["status"], "optimal", "{}", late["message"]);
+    assert!(late["t_f"].as_f64().unwrap() < 30.0);
+    let margin = least_margin(&req, &late);
+    assert!(margin >= -1e-6, "comes within {margin} m of the obstacle");
+}
+
 #[tokio::test]
 async fn bad_moving_obstacles_get_422_naming_the_field() {
     let app = spawn_app(Config::default()).await;
