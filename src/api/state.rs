@@ -115,7 +115,9 @@ pub(crate) async fn on_blocking_pool<T: Send + 'static>(
     };
     let result = tokio::task::spawn_blocking(move || {
         let _slot = slot;
-        work(cancel)
+        // On a thread of the solver pool, whose workspaces are prewarmed: the solves a request
+        // makes outside its parallel starts then touch no fresh memory either.
+        rayon::scope(|_| work(cancel))
     })
     .await;
     guard.disarm();

@@ -21,12 +21,12 @@ fn prewarming_leaves_a_workspace_of_that_horizon_in_every_thread_of_the_pool() {
         assert!((16 << 20..24 << 20).contains(&bytes), "{bytes}");
     }
     // A smaller solve on such a thread takes the kept workspace and gives it back, its
-    // buffers still that large (only the per-stage rows past its horizon are freed).
+    // buffers still that large, the stages past its horizon kept for a longer solve.
     let problem = Problem::new(ProblemSpec::default()).unwrap();
     let p = pool.install(|| crate::search::solve_one(&problem, Settings::default(), None).unwrap());
     assert_eq!(p.status, Status::Optimal);
     for bytes in kept() {
-        assert!(bytes >= 8 << 20, "{bytes}");
+        assert!((16 << 20..24 << 20).contains(&bytes), "{bytes}");
     }
 }
 

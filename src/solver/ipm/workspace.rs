@@ -28,6 +28,9 @@ pub(super) struct Point {
     pub(super) barrier: Option<(f64, f64)>,
     /// θ (ℓ1 constraint violation), once known.
     pub(super) theta: Option<f64>,
+    /// Evaluations past the horizon of the last solve, kept with their rows' buffers for a
+    /// longer one (a long horizon's coarse solve, then its fine one).
+    spare: Vec<StageEval>,
 }
 
 /// A Newton step with the residuals it was computed from: the step the line search takes, and
@@ -106,8 +109,13 @@ impl Point {
         let n = problem.horizon();
         refill(&mut self.w, nw, 0.0);
         refill(&mut self.s, m, 0.0);
-        self.evals.truncate(n);
-        self.evals.resize_with(n, || StageEval::new(0));
+        if self.evals.len() > n {
+            self.spare.extend(self.evals.drain(n..));
+        }
+        while self.evals.len() < n {
+            let e = self.spare.pop().unwrap_or_else(|| StageEval::new(0));
+            self.evals.push(e);
+        }
         for (k, e) in self.evals.iter_mut().enumerate() {
             e.reset(problem.stage_constraint_count(k));
         }
@@ -118,8 +126,10 @@ impl Point {
     }
 
     fn footprint(&self) -> usize {
-        let rows: usize = self.evals.iter().map(|e| bytes(&e.g) + bytes(&e.jg)).sum();
-        bytes(&self.w) + bytes(&self.s) + bytes(&self.evals) + rows
+        let rows: usize = (self.evals.iter().chain(&self.spare))
+            .map(|e| bytes(&e.g) + bytes(&e.jg))
+            .sum();
+        bytes(&self.w) + bytes(&self.s) + bytes(&self.evals) + bytes(&self.spare) + rows
     }
 }
 
