@@ -61,8 +61,22 @@ pub struct Problem {
     moving: Vec<MovingObstacle>,
     /// The greatest speed of any moving obstacle (m/s).
     fastest: f64,
-    /// Per moving obstacle, its first time and its points per second: where a lookup starts.
-    paces: Vec<(f64, f64)>,
+    /// Per moving obstacle, what its rows look up ([`Track`]).
+    tracks: Vec<Track>,
+}
+
+/// A moving obstacle as its constraint rows look it up: where a lookup starts, each segment's
+/// velocity and the squared inflated radius, computed once.
+#[derive(Debug, Clone)]
+pub(crate) struct Track {
+    /// The path's first time (s).
+    pub(crate) first: f64,
+    /// Its points per second, were they evenly spaced.
+    pub(crate) rate: f64,
+    /// Entry i: the velocity from point i − 1 to point i (entry 0 unused).
+    pub(crate) velocity: Vec<[f64; 2]>,
+    /// (radius + clearance)².
+    pub(crate) r2: f64,
 }
 
 /// The larger magnitude of a torque interval's ends.
@@ -139,11 +153,29 @@ impl Problem {
             .flat_map(|o| o.path.windows(2))
             .map(|w| (w[1].x - w[0].x).hypot(w[1].y - w[0].y) / (w[1].t - w[0].t))
             .fold(0.0, f64::max);
-        let paces = moving
+        let tracks = moving
             .iter()
-            .map(|o| match (o.path.first(), o.path.last()) {
-                (Some(a), Some(b)) if b.t > a.t => (a.t, (o.path.len() - 1) as f64 / (b.t - a.t)),
-                _ => (0.0, 0.0),
+            .map(|o| {
+                let (first, rate) = match (o.path.first(), o.path.last()) {
+                    (Some(a), Some(b)) if b.t > a.t => {
+                        (a.t, (o.path.len() - 1) as f64 / (b.t - a.t))
+                    }
+                    _ => (0.0, 0.0),
+                };
+                let velocity = std::iter::once([0.0; 2])
+                    .chain(
+                        o.path
+                            .windows(2)
+                            .map(|w| MovingObstacle::velocity(w[0], w[1])),
+                    )
+                    .collect();
+                let r2 = (o.radius + spec.clearance).powi(2);
+                Track {
+                    first,
+                    rate,
+                    velocity,
+                    r2,
+                }
             })
             .collect();
         Ok(Self {
@@ -153,7 +185,7 @@ impl Problem {
             scaling,
             moving,
             fastest,
-            paces,
+            tracks,
         })
     }
 

@@ -3,10 +3,10 @@
 //! checkpoint's row can place each obstacle where it is at that checkpoint's time while every
 //! row stays local to its stage. [`Timed`] is the robot problem as [`crate::solver::timed`]'s
 //! solver sees it: the five-state problem's rows, and one row per moving obstacle and checkpoint.
-use super::spec::CHECKS_PER_STEP;
+use super::spec::{CHECKS_PER_STEP, first_after};
 use super::stage::Checkpoint;
 use super::steps::Upper;
-use super::{Problem, Waypoint};
+use super::{MovingObstacle, Problem, Waypoint};
 use crate::jet::NV;
 use crate::solver::ocp::{self as five, Ocp as _};
 use crate::solver::timed::ocp::{HessZ, NX, NZ, Ocp, StageEval, TerminalEval, VecU, VecX, VecZ};
@@ -76,15 +76,26 @@ impl Problem {
 
     /// Moving obstacle `o`'s centre and velocity at time `t` after the start, looked up from
     /// where evenly spaced times would put it: a plan's path (sampled at a fixed rate) finds
-    /// its segment at once, any other path by a short search from there.
+    /// its segment at once, any other path by a short search from there. The same values as
+    /// [`MovingObstacle::at`], with the segments' velocities computed once.
     #[inline]
     fn moving_at(&self, o: usize, t: f64) -> ([f64; 2], [f64; 2]) {
-        let obstacle = &self.moving[o];
-        let (first, rate) = self.paces[o];
+        let path = &self.moving[o].path;
+        let track = &self.tracks[o];
         // The index of the first point later than t, were the times evenly spaced.
-        let mut hint = (((t - first) * rate).max(0.0) as usize).saturating_add(1);
-        hint = hint.min(obstacle.path.len());
-        obstacle.at_from(t, &mut hint)
+        let hint = (((t - track.first) * track.rate).max(0.0) as usize).saturating_add(1);
+        let i = first_after(path, t, hint.min(path.len()));
+        match i {
+            0 => ([path[0].x, path[0].y], [0.0; 2]),
+            _ if i == path.len() => ([path[i - 1].x, path[i - 1].y], [0.0; 2]),
+            _ => MovingObstacle::on_segment(path[i - 1], track.velocity[i], t),
+        }
+    }
+
+    /// (radius + clearance)² of moving obstacle `o`.
+    #[inline]
+    fn r2(&self, o: usize) -> f64 {
+        self.tracks[o].r2
     }
 
     /// Whether a moving obstacle covers every goal position the tolerance allows from a time on
@@ -212,9 +223,9 @@ impl<'a> Timed<'a> {
             for (jj, j) in (first..CHECKS_PER_STEP).enumerate() {
                 let s = j as f64 / CHECKS_PER_STEP as f64;
                 let (off, g) = c.checks[j];
-                for (oi, o) in p.moving.iter().enumerate() {
+                for oi in 0..p.moving.len() {
                     let (q, v) = c.obstacles[jj * p.moving.len() + oi];
-                    let r2 = (o.radius + p.spec.clearance).powi(2);
+                    let r2 = p.r2(oi);
                     let d = [x[0] + off[0] - q[0], x[1] + off[1] - q[1]];
                     let row = base + oi * mk + jj;
                     out.g[row] = (d[0] * d[0] + d[1] * d[1]) / r2;
@@ -377,11 +388,10 @@ impl Ocp for Timed<'_> {
             let s = j as f64 / CHECKS_PER_STEP as f64;
             let c = checks[j];
             let at = x[T] + s * u[2];
-            for (oi, o) in p.moving.iter().enumerate() {
+            for oi in 0..p.moving.len() {
                 let (q, _) = p.moving_at(oi, at);
-                let r2 = (o.radius + p.spec.clearance).powi(2);
                 let d = [x[0] + c[0] - q[0], x[1] + c[1] - q[1]];
-                out.g[m + oi * mk + jj] = (d[0] * d[0] + d[1] * d[1]) / r2;
+                out.g[m + oi * mk + jj] = (d[0] * d[0] + d[1] * d[1]) / p.r2(oi);
             }
         }
         false
@@ -401,9 +411,9 @@ impl Ocp for Timed<'_> {
         for (row, g) in out.jg.iter_mut().zip(&inner.jg) {
             *row = widen(g, 0.0);
         }
-        for (oi, o) in p.moving.iter().enumerate() {
+        for oi in 0..p.moving.len() {
             let (q, v) = p.moving_at(oi, x[T]);
-            let r2 = (o.radius + p.spec.clearance).powi(2);
+            let r2 = p.r2(oi);
             let d = [x[0] - q[0], x[1] - q[1]];
             out.g[n + oi] = (d[0] * d[0] + d[1] * d[1]) / r2;
             let dv = 2.0 * (d[0] * v[0] + d[1] * v[1]) / r2;
@@ -449,10 +459,9 @@ impl Ocp for Timed<'_> {
                 b[var(5)] = s;
                 // Σ w, Σ w v and Σ w v² per axis (the axes' terms add, without cross terms).
                 let (mut w0, mut wv, mut wvv) = (0.0, [0.0; 2], [0.0; 2]);
-                for (oi, o) in p.moving.iter().enumerate() {
+                for oi in 0..p.moving.len() {
                     let (q, v) = cached.obstacles[jj * p.moving.len() + oi];
-                    let r2 = (o.radius + p.spec.clearance).powi(2);
-                    let w = 2.0 * y[m + oi * mk + jj] / r2;
+                    let w = 2.0 * y[m + oi * mk + jj] / p.r2(oi);
                     let d = [x[0] + c[0] - q[0], x[1] + c[1] - q[1]];
                     w0 += w;
                     for axis in 0..2 {
@@ -515,9 +524,9 @@ impl Ocp for Timed<'_> {
         p.terminal_hessian(&narrow(x), &y[..n], &mut inner);
         out.fill(0.0);
         out.fixed_view_mut::<5, 5>(0, 0).copy_from(&inner);
-        for (oi, o) in p.moving.iter().enumerate() {
+        for oi in 0..p.moving.len() {
             let (_, v) = p.moving_at(oi, x[T]);
-            let w = 2.0 * y[n + oi] / (o.radius + p.spec.clearance).powi(2);
+            let w = 2.0 * y[n + oi] / p.r2(oi);
             // ∂d = (e_x − v_x e_t, e_y − v_y e_t).
             out[(0, 0)] += w;
             out[(1, 1)] += w;

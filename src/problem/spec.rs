@@ -111,8 +111,19 @@ impl MovingObstacle {
             let last = p[i - 1];
             return ([last.x, last.y], [0.0; 2]);
         }
-        let (a, b) = (p[i - 1], p[i]);
-        let v = [(b.x - a.x) / (b.t - a.t), (b.y - a.y) / (b.t - a.t)];
+        let a = p[i - 1];
+        Self::on_segment(a, Self::velocity(a, p[i]), t)
+    }
+
+    /// The velocity along the segment from `a` to `b`.
+    #[inline(always)]
+    pub(crate) fn velocity(a: Waypoint, b: Waypoint) -> [f64; 2] {
+        [(b.x - a.x) / (b.t - a.t), (b.y - a.y) / (b.t - a.t)]
+    }
+
+    /// The centre at time `t` on the segment from `a` at velocity `v`, and `v`.
+    #[inline(always)]
+    pub(crate) fn on_segment(a: Waypoint, v: [f64; 2], t: f64) -> ([f64; 2], [f64; 2]) {
         let dt = t - a.t;
         ([v[0].mul_add(dt, a.x), v[1].mul_add(dt, a.y)], v)
     }
@@ -121,7 +132,7 @@ impl MovingObstacle {
 /// The index of the first point of `p` later than `t`, searched from `h` outwards in doubling
 /// steps, then by bisection within the last step.
 #[inline]
-fn first_after(p: &[Waypoint], t: f64, h: usize) -> usize {
+pub(crate) fn first_after(p: &[Waypoint], t: f64, h: usize) -> usize {
     let later = |i: usize| p[i].t > t;
     if h < p.len() && !later(h) {
         // Forward: the answer lies in (h, p.len()].
