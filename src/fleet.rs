@@ -5,9 +5,12 @@
 //! once none of them passes its goal again. A robot boxed in by them, whose solves from its
 //! straight and detour guesses do not converge, starts again from a way found by a search in
 //! space and time among them ([`lattice`]). A robot whose solve does not converge is moved to
-//! the front and the fleet planned again in that order, up to [`MAX_ORDERS`] orders; when every
-//! order fails, the answer is the one that planned the most robots. The plans are then checked
-//! pair by pair on their accurately integrated motions every [`CHECK_PERIOD`].
+//! the front and the fleet planned again in that order, up to [`MAX_ORDERS`] orders; so is the
+//! first robot with a plan feasible only, for [`PROVING_ORDERS`] more orders after the first
+//! that planned every robot. When every order fails, one more keeps a plan found along a way
+//! that is feasible only; the answer is the attempt that planned the most robots, the most
+//! optimal among them. The plans are checked pair by pair on their accurately integrated
+//! motions every [`CHECK_PERIOD`].
 use crate::plan::{self, Plan};
 use crate::problem::{MovingObstacle, Problem, ProblemError, ProblemSpec, Waypoint};
 use crate::reference::reference;
@@ -19,6 +22,8 @@ use std::time::Instant;
 
 mod guesses;
 mod lattice;
+mod pairs;
+use pairs::{closest, closest_pair, nearest_to};
 
 /// Robots within this many separations of a way found in space and time are obstacles of the
 /// solve that starts from it.
@@ -27,8 +32,12 @@ const WAY_NEAR: f64 = 1.2;
 /// Most robots in one fleet by default.
 pub const DEFAULT_MAX_ROBOTS: usize = 32;
 
-/// Orders tried at most: the priority order, then each time with the robot that failed first.
+/// Orders tried at most: the priority order, then each time with the robot that failed first
+/// (or, once an order planned every robot, the first whose plan is feasible only).
 pub const MAX_ORDERS: usize = 8;
+
+/// Orders tried at most after the first that planned every robot but not every plan optimal.
+pub const PROVING_ORDERS: usize = 2;
 
 /// The resolution of the separation check on the accurately integrated motions (s).
 pub const CHECK_PERIOD: f64 = 0.01;
@@ -200,83 +209,6 @@ fn path_of(motion: &[[f64; 3]]) -> (Vec<Waypoint>, f64) {
     (path, stray)
 }
 
-/// Where robot positions `a` and `b` (each sampled every [`CHECK_PERIOD`] on a common clock,
-/// held at their ends) come closest: (t, distance).
-fn closest(a: &[[f64; 3]], b: &[[f64; 3]]) -> (f64, f64) {
-    let (Some(fa), Some(fb)) = (a.first(), b.first()) else {
-        return (0.0, f64::INFINITY);
-    };
-    let t0 = fa[0].min(fb[0]);
-    let end = a
-        .last()
-        .map_or(t0, |s| s[0])
-        .max(b.last().map_or(t0, |s| s[0]));
-    // Each motion's first sample later than t, advanced as t grows.
-    let at = |m: &[[f64; 3]], i: &mut usize, t: f64| {
-        while *i < m.len() && m[*i][0] <= t {
-            *i += 1;
-        }
-        let i = *i;
-        if i == 0 {
-            return (m[0][1], m[0][2]);
-        }
-        if i == m.len() {
-            return (m[i - 1][1], m[i - 1][2]);
-        }
-        let (p, q) = (m[i - 1], m[i]);
-        let f = (t - p[0]) / (q[0] - p[0]);
-        (p[1] + f * (q[1] - p[1]), p[2] + f * (q[2] - p[2]))
-    };
-    let steps = ((end - t0) / CHECK_PERIOD).ceil().max(0.0) as usize;
-    let mut best = (t0, f64::INFINITY);
-    let (mut ia, mut ib) = (0, 0);
-    for k in 0..=steps {
-        let t = (t0 + k as f64 * CHECK_PERIOD).min(end);
-        let (pa, pb) = (at(a, &mut ia, t), at(b, &mut ib, t));
-        // Squared distances compared, the root taken of the least.
-        let (dx, dy) = (pa.0 - pb.0, pa.1 - pb.1);
-        let d2 = dx * dx + dy * dy;
-        if d2 < best.1 {
-            best = (t, d2);
-        }
-    }
-    (best.0, best.1.sqrt())
-}
-
-/// The robot whose motion comes closest to robot `i`'s, as a pair.
-fn nearest_to(motions: &[Option<Vec<[f64; 3]>>], i: usize) -> Option<Conflict> {
-    let mine = motions[i].as_deref()?;
-    motions
-        .iter()
-        .enumerate()
-        .filter(|&(j, _)| j != i)
-        .filter_map(|(j, m)| m.as_deref().map(|m| (j, closest(mine, m))))
-        .min_by(|a, b| a.1.1.total_cmp(&b.1.1))
-        .map(|(j, (t, distance))| Conflict {
-            a: i.min(j),
-            b: i.max(j),
-            t,
-            distance,
-        })
-}
-
-/// The closest pair of robots among `motions` (`None` for robots without one).
-fn closest_pair(motions: &[Option<Vec<[f64; 3]>>]) -> Option<Conflict> {
-    let mut best: Option<Conflict> = None;
-    for a in 0..motions.len() {
-        for b in a + 1..motions.len() {
-            let (Some(ma), Some(mb)) = (&motions[a], &motions[b]) else {
-                continue;
-            };
-            let (t, distance) = closest(ma, mb);
-            if best.is_none_or(|c| distance < c.distance) {
-                best = Some(Conflict { a, b, t, distance });
-            }
-        }
-    }
-    best
-}
-
 /// Rounds of adding the robots a plan turns out to come near to the robots it keeps clear of.
 const NEAR_ROUNDS: usize = 8;
 
@@ -316,7 +248,8 @@ fn clear_of_goal(spec: &ProblemSpec, others: &[MovingObstacle]) -> Option<f64> {
 /// obstacles, from [`guesses`] about its last plan, adding the robots that plan comes near
 /// until it comes near no other. The plan is reported as a plan of the problem with
 /// every robot planned before it (an obstacle it keeps clear of is an inactive constraint
-/// there), with the robots it was planned among; a plan that did not converge says so.
+/// there), with the robots it was planned among; a plan that did not converge says so. A
+/// `lenient` attempt keeps a feasible plan from a way over an unfinished one from the guesses.
 fn plan_among(
     member: &Member,
     (alone, mine): (&Plan, &[[f64; 3]]),
@@ -324,7 +257,7 @@ fn plan_among(
     paths: &[Option<MovingObstacle>],
     planned: &[usize],
     (separation, speed): (f64, f64),
-    settings: &Settings,
+    (settings, lenient): (&Settings, bool),
 ) -> Result<(Problem, Plan, Vec<usize>), ProblemError> {
     let full = Problem::new(among(&member.spec, paths, planned))?;
     let others = |js: &[usize]| -> Vec<&[[f64; 3]]> {
@@ -365,7 +298,14 @@ fn plan_among(
                 near.extend(close);
                 let wide = Problem::new(among(&member.spec, paths, &near))?;
                 let q = solve_from(&wide, vec![crate::guess::timed(&wide, w)], settings, true);
-                if q.as_ref().is_some_and(|q| plan::converged(&wide, q.status)) || p.is_none() {
+                // The way's plan wins when it converged; when `lenient`, also when it is
+                // feasible and the guesses' plan is not.
+                let feasible =
+                    |p: &Option<Plan>| p.as_ref().is_some_and(|p| p.status == Status::Feasible);
+                if q.as_ref().is_some_and(|q| plan::converged(&wide, q.status))
+                    || p.is_none()
+                    || (lenient && feasible(&q) && !feasible(&p))
+                {
                     (problem, p) = (wide, q);
                 }
             }
@@ -436,6 +376,29 @@ struct Attempt {
     failed: Option<(usize, bool)>,
 }
 
+impl Attempt {
+    /// Whether robot `i` has a plan in this attempt and it is optimal.
+    fn optimal(&self, i: usize) -> bool {
+        self.plans[i]
+            .as_ref()
+            .is_some_and(|p| p.status == Status::Optimal)
+    }
+
+    /// The first robot in `order` whose plan is kept but feasible only.
+    fn first_unproven(&self, order: &[usize]) -> Option<usize> {
+        order
+            .iter()
+            .copied()
+            .find(|&i| self.planned.contains(&i) && !self.optimal(i))
+    }
+
+    /// How good an answer this attempt is: robots planned, then optimal plans among them.
+    fn rank(&self) -> (usize, usize) {
+        let optimal = self.planned.iter().filter(|&&i| self.optimal(i)).count();
+        (self.planned.len(), optimal)
+    }
+}
+
 /// Plans the robots in `order`, reusing from `made` the plans whose robots planned among keep
 /// their plans, until one fails or the deadline passes.
 fn attempt(
@@ -443,6 +406,7 @@ fn attempt(
     order: &[usize],
     made: &mut [Option<Made>],
     version: &mut u64,
+    lenient: bool,
     progress: &mut impl FnMut(Progress<'_>),
 ) -> Result<Attempt, ProblemError> {
     let n = f.members.len();
@@ -476,7 +440,7 @@ fn attempt(
                 &paths,
                 &planned,
                 (f.separation, f.speed),
-                f.settings,
+                (f.settings, lenient),
             )?;
             *version += 1;
             versions[i] = Some(*version);
@@ -602,23 +566,42 @@ pub fn plan_fleet(
     let mut made: Vec<Option<Made>> = vec![None; members.len()];
     let mut version = 0u64;
     let mut attempts = 0;
-    // The failed attempt that planned the most robots, with its order.
+    // The best attempt so far by [`Attempt::rank`], with its order.
     let mut furthest: Option<(Attempt, Vec<usize>)> = None;
+    let mut lenient = false;
+    // The first attempt that planned every robot.
+    let mut complete: Option<usize> = None;
     let (a, order, earlier) = loop {
         attempts += 1;
-        let a = attempt(&fleet, &order, &mut made, &mut version, &mut progress)?;
-        let Some((i, _)) = a.failed else {
+        let a = attempt(
+            &fleet,
+            &order,
+            &mut made,
+            &mut version,
+            lenient,
+            &mut progress,
+        )?;
+        // The robot to plan first next: the one that failed, or the first whose plan is
+        // feasible only; none when every robot has an optimal plan.
+        let Some(i) = a.failed.map(|f| f.0).or_else(|| a.first_unproven(&order)) else {
             break (a, order, false);
         };
+        if a.failed.is_none() {
+            complete.get_or_insert(attempts);
+        }
         let time_left = !settings.limit_from(started).is_zero() && !settings.cancelled();
-        let retry = attempts < MAX_ORDERS && order[0] != i && time_left;
+        let more = attempts < MAX_ORDERS && complete.is_none_or(|c| attempts < c + PROVING_ORDERS);
+        let retry = !lenient && more && order[0] != i && time_left;
         let (best, earlier) = match furthest.take() {
-            Some(f) if f.0.planned.len() > a.planned.len() => (f, true),
+            Some(f) if f.0.rank() > a.rank() => (f, true),
             _ => ((a, order.clone()), false),
         };
-        if !retry {
+        // When no order planned every robot, a last one keeps a feasible plan along a way.
+        let last = !retry && !lenient && time_left && best.0.failed.is_some_and(|f| !f.1);
+        if !retry && !last {
             break (best.0, best.1, earlier);
         }
+        lenient = last;
         furthest = Some(best);
         order.retain(|&j| j != i);
         order.insert(0, i);

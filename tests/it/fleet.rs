@@ -117,6 +117,34 @@ fn a_grid_sent_to_a_shuffle_of_its_cells_keeps_two_metres_apart() {
     assert!(least >= 2.0, "two robots come within {least} m");
 }
 
+/// `perm`'s grid planned by the command line: every plan optimal, two metres apart here.
+fn all_optimal_two_metres_apart(perm: &[usize; 16]) -> Value {
+    let req = grid(perm);
+    let resp = crate::golden::wheelopt(&["fleet", "-"], &req.to_string());
+    assert_eq!(resp["status"], "optimal", "{}", resp["conflict"]);
+    for (i, p) in resp["plans"].as_array().unwrap().iter().enumerate() {
+        assert_eq!(p["status"], "optimal", "robot {i}");
+    }
+    let least = least_distance(&req, &resp);
+    assert!(least >= 2.0, "two robots come within {least} m");
+    resp
+}
+
+#[test]
+fn a_grid_sent_to_its_reverse_has_every_robot_planned_optimal_two_metres_apart() {
+    // Every straight path crosses the centre. In each of the first orders some robot is boxed in
+    // and its solves along a way end feasible only; the last order keeps such a plan.
+    all_optimal_two_metres_apart(&std::array::from_fn(|i| 15 - i));
+}
+
+#[test]
+fn a_fleet_planned_whole_with_a_plan_only_feasible_is_planned_again_until_all_are_optimal() {
+    // Its first order plans every robot, one of them stopped feasible at its iteration limit.
+    let resp =
+        all_optimal_two_metres_apart(&[1, 7, 14, 11, 12, 3, 9, 0, 6, 2, 5, 13, 8, 10, 4, 15]);
+    assert!(resp["attempts"].as_u64().unwrap() > 1);
+}
+
 #[tokio::test]
 async fn an_ndjson_fleet_streams_each_plan_then_its_summary() {
     let app = spawn_app(Config::default()).await;
