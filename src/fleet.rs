@@ -23,6 +23,8 @@ use std::time::Instant;
 mod guesses;
 mod lattice;
 mod pairs;
+#[cfg(test)]
+mod tests;
 use pairs::{closest, closest_pair, nearest_to};
 
 /// Robots within this many separations of a way found in space and time are obstacles of the
@@ -582,16 +584,18 @@ pub fn plan_fleet(
             &mut progress,
         )?;
         // The robot to plan first next: the one that failed, or the first whose plan is
-        // feasible only; none when every robot has an optimal plan.
-        let Some(i) = a.failed.map(|f| f.0).or_else(|| a.first_unproven(&order)) else {
+        // feasible only; none when every robot has an optimal plan, or the deadline passed.
+        let next = a.failed.map(|f| f.0).or_else(|| a.first_unproven(&order));
+        let whole = a.planned.len() == members.len();
+        if next.is_none() && whole {
             break (a, order, false);
-        };
-        if a.failed.is_none() {
+        }
+        if whole {
             complete.get_or_insert(attempts);
         }
         let time_left = !settings.limit_from(started).is_zero() && !settings.cancelled();
         let more = attempts < MAX_ORDERS && complete.is_none_or(|c| attempts < c + PROVING_ORDERS);
-        let retry = !lenient && more && order[0] != i && time_left;
+        let retry = !lenient && more && time_left && next.is_some_and(|i| order[0] != i);
         let (best, earlier) = match furthest.take() {
             Some(f) if f.0.rank() > a.rank() => (f, true),
             _ => ((a, order.clone()), false),
@@ -603,8 +607,10 @@ pub fn plan_fleet(
         }
         lenient = last;
         furthest = Some(best);
-        order.retain(|&j| j != i);
-        order.insert(0, i);
+        if let Some(i) = next {
+            order.retain(|&j| j != i);
+            order.insert(0, i);
+        }
         progress(Progress::Restart(&order));
     };
     if earlier {
