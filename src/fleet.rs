@@ -8,9 +8,9 @@
 //! the front and the fleet planned again in that order, up to [`MAX_ORDERS`] orders; so is the
 //! first robot with a plan feasible only, for [`PROVING_ORDERS`] more orders after the first
 //! that planned every robot. When every order fails, one more keeps a plan found along a way
-//! that is feasible only; the answer is the attempt that planned the most robots, the most
-//! optimal among them. The plans are checked pair by pair on their accurately integrated
-//! motions every [`CHECK_PERIOD`].
+//! that is feasible only. The answer is the attempt that planned the most robots, of those the
+//! one with the most optimal plans. The plans are checked pair by pair on their accurately
+//! integrated motions every [`CHECK_PERIOD`].
 use crate::plan::{self, Plan};
 use crate::problem::{MovingObstacle, Problem, ProblemError, ProblemSpec, Waypoint};
 use crate::reference::reference;
