@@ -6,7 +6,7 @@
 use super::spec::{CHECKS_PER_STEP, first_after};
 use super::stage::Checkpoint;
 use super::steps::Upper;
-use super::{MovingObstacle, Problem, Waypoint};
+use super::{Problem, Waypoint};
 use crate::jet::NV;
 use crate::solver::ocp::{self as five, Ocp as _};
 use crate::solver::timed::ocp::{HessZ, NX, NZ, Ocp, StageEval, TerminalEval, VecU, VecX, VecZ};
@@ -77,19 +77,15 @@ impl Problem {
     /// Moving obstacle `o`'s centre and velocity at time `t` after the start, looked up from
     /// where evenly spaced times would put it: a plan's path (sampled at a fixed rate) finds
     /// its segment at once, any other path by a short search from there. The same values as
-    /// [`MovingObstacle::at`], with the segments' velocities computed once.
+    /// [`super::MovingObstacle::at`], with the segments' velocities computed once.
     #[inline]
     fn moving_at(&self, o: usize, t: f64) -> ([f64; 2], [f64; 2]) {
-        let path = &self.moving[o].path;
+        let obstacle = &self.moving[o];
         let track = &self.tracks[o];
         // The index of the first point later than t, were the times evenly spaced.
         let hint = (((t - track.first) * track.rate).max(0.0) as usize).saturating_add(1);
-        let i = first_after(path, t, hint.min(path.len()));
-        match i {
-            0 => ([path[0].x, path[0].y], [0.0; 2]),
-            _ if i == path.len() => ([path[i - 1].x, path[i - 1].y], [0.0; 2]),
-            _ => MovingObstacle::on_segment(path[i - 1], track.velocity[i], t),
-        }
+        let i = first_after(&obstacle.path, t, hint.min(obstacle.path.len()));
+        obstacle.located(i, t, |i| track.velocity[i])
     }
 
     /// (radius + clearance)² of moving obstacle `o`.

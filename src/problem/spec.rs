@@ -99,20 +99,12 @@ impl MovingObstacle {
     #[inline(always)]
     pub fn at_from(&self, t: f64, hint: &mut usize) -> ([f64; 2], [f64; 2]) {
         let p = &self.path;
-        let Some(first) = p.first() else {
+        if p.is_empty() {
             return ([0.0; 2], [0.0; 2]);
-        };
+        }
         let i = first_after(p, t, (*hint).min(p.len()));
         *hint = i;
-        if i == 0 {
-            return ([first.x, first.y], [0.0; 2]);
-        }
-        if i == p.len() {
-            let last = p[i - 1];
-            return ([last.x, last.y], [0.0; 2]);
-        }
-        let a = p[i - 1];
-        Self::on_segment(a, Self::velocity(a, p[i]), t)
+        self.located(i, t, |i| Self::velocity(p[i - 1], p[i]))
     }
 
     /// The velocity along the segment from `a` to `b`.
@@ -121,9 +113,21 @@ impl MovingObstacle {
         [(b.x - a.x) / (b.t - a.t), (b.y - a.y) / (b.t - a.t)]
     }
 
-    /// The centre at time `t` on the segment from `a` at velocity `v`, and `v`.
+    /// The centre and velocity at time `t`, `i` the index of the first point later than `t`
+    /// (the path not empty) and `velocity(i)` that of the segment ending at point i.
     #[inline(always)]
-    pub(crate) fn on_segment(a: Waypoint, v: [f64; 2], t: f64) -> ([f64; 2], [f64; 2]) {
+    pub(crate) fn located(
+        &self,
+        i: usize,
+        t: f64,
+        velocity: impl FnOnce(usize) -> [f64; 2],
+    ) -> ([f64; 2], [f64; 2]) {
+        let p = &self.path;
+        if i == 0 || i == p.len() {
+            let held = p[i.saturating_sub(1)];
+            return ([held.x, held.y], [0.0; 2]);
+        }
+        let (a, v) = (p[i - 1], velocity(i));
         let dt = t - a.t;
         ([v[0].mul_add(dt, a.x), v[1].mul_add(dt, a.y)], v)
     }

@@ -107,14 +107,7 @@ fn grid(perm: &[usize; 16]) -> Value {
 #[test]
 fn a_grid_sent_to_a_shuffle_of_its_cells_keeps_two_metres_apart() {
     // Robots planned late are boxed in by the plans before them: their ways are searched for.
-    let req = grid(&[2, 3, 4, 13, 9, 1, 6, 7, 0, 15, 10, 14, 12, 5, 11, 8]);
-    let resp = crate::golden::wheelopt(&["fleet", "-"], &req.to_string());
-    assert_eq!(resp["status"], "optimal", "{}", resp["summary"]);
-    for (i, p) in resp["plans"].as_array().unwrap().iter().enumerate() {
-        assert_eq!(p["status"], "optimal", "robot {i}");
-    }
-    let least = least_distance(&req, &resp);
-    assert!(least >= 2.0, "two robots come within {least} m");
+    all_optimal_two_metres_apart(&[2, 3, 4, 13, 9, 1, 6, 7, 0, 15, 10, 14, 12, 5, 11, 8]);
 }
 
 /// `perm`'s grid planned by the command line: every plan optimal, two metres apart here.
