@@ -129,6 +129,7 @@ impl Robot {
     /// The position change at each checkpoint j/M of the stretch `q`, j = 1..M−1, to
     /// [`Accuracy::Gradient`], with its gradient over the checkpoint's own stretch
     /// (v_R, v_L, u_R, u_L, j/M τ) when `GRADIENT`; the values are the same bit for bit either way.
+    #[inline(always)]
     pub fn swept_checks<const GRADIENT: bool>(&self, q: &Stretch) -> [Check; INNER] {
         let turn = self.turn_bound(q[0] - q[1], q[2] - q[3], q[4]);
         match TURNS.iter().position(|&most| turn <= most) {
@@ -138,6 +139,7 @@ impl Robot {
     }
 
     /// [`Robot::swept_checks`] by the interpolation at the nodes of `table`.
+    #[inline(always)]
     fn interpolated<const GRADIENT: bool>(&self, table: &Table, q: &Stretch) -> [Check; INNER] {
         let [vr, vl, ur, ul, tau] = *q;
         let (c, k) = (self.r() / 2.0, self.r() / (2.0 * self.b()));
@@ -153,7 +155,10 @@ impl Robot {
             13 => turned_nodes::<13>(&table.nodes, turns, &mut exp),
             _ => turned_nodes::<MAX_NODES>(&table.nodes, turns, &mut exp),
         }
-        std::array::from_fn(|j| {
+        // A plain loop rather than `std::array::from_fn`, whose helper is not inlined into the
+        // AVX2 builds of the callers.
+        let mut out = [([0.0; 2], [[0.0; 2]; 5]); INNER];
+        for (j, check) in out.iter_mut().enumerate() {
             let s = (j + 1) as f64 / CHECKS_PER_PERIOD as f64;
             let part = s * tau;
             let w = &table.weights[j];
@@ -169,7 +174,8 @@ impl Robot {
             let q0 = qm(0);
             let value = [q0.0 * part, q0.1 * part];
             if !GRADIENT {
-                return (value, [[0.0; 2]; 5]);
+                check.0 = value;
+                continue;
             }
             let all = Moments {
                 p,
@@ -178,8 +184,9 @@ impl Robot {
                 k,
             };
             let g = unprime(&all.gradient(&[vr, vl, ur, ul, part]));
-            (value, g.map(|z| [z.0, z.1]))
-        })
+            *check = (value, g.map(|z| [z.0, z.1]));
+        }
+        out
     }
 
     /// [`Robot::swept_checks`] by a quadrature per checkpoint, for turns beyond the tables.

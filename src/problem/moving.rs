@@ -12,9 +12,10 @@ use crate::solver::ocp::{self as five, Ocp as _};
 use crate::solver::timed::ocp::{HessZ, NX, NZ, Ocp, StageEval, TerminalEval, VecU, VecX, VecZ};
 use crate::solver::timed::scaling::Scaling;
 use crate::solver::timed::{Guess, Solution};
+use crate::solver::wide::wide_twin;
 use crate::solver::{Guess as FiveGuess, Solution as FiveSolution};
 use nalgebra::SMatrix;
-use std::cell::RefCell;
+use std::cell::{RefCell, RefMut};
 
 /// Where the time state sits in x and z.
 const T: usize = 5;
@@ -212,43 +213,38 @@ impl<'a> Timed<'a> {
 
     /// The moving rows' values and gradients at stage k: for checkpoint jj (of those stage k
     /// has) and obstacle o, row `first + o * mk + jj`.
+    #[inline(always)]
     fn moving_rows(&self, k: usize, x: &VecX, u: &VecU, out: &mut StageEval) {
         let p = self.problem;
         let base = self.rows(k);
-        self.with_layout(k, x, u, |c, first, mk| {
-            for (jj, j) in (first..CHECKS_PER_STEP).enumerate() {
-                let s = j as f64 / CHECKS_PER_STEP as f64;
-                let (off, g) = c.checks[j];
-                for oi in 0..p.moving.len() {
-                    let (q, v) = c.obstacles[jj * p.moving.len() + oi];
-                    let r2 = p.r2(oi);
-                    let d = [x[0] + off[0] - q[0], x[1] + off[1] - q[1]];
-                    let row = base + oi * mk + jj;
-                    out.g[row] = (d[0] * d[0] + d[1] * d[1]) / r2;
-                    let jg = &mut out.jg[row];
-                    *jg = VecZ::zeros();
-                    jg[0] = 2.0 * d[0] / r2;
-                    jg[1] = 2.0 * d[1] / r2;
-                    for i in 0..NV {
-                        jg[var(i)] = 2.0 * (d[0] * g[0][i] + d[1] * g[1][i]) / r2;
-                    }
-                    let dv = 2.0 * (d[0] * v[0] + d[1] * v[1]) / r2;
-                    jg[T] = -dv;
-                    jg[var(5)] -= dv * s;
+        let (c, first, mk) = self.layout(k, x, u);
+        for (jj, j) in (first..CHECKS_PER_STEP).enumerate() {
+            let s = j as f64 / CHECKS_PER_STEP as f64;
+            let (off, g) = c.checks[j];
+            for oi in 0..p.moving.len() {
+                let (q, v) = c.obstacles[jj * p.moving.len() + oi];
+                let r2 = p.r2(oi);
+                let d = [x[0] + off[0] - q[0], x[1] + off[1] - q[1]];
+                let row = base + oi * mk + jj;
+                out.g[row] = (d[0] * d[0] + d[1] * d[1]) / r2;
+                let jg = &mut out.jg[row];
+                *jg = VecZ::zeros();
+                jg[0] = 2.0 * d[0] / r2;
+                jg[1] = 2.0 * d[1] / r2;
+                for i in 0..NV {
+                    jg[var(i)] = 2.0 * (d[0] * g[0][i] + d[1] * g[1][i]) / r2;
                 }
+                let dv = 2.0 * (d[0] * v[0] + d[1] * v[1]) / r2;
+                jg[T] = -dv;
+                jg[var(5)] -= dv * s;
             }
-        });
+        }
     }
 
-    /// Calls `f` with stage k's checkpoints and obstacles at (x, u) (computed unless cached),
-    /// the first checkpoint that is constrained and how many are.
-    fn with_layout<R>(
-        &self,
-        k: usize,
-        x: &VecX,
-        u: &VecU,
-        f: impl FnOnce(&Cached, usize, usize) -> R,
-    ) -> R {
+    /// Stage k's checkpoints and obstacles at (x, u) (computed unless cached), the first
+    /// checkpoint that is constrained and how many are.
+    #[inline(always)]
+    fn layout(&self, k: usize, x: &VecX, u: &VecU) -> (RefMut<'_, Cached>, usize, usize) {
         let p = self.problem;
         let mk = p.checks_at(k);
         let first = CHECKS_PER_STEP - mk;
@@ -271,8 +267,8 @@ impl<'a> Timed<'a> {
                 obstacles,
             });
         }
-        let c = cache[k].as_ref().expect("stage layout just cached");
-        f(c, first, mk)
+        let c = RefMut::map(cache, |c| c[k].as_mut().expect("stage layout just cached"));
+        (c, first, mk)
     }
 }
 
@@ -284,6 +280,182 @@ fn widen(x: &five::VecX, t: f64) -> VecX {
 /// (x, y, φ, v_R, v_L) of (x, y, φ, v_R, v_L, t).
 fn narrow(x: &VecX) -> five::VecX {
     five::VecX::new(x[0], x[1], x[2], x[3], x[4])
+}
+
+/// The stage evaluations behind [`Timed`]'s [`Ocp`] methods, as `wide_twin!`s (AVX2 builds
+/// where the CPU has it, the same values bit for bit).
+impl Timed<'_> {
+    wide_twin! {
+        fn eval_stage_dispatch / eval_stage_avx2 / eval_stage_impl (
+            &self,
+            k: usize,
+            x: &VecX,
+            u: &VecU,
+            out: &mut StageEval,
+        ) {
+            let mut e = self.inner.borrow_mut();
+            let m = self.rows(k);
+            e.reset(m);
+            self.problem.eval_stage(k, &narrow(x), u, &mut e);
+            out.f = widen(&e.f, x[T] + u[2]);
+            out.jf = SMatrix::zeros();
+            for i in 0..T {
+                for j in 0..NZ - 1 {
+                    out.jf[(i, lift(j))] = e.jf[(i, j)];
+                }
+            }
+            out.jf[(T, T)] = 1.0;
+            out.jf[(T, var(5))] = 1.0;
+            out.cost = e.cost;
+            out.grad = lifted(&e.grad);
+            out.g[..m].copy_from_slice(&e.g);
+            for (row, g) in out.jg.iter_mut().zip(&e.jg) {
+                *row = lifted(g);
+            }
+            out.aux = e.aux;
+            drop(e);
+            self.moving_rows(k, x, u, out);
+        }
+    }
+
+    wide_twin! {
+        /// The values alone for the closed-form steps (the line search's trial points), the
+        /// whole evaluation for RK4.
+        fn eval_values_dispatch / eval_values_avx2 / eval_values_impl (
+            &self,
+            k: usize,
+            x: &VecX,
+            u: &VecU,
+            out: &mut StageEval,
+        ) -> bool {
+            let p = self.problem;
+            let Some(checks) = p.checkpoint_values(&narrow(x), u) else {
+                self.eval_stage_impl(k, x, u, out);
+                return true;
+            };
+            let mut e = self.inner.borrow_mut();
+            let m = self.rows(k);
+            e.reset(m);
+            // Whether or not that computed the derivatives too, only the values are used here.
+            let _ = p.eval_stage_values(k, &narrow(x), u, &mut e);
+            out.f = widen(&e.f, x[T] + u[2]);
+            out.cost = e.cost;
+            out.g[..m].copy_from_slice(&e.g);
+            out.aux = e.aux;
+            drop(e);
+            let mk = p.checks_at(k);
+            for (jj, j) in (CHECKS_PER_STEP - mk..CHECKS_PER_STEP).enumerate() {
+                let s = j as f64 / CHECKS_PER_STEP as f64;
+                let c = checks[j];
+                let at = x[T] + s * u[2];
+                for oi in 0..p.moving.len() {
+                    let (q, _) = p.moving_at(oi, at);
+                    let d = [x[0] + c[0] - q[0], x[1] + c[1] - q[1]];
+                    out.g[m + oi * mk + jj] = (d[0] * d[0] + d[1] * d[1]) / p.r2(oi);
+                }
+            }
+            false
+        }
+    }
+
+    wide_twin! {
+        #[allow(clippy::too_many_arguments)]
+        fn stage_hessian_dispatch / stage_hessian_avx2 / stage_hessian_impl (
+            &self,
+            k: usize,
+            x: &VecX,
+            u: &VecU,
+            eval: &StageEval,
+            sigma: f64,
+            lambda: &VecX,
+            y: &[f64],
+            out: &mut HessZ,
+        ) {
+            let p = self.problem;
+            let x5 = narrow(x);
+            let m = self.rows(k);
+            let mut inner = five::HessZ::zeros();
+            let mut e = five::StageEval::new(0);
+            e.aux = eval.aux;
+            p.stage_hessian(k, &x5, u, &e, sigma, &narrow(lambda), &y[..m], &mut inner);
+            // The moving rows: per checkpoint, with d = p − q(t + s T_s) and w = 2 y / r²,
+            // Σ w (∂d)ᵀ ∂d and the position change's curvature weighted by Σ w d.
+            let mut curvature = [[0.0; 2]; CHECKS_PER_STEP];
+            let mut gn = [[0.0; NZ]; NZ];
+            let (cached, first, mk) = self.layout(k, x, u);
+            for (jj, j) in (first..CHECKS_PER_STEP).enumerate() {
+                let s = j as f64 / CHECKS_PER_STEP as f64;
+                let (c, g) = cached.checks[j];
+                // ∂d_x = a_x − v_x b and ∂d_y = a_y − v_y b, with b = ∂(t + s T_s).
+                let (mut a, mut b) = ([[0.0; NZ]; 2], [0.0; NZ]);
+                for (axis, ax) in a.iter_mut().enumerate() {
+                    ax[axis] = 1.0;
+                    for i in 0..NV {
+                        ax[var(i)] = g[axis][i];
+                    }
+                }
+                b[T] = 1.0;
+                b[var(5)] = s;
+                // Σ w, Σ w v and Σ w v² per axis (the axes' terms add, without cross terms).
+                let (mut w0, mut wv, mut wvv) = (0.0, [0.0; 2], [0.0; 2]);
+                for oi in 0..p.moving.len() {
+                    let (q, v) = cached.obstacles[jj * p.moving.len() + oi];
+                    let w = 2.0 * y[m + oi * mk + jj] / p.r2(oi);
+                    let d = [x[0] + c[0] - q[0], x[1] + c[1] - q[1]];
+                    w0 += w;
+                    for axis in 0..2 {
+                        wv[axis] += w * v[axis];
+                        wvv[axis] += w * v[axis] * v[axis];
+                        curvature[j][axis] += w * d[axis];
+                    }
+                }
+                if w0 == 0.0 && wvv == [0.0; 2] {
+                    continue;
+                }
+                // Per axis, (a b) [[w0, −wv], [−wv, wvv]] (a b)ᵀ = a paᵀ + b pbᵀ.
+                for axis in 0..2 {
+                    let ax = &a[axis];
+                    let mut pa = [0.0; NZ];
+                    let mut pb = [0.0; NZ];
+                    for q in 0..NZ {
+                        pa[q] = w0 * ax[q] - wv[axis] * b[q];
+                        pb[q] = wvv[axis] * b[q] - wv[axis] * ax[q];
+                    }
+                    for r in 0..NZ {
+                        let (ar, br) = (ax[r], b[r]);
+                        if ar == 0.0 && br == 0.0 {
+                            continue;
+                        }
+                        for q in r..NZ {
+                            gn[r][q] += ar * pa[q] + br * pb[q];
+                        }
+                    }
+                }
+            }
+            drop(cached);
+            let mut upper = Upper([[0.0; 8]; 8]);
+            p.add_checkpoint_curvature(&x5, u, &curvature, &mut upper);
+            let mut bent = five::HessZ::zeros();
+            upper.write(&mut bent);
+            for i in 0..NZ - 1 {
+                for j in 0..NZ - 1 {
+                    out[(lift(i), lift(j))] = inner[(i, j)] + bent[(i, j)];
+                }
+            }
+            for i in 0..NZ {
+                out[(i, T)] = 0.0;
+                out[(T, i)] = 0.0;
+            }
+            for r in 0..NZ {
+                for q in r..NZ {
+                    out[(r, q)] += gn[r][q];
+                    if q != r {
+                        out[(q, r)] += gn[r][q];
+                    }
+                }
+            }
+        }
+    }
 }
 
 impl Ocp for Timed<'_> {
@@ -337,60 +509,11 @@ impl Ocp for Timed<'_> {
     }
 
     fn eval_stage(&self, k: usize, x: &VecX, u: &VecU, out: &mut StageEval) {
-        let mut e = self.inner.borrow_mut();
-        let m = self.rows(k);
-        e.reset(m);
-        self.problem.eval_stage(k, &narrow(x), u, &mut e);
-        out.f = widen(&e.f, x[T] + u[2]);
-        out.jf = SMatrix::zeros();
-        for i in 0..T {
-            for j in 0..NZ - 1 {
-                out.jf[(i, lift(j))] = e.jf[(i, j)];
-            }
-        }
-        out.jf[(T, T)] = 1.0;
-        out.jf[(T, var(5))] = 1.0;
-        out.cost = e.cost;
-        out.grad = lifted(&e.grad);
-        out.g[..m].copy_from_slice(&e.g);
-        for (row, g) in out.jg.iter_mut().zip(&e.jg) {
-            *row = lifted(g);
-        }
-        out.aux = e.aux;
-        drop(e);
-        self.moving_rows(k, x, u, out);
+        self.eval_stage_dispatch(k, x, u, out);
     }
 
-    /// The values alone for the closed-form steps (the line search's trial points), the
-    /// whole evaluation for RK4.
     fn eval_stage_values(&self, k: usize, x: &VecX, u: &VecU, out: &mut StageEval) -> bool {
-        let p = self.problem;
-        let Some(checks) = p.checkpoint_values(&narrow(x), u) else {
-            self.eval_stage(k, x, u, out);
-            return true;
-        };
-        let mut e = self.inner.borrow_mut();
-        let m = self.rows(k);
-        e.reset(m);
-        // Whether or not that computed the derivatives too, only the values are used here.
-        let _ = p.eval_stage_values(k, &narrow(x), u, &mut e);
-        out.f = widen(&e.f, x[T] + u[2]);
-        out.cost = e.cost;
-        out.g[..m].copy_from_slice(&e.g);
-        out.aux = e.aux;
-        drop(e);
-        let mk = p.checks_at(k);
-        for (jj, j) in (CHECKS_PER_STEP - mk..CHECKS_PER_STEP).enumerate() {
-            let s = j as f64 / CHECKS_PER_STEP as f64;
-            let c = checks[j];
-            let at = x[T] + s * u[2];
-            for oi in 0..p.moving.len() {
-                let (q, _) = p.moving_at(oi, at);
-                let d = [x[0] + c[0] - q[0], x[1] + c[1] - q[1]];
-                out.g[m + oi * mk + jj] = (d[0] * d[0] + d[1] * d[1]) / p.r2(oi);
-            }
-        }
-        false
+        self.eval_values_dispatch(k, x, u, out)
     }
 
     fn eval_stage_derivatives(&self, k: usize, x: &VecX, u: &VecU, out: &mut StageEval) {
@@ -428,89 +551,7 @@ impl Ocp for Timed<'_> {
         y: &[f64],
         out: &mut HessZ,
     ) {
-        let p = self.problem;
-        let x5 = narrow(x);
-        let m = self.rows(k);
-        let mut inner = five::HessZ::zeros();
-        let mut e = five::StageEval::new(0);
-        e.aux = eval.aux;
-        p.stage_hessian(k, &x5, u, &e, sigma, &narrow(lambda), &y[..m], &mut inner);
-        // The moving rows: per checkpoint, with d = p − q(t + s T_s) and w = 2 y / r²,
-        // Σ w (∂d)ᵀ ∂d and the position change's curvature weighted by Σ w d.
-        let mut curvature = [[0.0; 2]; CHECKS_PER_STEP];
-        let mut gn = [[0.0; NZ]; NZ];
-        self.with_layout(k, x, u, |cached, first, mk| {
-            for (jj, j) in (first..CHECKS_PER_STEP).enumerate() {
-                let s = j as f64 / CHECKS_PER_STEP as f64;
-                let (c, g) = cached.checks[j];
-                // ∂d_x = a_x − v_x b and ∂d_y = a_y − v_y b, with b = ∂(t + s T_s).
-                let (mut a, mut b) = ([[0.0; NZ]; 2], [0.0; NZ]);
-                for (axis, ax) in a.iter_mut().enumerate() {
-                    ax[axis] = 1.0;
-                    for i in 0..NV {
-                        ax[var(i)] = g[axis][i];
-                    }
-                }
-                b[T] = 1.0;
-                b[var(5)] = s;
-                // Σ w, Σ w v and Σ w v² per axis (the axes' terms add, without cross terms).
-                let (mut w0, mut wv, mut wvv) = (0.0, [0.0; 2], [0.0; 2]);
-                for oi in 0..p.moving.len() {
-                    let (q, v) = cached.obstacles[jj * p.moving.len() + oi];
-                    let w = 2.0 * y[m + oi * mk + jj] / p.r2(oi);
-                    let d = [x[0] + c[0] - q[0], x[1] + c[1] - q[1]];
-                    w0 += w;
-                    for axis in 0..2 {
-                        wv[axis] += w * v[axis];
-                        wvv[axis] += w * v[axis] * v[axis];
-                        curvature[j][axis] += w * d[axis];
-                    }
-                }
-                if w0 == 0.0 && wvv == [0.0; 2] {
-                    continue;
-                }
-                // Per axis, (a b) [[w0, −wv], [−wv, wvv]] (a b)ᵀ = a paᵀ + b pbᵀ.
-                for axis in 0..2 {
-                    let ax = &a[axis];
-                    let mut pa = [0.0; NZ];
-                    let mut pb = [0.0; NZ];
-                    for q in 0..NZ {
-                        pa[q] = w0 * ax[q] - wv[axis] * b[q];
-                        pb[q] = wvv[axis] * b[q] - wv[axis] * ax[q];
-                    }
-                    for r in 0..NZ {
-                        let (ar, br) = (ax[r], b[r]);
-                        if ar == 0.0 && br == 0.0 {
-                            continue;
-                        }
-                        for q in r..NZ {
-                            gn[r][q] += ar * pa[q] + br * pb[q];
-                        }
-                    }
-                }
-            }
-        });
-        let mut upper = Upper([[0.0; 8]; 8]);
-        p.add_checkpoint_curvature(&x5, u, &curvature, &mut upper);
-        let mut bent = five::HessZ::zeros();
-        upper.write(&mut bent);
-        for i in 0..NZ - 1 {
-            for j in 0..NZ - 1 {
-                out[(lift(i), lift(j))] = inner[(i, j)] + bent[(i, j)];
-            }
-        }
-        for i in 0..NZ {
-            out[(i, T)] = 0.0;
-            out[(T, i)] = 0.0;
-        }
-        for r in 0..NZ {
-            for q in r..NZ {
-                out[(r, q)] += gn[r][q];
-                if q != r {
-                    out[(q, r)] += gn[r][q];
-                }
-            }
-        }
+        self.stage_hessian_dispatch(k, x, u, eval, sigma, lambda, y, out);
     }
 
     fn terminal_hessian(&self, x: &VecX, y: &[f64], out: &mut SMatrix<f64, NX, NX>) {

@@ -45,6 +45,7 @@ pub(super) type Checkpoint = ([f64; 2], [[f64; NV]; 2]);
 impl Problem {
     /// The change of position at each checkpoint j/10 of the period (j = 0: the sample itself),
     /// by the problem's discretization.
+    #[inline(always)]
     pub(super) fn checkpoints(&self, x: &VecX, u: &VecU) -> [Checkpoint; CHECKS_PER_STEP] {
         let mut out = [([0.0; 2], [[0.0; NV]; 2]); CHECKS_PER_STEP];
         if matches!(self.spec.discretization, Discretization::Rk4 { .. }) {
@@ -70,6 +71,7 @@ impl Problem {
 
     /// The values alone of [`Problem::checkpoints`], the same bit for bit, for the closed-form
     /// steps (`None` for RK4, whose values come with its duals).
+    #[inline(always)]
     pub(super) fn checkpoint_values(
         &self,
         x: &VecX,
@@ -98,6 +100,7 @@ impl Problem {
 
     /// Adds to `h` the Hessian over z of Σ_j (l_j · Δp_j), Δp_j the change of position at
     /// checkpoint j, for the weights `l` (one pair per checkpoint).
+    #[inline(always)]
     pub(super) fn add_checkpoint_curvature(
         &self,
         x: &VecX,

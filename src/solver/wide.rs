@@ -7,7 +7,8 @@
 //! registers. The compiler never fuses a multiply and an add by itself; the kernels ask for fused
 //! multiply-adds where they want them (`f64::mul_add`), which are exactly rounded in either build
 //! (one instruction with FMA, the C library's `fma` without). The Riccati kernels, the
-//! interior-point iteration's stage loops and the robot problem's stage evaluations use it.
+//! interior-point iteration's stage loops and the robot problem's stage evaluations (with and
+//! without moving obstacles) use it.
 
 /// Whether the AVX2 + FMA builds can run here (detected once; tests may turn them off for the
 /// current thread with `force_portable`).
