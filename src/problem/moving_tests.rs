@@ -1,5 +1,5 @@
 //! The timed problem's derivatives (stage and terminal) against central differences, with fixed
-//! and moving obstacles, for every discretization.
+//! and moving obstacles, for every discretization, and its AVX2 builds against the portable ones.
 use super::*;
 use crate::model::Discretization;
 use crate::solver::timed::ocp::{HessZ, NX, NZ, Ocp, StageEval, TerminalEval, VecU, VecX, VecZ};
@@ -131,6 +131,52 @@ fn timed_stage_derivatives_match_central_differences() {
                     close(hess[(i, j)], col[i], &format!("H[{i},{j}]"));
                 }
             }
+        }
+    }
+}
+
+/// The AVX2 builds of the timed stage evaluations give the portable builds' values bit for bit.
+#[cfg(target_arch = "x86_64")]
+#[test]
+fn timed_wide_evaluations_match_the_portable_ones_bit_for_bit() {
+    if !crate::solver::wide::available() {
+        return;
+    }
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let mut seed = 29;
+    for problem in problems() {
+        let m = Timed::new(&problem).stage_constraint_count(K);
+        for _ in 0..20 {
+            let (x, u) = split(&random_point(&mut seed));
+            let lambda = VecX::from_fn(|_, _| 2.0 * lcg(&mut seed) - 1.0);
+            let y: Vec<f64> = (0..m).map(|_| 2.0 * lcg(&mut seed) - 1.0).collect();
+            let run = |portable: bool| {
+                crate::solver::wide::force_portable(portable);
+                // A new problem each time: it caches each stage's layout by point.
+                let p = Timed::new(&problem);
+                let mut values = StageEval::new(m);
+                let whole = p.eval_stage_values(K, &x, &u, &mut values);
+                let mut e = StageEval::new(m);
+                p.eval_stage(K, &x, &u, &mut e);
+                let mut hess = HessZ::zeros();
+                p.stage_hessian(K, &x, &u, &e, 0.7, &lambda, &y, &mut hess);
+                crate::solver::wide::force_portable(false);
+                let rows: Vec<_> = e.jg.iter().map(|r| bits(r.as_slice())).collect();
+                let first = (
+                    whole,
+                    bits(values.f.as_slice()),
+                    bits(&values.g),
+                    bits(&e.g),
+                );
+                (
+                    first,
+                    bits(e.jf.as_slice()),
+                    bits(e.grad.as_slice()),
+                    rows,
+                    bits(hess.as_slice()),
+                )
+            };
+            assert_eq!(run(false), run(true));
         }
     }
 }
