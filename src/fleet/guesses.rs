@@ -137,10 +137,13 @@ fn solve_each(
     let plans: Vec<Option<Plan>> = guesses
         .into_par_iter()
         .map(|g| {
+            // A guess that breaks down is answered by the next round or the search in space
+            // and time, not by solves from its closest approach.
             let quick = Strategy {
                 starts: 0,
                 warm: Some(g),
                 polish_rounds: Some(1),
+                quick_failure: true,
             };
             search::solve(problem, &settings, &quick).ok()
         })

@@ -79,6 +79,10 @@ pub struct Strategy {
     /// [`crate::sweep::SWEEP_POLISH_ROUNDS`], since its continuation re-solves each point from
     /// its neighbours' plans anyway.
     pub polish_rounds: Option<usize>,
+    /// Whether a solve that breaks down is answered as it is, its reach attached, without the
+    /// solves from its closest approach that look for a plan or prove it infeasible
+    /// ([`super::verdict::after_failure`]): for a caller with a fallback of its own.
+    pub quick_failure: bool,
 }
 
 impl Strategy {

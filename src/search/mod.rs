@@ -317,7 +317,10 @@ fn solve_fixed(
         started,
         by,
     };
-    Ok(conclude(problem, settings, clear, plan, report, checked))
+    let quick = strategy.quick_failure;
+    Ok(conclude(
+        problem, settings, clear, plan, report, checked, quick,
+    ))
 }
 
 /// How much more clearance than asked plans among moving obstacles are solved with at first
@@ -389,7 +392,7 @@ fn winner(
 
 /// The winner `plan` with its starts' `report`, its fidelity (unless `checked` already), cleared
 /// of obstacles between samples, and with what a failed solve answers instead
-/// ([`verdict::after_failure`]).
+/// ([`verdict::after_failure`]; with `quick_failure`, the failed plan as it is).
 fn conclude(
     problem: &Problem,
     settings: &Settings,
@@ -397,6 +400,7 @@ fn conclude(
     mut plan: Plan,
     report: StartsReport,
     checked: bool,
+    quick_failure: bool,
 ) -> Plan {
     plan.solver.starts = report;
     // Fidelity for the winner only (each start's plan skips it; the default guess's has it).
@@ -405,7 +409,11 @@ fn conclude(
     }
     let (pace, started) = (raised.pace, raised.started);
     let plan = clearance::keep_clear(problem, settings, raised, plan);
-    let mut plan = verdict::after_failure(problem, settings, pace, started, plan);
+    let mut plan = if quick_failure {
+        verdict::as_it_is(problem, plan)
+    } else {
+        verdict::after_failure(problem, settings, pace, started, plan)
+    };
     plan.solver.solve_time = started.elapsed();
     plan
 }

@@ -98,3 +98,41 @@ fn no_solve_begins_with_less_time_left_than_an_iteration_at_the_pace_so_far() {
     pace.record(t0, &p);
     assert_eq!(pace.0.load(AtomicOrdering::Relaxed), fast);
 }
+
+#[test]
+fn a_quick_failure_is_answered_as_it_is_without_the_closest_approach() {
+    // 1 km in 40 steps: every start fails, and the closest approach shows the goal out of reach.
+    let spec = ProblemSpec {
+        goal: crate::problem::Pose {
+            x: 1000.0,
+            y: 0.0,
+            heading: 0.0,
+        },
+        start: crate::problem::Pose {
+            x: 0.0,
+            y: 0.0,
+            heading: 0.0,
+        },
+        ..ProblemSpec::default()
+    };
+    let problem = Problem::new(spec).unwrap();
+    let settings = Settings::default();
+    let diagnosed = solve(&problem, &settings, &Strategy::default()).unwrap();
+    assert_eq!(diagnosed.status, Status::Infeasible);
+    assert_eq!(diagnosed.reason, Some(Reason::OutOfReach));
+    let quick = Strategy {
+        quick_failure: true,
+        ..Strategy::default()
+    };
+    let answered = solve(&problem, &settings, &quick).unwrap();
+    assert_eq!(answered.status, Status::NumericalError);
+    assert!(answered.reach.is_some());
+    // The same starts, without the approach's solves.
+    assert_eq!(answered.solver.starts.ran, diagnosed.solver.starts.ran);
+    assert!(
+        answered.solver.starts.total_iterations < diagnosed.solver.starts.total_iterations,
+        "{} against {}",
+        answered.solver.starts.total_iterations,
+        diagnosed.solver.starts.total_iterations
+    );
+}

@@ -26,6 +26,14 @@ pub(super) fn unreachable(problem: &Problem) -> Option<Plan> {
     Some(p)
 }
 
+/// `plan` as [`after_failure`] starts from: a plan that failed numerically gets its reach.
+pub(super) fn as_it_is(problem: &Problem, mut plan: Plan) -> Plan {
+    if plan.status == Status::NumericalError {
+        plan.reach = Some(problem.reach());
+    }
+    plan
+}
+
 /// `plan`, the best of a solve whose every start failed numerically, or what the closest
 /// approach shows instead: a plan re-solved from a closest approach that reaches the goal, or
 /// the closest approach itself, `infeasible`, when it certifies the goal out of reach.

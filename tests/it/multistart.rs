@@ -123,7 +123,7 @@ fn warm_start_of_an_unchanged_request_converges_in_a_few_iterations() {
             &Strategy {
                 starts: 0,
                 warm: Some(warm_from(&problem, &first, WARM_MU_INIT)),
-                polish_rounds: None,
+                ..Strategy::default()
             },
         );
         assert_eq!(again.status, Status::Optimal, "{name}");

@@ -212,6 +212,7 @@ impl SolveRequest {
             starts: self.solver.starts.map_or(0, |n| n as usize),
             warm,
             polish_rounds: None,
+            quick_failure: false,
         }
     }
 }
